@@ -1,0 +1,1 @@
+"""towerpatrol service: configuration, database, REST API, jobs, dashboard, and the CLI."""

@@ -1,0 +1,26 @@
+"""The `towerpatrol` command line: one typer app, one module per command group."""
+
+from __future__ import annotations
+
+import typer
+
+from app.cli import plan
+
+cli = typer.Typer(
+    help="towerpatrol: inspection planning and flight for power-line towers from hangars.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+
+
+@cli.callback()
+def _root() -> None:
+    """Plan, evaluate, site hangars, score risk, serve the API and fly missions."""
+
+
+for module in (plan,):
+    module.register(cli)
+
+
+def main() -> None:
+    cli()

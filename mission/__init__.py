@@ -1,0 +1,1 @@
+"""MAVLink side: plan -> mission items, mission file formats, upload and monitoring, the mock autopilot."""
