@@ -1,0 +1,9 @@
+"""The REST API: one router module per resource, collected here."""
+
+from fastapi import APIRouter
+
+from app.api import hangars, health, keys, lines, plans, schedules, towers, uav_profiles, vehicles
+
+router = APIRouter()
+for module in (health, lines, towers, hangars, uav_profiles, vehicles, plans, schedules, keys):
+    router.include_router(module.router)

@@ -1,0 +1,39 @@
+"""`towerpatrol db upgrade|downgrade|current`: apply or inspect the Alembic migrations."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from app import db
+from app.settings import Settings
+
+group = typer.Typer(help="Database schema: Alembic migrations are the only way it is made or changed.")
+
+
+@group.command("upgrade")
+def upgrade(revision: Annotated[str, typer.Argument(help="target revision")] = "head") -> None:
+    """Apply migrations up to REVISION (default: the newest)."""
+    url = Settings().database_url
+    db.upgrade(url, revision)
+    typer.echo(f"database at revision {db.current_revision(db.make_engine(url))}")
+
+
+@group.command("downgrade")
+def downgrade(revision: Annotated[str, typer.Argument(help="target revision, e.g. -1 or base")]) -> None:
+    """Undo migrations down to REVISION."""
+    url = Settings().database_url
+    db.downgrade(url, revision)
+    typer.echo(f"database at revision {db.current_revision(db.make_engine(url)) or 'base (empty)'}")
+
+
+@group.command("current")
+def current() -> None:
+    """Show the database's revision and the newest one the code has."""
+    engine = db.make_engine(Settings().database_url)
+    typer.echo(f"database: {db.current_revision(engine) or 'none'}  code: {db.head_revision()}")
+
+
+def register(cli: typer.Typer) -> None:
+    cli.add_typer(group, name="db")

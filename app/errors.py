@@ -1,0 +1,50 @@
+"""Domain exceptions raised by services; `app.api.problems` maps each to one problem+json response."""
+
+from __future__ import annotations
+
+
+class DomainError(Exception):
+    """A request the service understood but cannot carry out; `status` is its HTTP status."""
+
+    status = 400
+    title = "Bad request"
+
+    def __init__(self, detail: str):
+        super().__init__(detail)
+        self.detail = detail
+
+
+class NotFound(DomainError):
+    status = 404
+    title = "Not found"
+
+
+class Conflict(DomainError):
+    status = 409
+    title = "Conflict"
+
+
+class InvalidInput(DomainError):
+    """Input that passed the schema but not the domain rules; `field` names what is at fault."""
+
+    status = 422
+    title = "Invalid input"
+
+    def __init__(self, detail: str, field: str | None = None, problems: list[str] | None = None):
+        super().__init__(detail)
+        self.field = field
+        self.problems = problems or []
+
+
+class Unauthorized(DomainError):
+    status = 401
+    title = "Unauthorized"
+
+
+class Forbidden(DomainError):
+    status = 403
+    title = "Forbidden"
+
+
+class SchemaOutdated(Exception):
+    """The database schema is not at the newest migration; the service must not start on it."""

@@ -1,0 +1,1 @@
+"""Planning jobs behind one small interface (`JobQueue`), and the nightly scheduler."""

@@ -1,0 +1,22 @@
+"""The one interface routes and services use to run planning jobs.
+
+An implementation may run jobs in this process (`InProcessJobQueue`) or hand them to a distributed task
+queue (Procrastinate on the same PostgreSQL, Celery); the job itself is `app.jobs.planning.run_plan`."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+
+class JobQueue(Protocol):
+    def submit(self, plan_id: int) -> None:
+        """Run the planning job of a stored, queued plan."""
+
+    def cancel(self, plan_id: int) -> None:
+        """Ask a running job to stop (the plan row's `cancel_requested` flag is the durable request)."""
+
+    def recover_on_start(self) -> list[int]:
+        """Settle plans a previous run of this replica left behind; returns the ids re-queued."""
+
+    def shutdown(self) -> None:
+        """Stop taking jobs and let running ones stop."""

@@ -1,0 +1,131 @@
+"""Nightly planning: for each enabled schedule whose cron slot has come, claim the slot and plan.
+
+Claiming is an INSERT into schedule_runs under UNIQUE (schedule_id, slot_time): of several replicas
+sharing one database exactly one wins; the others skip. Only the newest slot is run (a service that
+was down for a week plans once, not seven times), and only slots after the schedule was made."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from datetime import UTC, datetime, timedelta
+
+from croniter import croniter
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.errors import DomainError
+from app.jobs.queue import JobQueue
+from app.models import Schedule, ScheduleRun
+from app.schemas.plan import PlanCreate
+from app.services import plans as plan_service
+
+log = logging.getLogger(__name__)
+
+Clock = Callable[[], datetime]
+
+
+def system_clock() -> datetime:
+    return datetime.now(UTC)
+
+
+def latest_slot(cron: str, now: datetime) -> datetime:
+    """The newest cron time at or before `now` (UTC)."""
+    base = now.astimezone(UTC) + timedelta(microseconds=1)
+    slot: datetime = croniter(cron, base).get_prev(datetime)
+    return slot.astimezone(UTC)
+
+
+def claim(session: Session, schedule_id: int, slot: datetime, replica: str) -> ScheduleRun | None:
+    """Insert the run row for (schedule, slot); None if another replica already has it."""
+    run = ScheduleRun(schedule_id=schedule_id, slot_time=slot, replica=replica)
+    session.add(run)
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        return None
+    return run
+
+
+def run_schedule(
+    session: Session, schedule: Schedule, run: ScheduleRun, queue: JobQueue, replica: str
+) -> None:
+    """Plan the schedule's line for a claimed slot and link the plan to the run (or record why not)."""
+    request = PlanCreate(
+        line_id=schedule.line_id,
+        uav_profile_id=schedule.uav_profile_id,
+        start_hangar_id=schedule.start_hangar_id,
+        alpha=schedule.alpha,
+        beta=schedule.beta,
+        risk_term=schedule.risk_term,  # type: ignore[arg-type]
+        solver=schedule.solver,
+        time_limit_s=schedule.time_limit_s,
+    )
+    try:
+        plan = plan_service.create_plan(session, request, queue, replica)
+        run.plan_id = plan.id
+    except DomainError as exc:
+        session.rollback()
+        run.error = exc.detail[:2000]
+    session.add(run)
+    session.commit()
+
+
+def run_due(sessions: sessionmaker[Session], queue: JobQueue, now: datetime, replica: str) -> list[int]:
+    """Claim and run every slot that is due at `now`; returns the ids of the runs this replica made."""
+    made = []
+    with sessions() as session:
+        schedules = list(session.scalars(select(Schedule).where(Schedule.enabled).order_by(Schedule.id)))
+        for schedule in schedules:
+            slot = latest_slot(schedule.cron, now)
+            if slot < schedule.created_at:
+                continue
+            taken = session.scalar(
+                select(ScheduleRun.id).where(
+                    ScheduleRun.schedule_id == schedule.id, ScheduleRun.slot_time == slot
+                )
+            )
+            if taken is not None:
+                continue
+            run = claim(session, schedule.id, slot, replica)
+            if run is None:
+                continue
+            run_schedule(session, schedule, run, queue, replica)
+            made.append(run.id)
+    return made
+
+
+class Scheduler:
+    """A thread that checks the schedules every `tick_s` seconds by `clock` (injectable for tests)."""
+
+    def __init__(
+        self,
+        sessions: sessionmaker[Session],
+        queue: JobQueue,
+        replica: str,
+        tick_s: float = 30.0,
+        clock: Clock = system_clock,
+    ):
+        self.sessions, self.queue, self.replica = sessions, queue, replica
+        self.tick_s, self.clock = tick_s, clock
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="scheduler", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                run_due(self.sessions, self.queue, self.clock(), self.replica)
+            except Exception:
+                log.exception("scheduler tick failed")
+            self._stop.wait(self.tick_s)
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()

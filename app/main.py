@@ -1,0 +1,66 @@
+"""The FastAPI application: routes, error mapping, middleware, the job queue and the scheduler."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from app.api import router
+from app.api.middleware import AuditLog, BodyLimit
+from app.api.problems import install
+from app.db import check_schema, make_engine, session_factory
+from app.jobs.inprocess import InProcessJobQueue
+from app.jobs.planning import SolveFn, planner_solve
+from app.jobs.queue import JobQueue
+from app.jobs.scheduler import Clock, Scheduler, system_clock
+from app.settings import Settings
+
+DESCRIPTION = """Inspection planning for power-line towers from UAV hangars.
+
+Send an API key in the `X-API-Key` header (`towerpatrol apikey create --role ROLE`). Roles, each allowed
+what the ones before it are: **viewer** reads; **planner** plans, schedules, risk and siting;
+**dispatcher** also changes lines, towers, hangars and the fleet and uploads files; **admin** manages keys.
+Errors are `application/problem+json`. Map data © OpenStreetMap contributors where a line says so."""
+
+
+def create_app(
+    settings: Settings | None = None,
+    *,
+    solve: SolveFn = planner_solve,
+    clock: Clock = system_clock,
+    queue: JobQueue | None = None,
+) -> FastAPI:
+    """Build the service; the schema is checked and jobs are recovered when it starts (lifespan)."""
+    settings = settings or Settings()
+    engine = make_engine(settings.database_url)
+    sessions = session_factory(engine)
+    jobs = queue or InProcessJobQueue(
+        sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
+    )
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        check_schema(engine)
+        jobs.recover_on_start()
+        scheduler = Scheduler(sessions, jobs, settings.replica_name, settings.scheduler_tick_s, clock)
+        if settings.scheduler_enabled:
+            scheduler.start()
+        try:
+            yield
+        finally:
+            scheduler.stop()
+            jobs.shutdown()
+            engine.dispose()
+
+    app = FastAPI(title="towerpatrol", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
+    app.state.settings = settings
+    app.state.engine = engine
+    app.state.sessions = sessions
+    app.state.queue = jobs
+    install(app)
+    app.include_router(router)
+    app.add_middleware(AuditLog, sessions=sessions)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    return app

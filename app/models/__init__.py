@@ -1,0 +1,33 @@
+"""ORM models; importing this package registers every table on `Base.metadata` (Alembic reads it)."""
+
+from app.models.access import ROLES, ApiKey, AuditEntry
+from app.models.base import Base
+from app.models.dispatch import Dispatch, DispatchEvent
+from app.models.fleet import UavProfile, Vehicle
+from app.models.hangar import Hangar
+from app.models.line import Line, Tower
+from app.models.plan import PLAN_STATUSES, Plan, PlanSortie
+from app.models.risk import RiskAssessment, RiskModel, RiskRecord
+from app.models.schedule import Schedule, ScheduleRun
+
+__all__ = [
+    "PLAN_STATUSES",
+    "ROLES",
+    "ApiKey",
+    "AuditEntry",
+    "Base",
+    "Dispatch",
+    "DispatchEvent",
+    "Hangar",
+    "Line",
+    "Plan",
+    "PlanSortie",
+    "RiskAssessment",
+    "RiskModel",
+    "RiskRecord",
+    "Schedule",
+    "ScheduleRun",
+    "Tower",
+    "UavProfile",
+    "Vehicle",
+]

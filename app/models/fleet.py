@@ -1,0 +1,36 @@
+"""UAV profiles (performance figures the planner needs) and the vehicles that fly them."""
+
+from __future__ import annotations
+
+from sqlalchemy import Float, ForeignKey, Integer, String
+from sqlalchemy.orm import Mapped, mapped_column
+
+from app.models.base import Base
+
+
+class UavProfile(Base):
+    __tablename__ = "uav_profiles"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    cruise_speed_mps: Mapped[float] = mapped_column(Float)
+    endurance_s: Mapped[float] = mapped_column(Float)
+    reserve_fraction: Mapped[float] = mapped_column(Float)
+    takeoff_s: Mapped[float] = mapped_column(Float, default=0.0)
+    landing_s: Mapped[float] = mapped_column(Float, default=0.0)
+    max_towers_per_sortie: Mapped[int | None] = mapped_column(Integer)
+    inspect_s: Mapped[float] = mapped_column(Float, default=360.0)
+
+
+class Vehicle(Base):
+    __tablename__ = "vehicles"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    connection_url: Mapped[str] = mapped_column(String(500))
+    uav_profile_id: Mapped[int] = mapped_column(
+        ForeignKey("uav_profiles.id", ondelete="RESTRICT"), index=True
+    )
+    home_hangar_id: Mapped[int | None] = mapped_column(
+        ForeignKey("hangars.id", ondelete="SET NULL"), index=True
+    )

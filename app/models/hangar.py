@@ -1,0 +1,23 @@
+"""Hangars (drone-in-a-box docks): where sorties start and end and batteries are swapped."""
+
+from __future__ import annotations
+
+from sqlalchemy import Float, ForeignKey, Integer, String
+from sqlalchemy.orm import Mapped, mapped_column
+
+from app.models.base import Base
+
+
+class Hangar(Base):
+    """`battery_sets` bounds how often a plan may leave the hangar (the paper's max departures)."""
+
+    __tablename__ = "hangars"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    line_id: Mapped[int | None] = mapped_column(ForeignKey("lines.id", ondelete="SET NULL"), index=True)
+    lat: Mapped[float] = mapped_column(Float)
+    lon: Mapped[float] = mapped_column(Float)
+    elevation_m: Mapped[float] = mapped_column(Float, default=0.0)
+    battery_sets: Mapped[int] = mapped_column(Integer, default=4)
+    status: Mapped[str] = mapped_column(String(20), default="active")

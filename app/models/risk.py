@@ -1,0 +1,50 @@
+"""Historical risk records (the paper's decision table), trained risk models, and tower assessments."""
+
+from __future__ import annotations
+
+from datetime import date, datetime
+from typing import Any
+
+from sqlalchemy import JSON, Date, Float, ForeignKey, String
+from sqlalchemy.orm import Mapped, mapped_column
+
+from app.models.base import Base, UTCDateTime, utcnow
+
+
+class RiskRecord(Base):
+    """One observation of a tower: the six influence factors' states and the outcome."""
+
+    __tablename__ = "risk_records"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    tower_id: Mapped[int] = mapped_column(ForeignKey("towers.id", ondelete="CASCADE"), index=True)
+    observed_on: Mapped[date] = mapped_column(Date)
+    abnormal_frequency: Mapped[str] = mapped_column(String(50))
+    slope: Mapped[str] = mapped_column(String(50))
+    home_distance: Mapped[str] = mapped_column(String(50))
+    river_distance: Mapped[str] = mapped_column(String(50))
+    footing_inclination: Mapped[str] = mapped_column(String(50))
+    external_damage: Mapped[str] = mapped_column(String(50))
+    outcome: Mapped[str] = mapped_column(String(20))
+
+
+class RiskModel(Base):
+    __tablename__ = "risk_models"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    version: Mapped[str] = mapped_column(String(100), unique=True)
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    metrics: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class RiskAssessment(Base):
+    """`p_high` is the tower's probability of the high-risk state (`P_H`) under one model version."""
+
+    __tablename__ = "risk_assessments"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    tower_id: Mapped[int] = mapped_column(ForeignKey("towers.id", ondelete="CASCADE"), index=True)
+    p_high: Mapped[float] = mapped_column(Float)
+    model_version: Mapped[str] = mapped_column(String(100))
+    assessed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, index=True)

@@ -1,0 +1,1 @@
+"""Request and response schemas (pydantic), kept apart from the ORM models."""

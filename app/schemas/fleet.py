@@ -1,0 +1,85 @@
+"""UAV profiles and vehicles as the API shows and takes them."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from app.schemas.common import Id, Input, Name, Output, Page, Patch, Storable
+
+Speed = Annotated[float, Field(gt=0, le=200)]
+Endurance = Annotated[float, Field(gt=0, le=86_400)]
+Reserve = Annotated[float, Field(ge=0, lt=1)]
+Seconds = Annotated[float, Field(ge=0, le=3600)]
+Inspect = Annotated[float, Field(ge=0, le=86_400)]
+MaxTowers = Annotated[int, Field(ge=1, le=10_000)]
+Url = Annotated[str, Field(min_length=1, max_length=500, pattern=r"^[a-z][a-z0-9+.-]*://\S+$"), Storable]
+
+
+class UavProfileCreate(Input):
+    name: Name
+    cruise_speed_mps: Speed
+    endurance_s: Endurance
+    reserve_fraction: Reserve
+    takeoff_s: Seconds = 0.0
+    landing_s: Seconds = 0.0
+    max_towers_per_sortie: MaxTowers | None = None
+    inspect_s: Inspect = 360.0
+
+
+class UavProfileUpdate(Patch):
+    nullable = frozenset({"max_towers_per_sortie"})
+
+    name: Name | None = None
+    cruise_speed_mps: Speed | None = None
+    endurance_s: Endurance | None = None
+    reserve_fraction: Reserve | None = None
+    takeoff_s: Seconds | None = None
+    landing_s: Seconds | None = None
+    max_towers_per_sortie: MaxTowers | None = None
+    inspect_s: Inspect | None = None
+
+
+class UavProfilePublic(Output):
+    id: int
+    name: str
+    cruise_speed_mps: float
+    endurance_s: float
+    reserve_fraction: float
+    takeoff_s: float
+    landing_s: float
+    max_towers_per_sortie: int | None
+    inspect_s: float
+
+
+class UavProfilesPublic(Page[UavProfilePublic]):
+    pass
+
+
+class VehicleCreate(Input):
+    name: Name
+    connection_url: Url
+    uav_profile_id: Id
+    home_hangar_id: Id | None = None
+
+
+class VehicleUpdate(Patch):
+    nullable = frozenset({"home_hangar_id"})
+
+    name: Name | None = None
+    connection_url: Url | None = None
+    uav_profile_id: Id | None = None
+    home_hangar_id: Id | None = None
+
+
+class VehiclePublic(Output):
+    id: int
+    name: str
+    connection_url: str
+    uav_profile_id: int
+    home_hangar_id: int | None
+
+
+class VehiclesPublic(Page[VehiclePublic]):
+    pass

@@ -1,0 +1,86 @@
+"""Plans: the request that queues a planning job, and the plan as the API shows it."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, model_validator
+
+from app.schemas.common import Id, Input, Output, Page, Storable
+
+Weight = Annotated[float, Field(ge=0, le=1000)]
+RiskTerm = Literal["ratio", "latency"]
+SolverName = Annotated[str, Field(min_length=1, max_length=50), Storable]
+PlanStatus = Literal["queued", "running", "done", "failed", "cancelled"]
+
+
+class SolverSettings(Input):
+    solver: SolverName = "hgs"
+    time_limit_s: Annotated[float, Field(gt=0, le=3600)] = 10.0
+    max_iterations: Annotated[int, Field(ge=1, le=10_000_000)] | None = None
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+
+
+class PlanCreate(SolverSettings):
+    """Plan a line's towers from its active hangars (or the ones named) with one UAV profile."""
+
+    line_id: Id
+    uav_profile_id: Id
+    start_hangar_id: Id | None = None
+    hangar_ids: Annotated[list[Id], Field(min_length=1, max_length=1000)] | None = None
+    alpha: Weight = 0.5
+    beta: Weight = 0.5
+    risk_term: RiskTerm = "ratio"
+
+    @model_validator(mode="after")
+    def _weights_not_both_zero(self) -> PlanCreate:
+        if self.alpha == 0 and self.beta == 0:
+            raise ValueError("alpha and beta: at least one weight must be > 0")
+        return self
+
+
+class SortiePublic(Output):
+    seq: int
+    from_hangar: str
+    to_hangar: str
+    towers: list[str]
+    distance_m: float
+    energy_s: float
+    reserve_left_s: float
+
+
+class PlanPublic(Output):
+    id: int
+    line_id: int
+    uav_profile_id: int
+    start_hangar_id: int
+    alpha: float
+    beta: float
+    risk_term: str
+    solver: str
+    time_limit_s: float
+    max_iterations: int | None
+    seed: int
+    status: PlanStatus
+    status_reason: str | None
+    progress: float
+    best_objective: float | None
+    cancel_requested: bool
+    result: dict[str, Any] | None
+    metrics: dict[str, Any] | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+
+
+class PlansPublic(Page[PlanPublic]):
+    pass
+
+
+class PlanAccepted(Output):
+    """The answer to `POST /plans`: the queued plan and where to poll it."""
+
+    id: int
+    status: PlanStatus
+    url: str

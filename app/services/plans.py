@@ -1,0 +1,188 @@
+"""Plans: build the planner instance from the database, queue a job, list, show and cancel plans.
+
+The instance is the JSON contract of DESIGN.md with `crs` wgs84: tower ids are their numbers on the
+line, hangar ids their names; risk is each tower's latest assessment (a tower never assessed counts
+as certain risk, 1.0, so it is inspected early rather than late); a hangar may be left as many times
+as it has battery sets; inspection time is the tower's override or the UAV profile's."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
+
+from app.errors import Conflict, InvalidInput
+from app.jobs.queue import JobQueue
+from app.models import Hangar, Line, Plan, PlanSortie, UavProfile
+from app.models.base import utcnow
+from app.schemas.plan import PlanCreate
+from app.services import crud
+from app.services import lines as line_service
+from planner import InstanceError, parse_instance
+
+UNASSESSED_RISK = 1.0
+MIN_RISK = 1e-6
+FINISHED = ("done", "failed", "cancelled")
+
+
+def plan_hangars(session: Session, line_id: int, hangar_ids: Sequence[int] | None) -> list[Hangar]:
+    if hangar_ids is None:
+        stmt = select(Hangar).where(Hangar.line_id == line_id, Hangar.status == "active").order_by(Hangar.id)
+        hangars = list(session.scalars(stmt))
+        if not hangars:
+            raise InvalidInput(
+                f"line {line_id} has no active hangars: add some or name hangar_ids", "hangar_ids"
+            )
+        return hangars
+    found = {h.id: h for h in session.scalars(select(Hangar).where(Hangar.id.in_(hangar_ids)))}
+    missing = [i for i in hangar_ids if i not in found]
+    if missing:
+        raise InvalidInput(f"hangar_ids: no hangar {', '.join(map(str, missing))}", "hangar_ids")
+    if len(set(hangar_ids)) != len(hangar_ids):
+        raise InvalidInput("hangar_ids: a hangar is named twice", "hangar_ids")
+    return [found[i] for i in hangar_ids]
+
+
+def build_instance(
+    session: Session,
+    line: Line,
+    profile: UavProfile,
+    hangars: Sequence[Hangar],
+    start: Hangar,
+) -> tuple[dict[str, Any], int]:
+    """The planner instance for a line, and how many of its towers have no risk assessment yet."""
+    towers = line_service.line_towers(session, line.id)
+    if not towers:
+        raise InvalidInput(f"line {line.id} has no towers to plan", "line_id")
+    risk = line_service.latest_risk(session, [t.id for t in towers])
+    tower_ids = {str(t.number) for t in towers}
+    clash = sorted(h.name for h in hangars if h.name in tower_ids)
+    if clash:
+        raise InvalidInput(f"hangar name(s) {', '.join(clash)} equal tower numbers on the line", "hangar_ids")
+    uav: dict[str, Any] = {
+        "cruise_speed_mps": profile.cruise_speed_mps,
+        "endurance_s": profile.endurance_s,
+        "reserve_fraction": profile.reserve_fraction,
+        "takeoff_s": profile.takeoff_s,
+        "landing_s": profile.landing_s,
+    }
+    if profile.max_towers_per_sortie is not None:
+        uav["max_towers_per_sortie"] = profile.max_towers_per_sortie
+    instance = {
+        "name": line.name,
+        "crs": "wgs84",
+        "towers": [
+            {
+                "id": str(t.number),
+                "lat": t.lat,
+                "lon": t.lon,
+                "risk": max(MIN_RISK, risk[t.id].p_high) if t.id in risk else UNASSESSED_RISK,
+                "inspect_s": t.inspect_s if t.inspect_s is not None else profile.inspect_s,
+            }
+            for t in towers
+        ],
+        "hangars": [
+            {"id": h.name, "lat": h.lat, "lon": h.lon, "max_departures": h.battery_sets} for h in hangars
+        ],
+        "uav": uav,
+        "start_hangar": start.name,
+    }
+    try:
+        parse_instance(instance)
+    except InstanceError as exc:
+        raise InvalidInput(
+            f"the line's data cannot be planned: {'; '.join(exc.problems[:5])}", "line_id", exc.problems
+        ) from None
+    return instance, len(towers) - len(risk)
+
+
+def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str) -> Plan:
+    """Validate the request against the database, store the plan with its instance, queue its job."""
+    line = session.get(Line, data.line_id)
+    if line is None:
+        raise InvalidInput(f"line_id: line {data.line_id} does not exist", "line_id")
+    profile = session.get(UavProfile, data.uav_profile_id)
+    if profile is None:
+        raise InvalidInput(
+            f"uav_profile_id: UAV profile {data.uav_profile_id} does not exist", "uav_profile_id"
+        )
+    hangars = plan_hangars(session, line.id, data.hangar_ids)
+    start = hangars[0]
+    if data.start_hangar_id is not None:
+        chosen = [h for h in hangars if h.id == data.start_hangar_id]
+        if not chosen:
+            raise InvalidInput(
+                f"start_hangar_id: hangar {data.start_hangar_id} is not among the plan's hangars",
+                "start_hangar_id",
+            )
+        start = chosen[0]
+    instance, unassessed = build_instance(session, line, profile, hangars, start)
+    plan = Plan(
+        line_id=line.id,
+        uav_profile_id=profile.id,
+        start_hangar_id=start.id,
+        alpha=data.alpha,
+        beta=data.beta,
+        risk_term=data.risk_term,
+        solver=data.solver,
+        time_limit_s=data.time_limit_s,
+        max_iterations=data.max_iterations,
+        seed=data.seed,
+        instance=instance,
+        status="queued",
+        runner=runner,
+        metrics={"unassessed_towers": unassessed},
+    )
+    session.add(plan)
+    session.commit()
+    queue.submit(plan.id)
+    return plan
+
+
+def list_plans(
+    session: Session, offset: int, limit: int, line_id: int | None, status: str | None
+) -> tuple[Sequence[Plan], int]:
+    stmt = select(Plan).order_by(Plan.id.desc())
+    if line_id is not None:
+        stmt = stmt.where(Plan.line_id == line_id)
+    if status is not None:
+        stmt = stmt.where(Plan.status == status)
+    return crud.page(session, stmt, offset, limit)
+
+
+def get_plan(session: Session, plan_id: int) -> Plan:
+    return crud.get_or_404(session, Plan, plan_id, "plan")
+
+
+def cancel_plan(session: Session, plan_id: int, queue: JobQueue) -> Plan:
+    """A queued plan is cancelled at once; a running one is asked to stop at its next progress report."""
+    plan = get_plan(session, plan_id)
+    if plan.status in FINISHED:
+        raise Conflict(f"plan {plan_id} is already {plan.status}")
+    stopped = session.execute(
+        update(Plan)
+        .where(Plan.id == plan_id, Plan.status == "queued")
+        .values(status="cancelled", status_reason="cancelled before it started", finished_at=utcnow())
+    )
+    if stopped.rowcount == 0:  # type: ignore[attr-defined]
+        session.execute(update(Plan).where(Plan.id == plan_id).values(cancel_requested=True))
+    session.commit()
+    queue.cancel(plan_id)
+    session.refresh(plan)
+    return plan
+
+
+def delete_plan(session: Session, plan_id: int) -> None:
+    plan = get_plan(session, plan_id)
+    if plan.status not in FINISHED:
+        raise Conflict(f"plan {plan_id} is {plan.status}: cancel it first")
+    crud.delete(session, plan, f"plan {plan_id}")
+
+
+def plan_sorties(session: Session, plan_id: int) -> Sequence[PlanSortie]:
+    get_plan(session, plan_id)
+    return session.scalars(
+        select(PlanSortie).where(PlanSortie.plan_id == plan_id).order_by(PlanSortie.seq)
+    ).all()

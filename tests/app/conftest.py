@@ -1,0 +1,145 @@
+"""Fixtures for the service tests: a fresh migrated database on SQLite and on PostgreSQL, an app with a
+test client, one API key per role, and small named lines."""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
+
+from app import db
+from app.main import create_app
+from app.models import ROLES
+from app.services import access
+from app.settings import Settings
+from tests.app.solvers import sortie_per_tower
+
+POSTGRES_ENV = "TOWERPATROL_TEST_POSTGRES_URL"
+REPO = Path(__file__).resolve().parents[2]
+LINE_CSV = REPO.parent / "shared" / "data" / "lines" / "santivanez_palca_230kv.csv"
+
+
+def postgres_url() -> str:
+    """The test server's URL; skips without one, but fails under CI, where PostgreSQL is required."""
+    url = os.environ.get(POSTGRES_ENV)
+    if not url:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{POSTGRES_ENV} is not set: CI needs a PostgreSQL server (see .ci/run)")
+        pytest.skip(f"{POSTGRES_ENV} not set (start PostgreSQL as .ci/run does)")
+    return url
+
+
+@pytest.fixture
+def empty_db_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A URL of an empty database of the kind the test is parametrised with."""
+    kind = getattr(request, "param", "sqlite")
+    if kind == "sqlite":
+        yield f"sqlite:///{tmp_path / 'test.db'}"
+        return
+    base = make_url(postgres_url())
+    name = f"tp_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(base, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f'CREATE DATABASE "{name}"'))
+    try:
+        yield base.set(database=name).render_as_string(hide_password=False)
+    finally:
+        with admin.connect() as conn:
+            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        admin.dispose()
+
+
+@pytest.fixture
+def db_url(empty_db_url: str) -> str:
+    """A database migrated to the newest revision."""
+    db.upgrade(empty_db_url)
+    return empty_db_url
+
+
+BOTH = pytest.mark.parametrize("empty_db_url", ["sqlite", "postgres"], indirect=True)
+
+
+def service_settings(url: str, **overrides: Any) -> Settings:
+    values: dict[str, Any] = {
+        "database_url": url,
+        "scheduler_enabled": False,
+        "progress_interval_s": 0.0,
+        "replica_name": "test",
+    }
+    return Settings(**(values | overrides))
+
+
+@dataclass
+class Api:
+    """A test client and one key per role."""
+
+    client: TestClient
+    keys: dict[str, str]
+
+    def headers(self, role: str) -> dict[str, str]:
+        return {"X-API-Key": self.keys[role]}
+
+    def get(self, path: str, role: str = "viewer", **kw: Any) -> Any:
+        return self.client.get(path, headers=self.headers(role), **kw)
+
+    def post(self, path: str, role: str, **kw: Any) -> Any:
+        return self.client.post(path, headers=self.headers(role), **kw)
+
+    def patch(self, path: str, role: str, **kw: Any) -> Any:
+        return self.client.patch(path, headers=self.headers(role), **kw)
+
+    def delete(self, path: str, role: str, **kw: Any) -> Any:
+        return self.client.delete(path, headers=self.headers(role), **kw)
+
+
+def make_keys(url: str) -> dict[str, str]:
+    sessions = db.session_factory(db.make_engine(url))
+    with sessions() as session:
+        return {role: access.create_key(session, f"{role}-key", role)[1] for role in ROLES}
+
+
+@pytest.fixture
+def api(db_url: str) -> Iterator[Api]:
+    keys = make_keys(db_url)
+    app = create_app(service_settings(db_url), solve=sortie_per_tower)
+    with TestClient(app) as client:
+        yield Api(client, keys)
+
+
+def small_line(api: Api, towers: int = 6, name: str = "test line") -> dict[str, Any]:
+    """A straight line of towers 300 m apart near Cochabamba, a hangar at each end, and a UAV profile."""
+    line = api.post("/lines", "dispatcher", json={"name": name, "source": "test", "attribution": "test data"})
+    assert line.status_code == 201, line.text
+    line_id = line.json()["id"]
+    rows = "\n".join(f"{k},{-17.4 + 0.0027 * k:.6f},-66.15" for k in range(towers))
+    imported = api.post(
+        f"/lines/{line_id}/towers/import",
+        "dispatcher",
+        files={"file": ("towers.csv", f"seq,lat,lon\n{rows}\n", "text/csv")},
+    )
+    assert imported.status_code == 201, imported.text
+    hangars = []
+    for k, lat in enumerate((-17.4, -17.4 + 0.0027 * (towers - 1))):
+        h = api.post(
+            "/hangars",
+            "dispatcher",
+            json={"name": f"{name} H{k + 1}", "line_id": line_id, "lat": lat, "lon": -66.149}
+            | {"battery_sets": 20},
+        )
+        assert h.status_code == 201, h.text
+        hangars.append(h.json()["id"])
+    profile = api.post(
+        "/uav-profiles",
+        "dispatcher",
+        json={"name": f"{name} quad", "cruise_speed_mps": 15, "endurance_s": 1800, "reserve_fraction": 0.2},
+    )
+    assert profile.status_code == 201, profile.text
+    return {"line_id": line_id, "hangar_ids": hangars, "uav_profile_id": profile.json()["id"]}
