@@ -24,7 +24,11 @@ from tests.app.solvers import sortie_per_tower
 
 POSTGRES_ENV = "TOWERPATROL_TEST_POSTGRES_URL"
 REPO = Path(__file__).resolve().parents[2]
-LINE_CSV = REPO.parent / "shared" / "data" / "lines" / "santivanez_palca_230kv.csv"
+# The shared data sits next to the main checkout (../shared); a worktree is one level further down.
+SHARED = next(
+    (p / "shared" for p in REPO.parents if (p / "shared" / "data").is_dir()), REPO.parent / "shared"
+)
+LINE_CSV = SHARED / "data" / "lines" / "santivanez_palca_230kv.csv"
 
 
 def postgres_url() -> str:
@@ -87,17 +91,22 @@ class Api:
     def headers(self, role: str) -> dict[str, str]:
         return {"X-API-Key": self.keys[role]}
 
+    def call(
+        self, method: str, path: str, role: str, headers: dict[str, str] | None = None, **kw: Any
+    ) -> Any:
+        return self.client.request(method, path, headers=self.headers(role) | (headers or {}), **kw)
+
     def get(self, path: str, role: str = "viewer", **kw: Any) -> Any:
-        return self.client.get(path, headers=self.headers(role), **kw)
+        return self.call("GET", path, role, **kw)
 
     def post(self, path: str, role: str, **kw: Any) -> Any:
-        return self.client.post(path, headers=self.headers(role), **kw)
+        return self.call("POST", path, role, **kw)
 
     def patch(self, path: str, role: str, **kw: Any) -> Any:
-        return self.client.patch(path, headers=self.headers(role), **kw)
+        return self.call("PATCH", path, role, **kw)
 
     def delete(self, path: str, role: str, **kw: Any) -> Any:
-        return self.client.delete(path, headers=self.headers(role), **kw)
+        return self.call("DELETE", path, role, **kw)
 
 
 def make_keys(url: str) -> dict[str, str]:

@@ -1,0 +1,106 @@
+"""Access control: hashed API keys, the role ladder, and the audit log of mutating requests."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+from sqlalchemy import select
+
+from app import db
+from app.models import ApiKey
+from app.services.access import hash_key
+from tests.app.conftest import BOTH, REPO, Api
+
+pytestmark = BOTH
+MUTATING = {"post", "put", "patch", "delete"}
+
+
+def _mutating_routes(api: Api) -> list[tuple[str, str]]:
+    schema = api.client.get("/openapi.json").json()
+    return [
+        (method, re.sub(r"\{[^}]+\}", "1", path))
+        for path, item in schema["paths"].items()
+        for method in item
+        if method in MUTATING
+    ]
+
+
+def test_viewer_is_refused_on_every_mutating_endpoint(api: Api) -> None:
+    """Every mutating endpoint of the OpenAPI schema answers 403 to a viewer key and 401 to no key."""
+    routes = _mutating_routes(api)
+    assert len(routes) >= 20
+    for method, path in routes:
+        as_viewer = api.client.request(method, path, headers=api.headers("viewer"))
+        assert as_viewer.status_code == 403, (method, path, as_viewer.text)
+        assert as_viewer.headers["content-type"] == "application/problem+json"
+        anonymous = api.client.request(method, path)
+        assert anonymous.status_code == 401, (method, path)
+
+
+def test_role_ladder(api: Api) -> None:
+    """Planner may not change lines (dispatcher) nor keys (admin); dispatcher and admin may."""
+    assert api.post("/lines", "planner", json={"name": "x"}).status_code == 403
+    assert api.post("/lines", "dispatcher", json={"name": "x"}).status_code == 201
+    assert api.post("/api-keys", "dispatcher", json={"name": "k", "role": "viewer"}).status_code == 403
+    assert api.get("/audit-log", "dispatcher").status_code == 403
+    assert api.post("/api-keys", "admin", json={"name": "k", "role": "viewer"}).status_code == 201
+
+
+def test_reads_need_a_valid_key(api: Api) -> None:
+    """Reading without a key or with a wrong one is 401; health needs none."""
+    assert api.client.get("/lines").status_code == 401
+    assert api.client.get("/lines", headers={"X-API-Key": "tp_wrong"}).status_code == 401
+    assert api.client.get("/health").json()["status"] == "ok"
+
+
+def test_keys_are_stored_hashed_and_can_be_revoked(api: Api, db_url: str) -> None:
+    """A created key's secret is not in the database, only its SHA-256; after revoking it is refused."""
+    made = api.post("/api-keys", "admin", json={"name": "ops", "role": "planner"}).json()
+    secret = made["key"]
+    sessions = db.session_factory(db.make_engine(db_url))
+    with sessions() as session:
+        row = session.scalar(select(ApiKey).where(ApiKey.id == made["id"]))
+        assert row is not None and row.key_hash == hash_key(secret) and secret not in row.key_hash
+    assert api.client.get("/lines", headers={"X-API-Key": secret}).status_code == 200
+    assert api.post(f"/api-keys/{made['id']}/revoke", "admin").status_code == 200
+    assert api.client.get("/lines", headers={"X-API-Key": secret}).status_code == 401
+    assert "key" not in api.get("/api-keys", "admin").json()["data"][0]
+
+
+def test_audit_log_records_who_did_what(api: Api) -> None:
+    """Each mutating request is logged with the key's name, method, path and status; reads are not."""
+    api.post("/lines", "dispatcher", json={"name": "audited"})
+    api.post("/lines", "viewer", json={"name": "refused"})
+    api.client.post("/lines", json={"name": "anonymous"})
+    api.get("/lines")
+    entries = api.get("/audit-log", "admin").json()["data"]
+    seen = [(e["actor"], e["method"], e["path"], e["status_code"]) for e in entries]
+    assert seen[:3] == [
+        ("anonymous", "POST", "/lines", 401),
+        ("viewer-key", "POST", "/lines", 403),
+        ("dispatcher-key", "POST", "/lines", 201),
+    ]
+    assert all(e["method"] != "GET" for e in entries)
+
+
+def test_cli_creates_a_working_key(db_url: str, api: Api) -> None:
+    """`towerpatrol apikey create --role planner` prints a secret that the API accepts as a planner."""
+    env = {**os.environ, "PYTHONPATH": str(REPO), "TOWERPATROL_DATABASE_URL": db_url}
+    cmd = [sys.executable, "-m", "app.cli", "apikey", "create", "--role", "planner", "--name", "cli test"]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    secret = done.stdout.strip()
+    headers = {"X-API-Key": secret}
+    assert api.client.get("/lines", headers=headers).status_code == 200
+    assert api.client.post("/lines", headers=headers, json={"name": "n"}).status_code == 403
+    bad = subprocess.run(
+        [sys.executable, "-m", "app.cli", "apikey", "create", "--role", "root"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert bad.returncode == 2 and "--role must be one of" in bad.stderr
