@@ -18,6 +18,8 @@ from planner import (
     parse_route,
     read_instance,
 )
+from planner.search import Stop
+from planner.solve import SOLVERS, solve
 
 InstanceArg = Annotated[Path, typer.Argument(help="planner instance JSON (see DESIGN.md)", exists=True)]
 AlphaOpt = Annotated[float, typer.Option("--alpha", help="weight of the distance term")]
@@ -87,5 +89,39 @@ def evaluate_cmd(
     raise typer.Exit(0 if ev.feasible else 1)
 
 
+def plan_cmd(
+    instance: InstanceArg,
+    alpha: AlphaOpt = 1.0,
+    beta: BetaOpt = 0.0,
+    risk_term: RiskTermOpt = "ratio",
+    solver: Annotated[str, typer.Option("--solver", help=f"one of: {', '.join(sorted(SOLVERS))}")] = "hgs",
+    time_limit: Annotated[float, typer.Option("--time-limit", help="seconds of search")] = 2.0,
+    iterations: Annotated[int | None, typer.Option("--iterations", help="stop after N iterations")] = None,
+    stagnation: Annotated[
+        int | None, typer.Option("--stagnation", help="stop after N iterations without improvement")
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="random seed")] = 0,
+    as_json: JsonOpt = False,
+) -> None:
+    """Plan a battery-feasible inspection route over every tower of an instance."""
+    inst = load(instance)
+    weights = weights_of(alpha, beta, risk_term)
+    try:
+        stop = Stop(time_limit_s=time_limit, max_iterations=iterations, max_stagnation=stagnation)
+        result = solve(inst, weights, stop, seed=seed, solver=solver)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    if as_json:
+        typer.echo(json.dumps(result.to_dict(), indent=2))
+    else:
+        print_evaluation(result.evaluation)
+        typer.echo(
+            f"solver {result.solver}, seed {result.seed}, {result.iterations} iterations, "
+            f"{result.runtime_s:.2f} s"
+        )
+    raise typer.Exit(0 if result.evaluation.feasible else 1)
+
+
 def register(cli: typer.Typer) -> None:
+    cli.command("plan")(plan_cmd)
     cli.command("evaluate")(evaluate_cmd)

@@ -1,0 +1,106 @@
+"""What every solver shares: the stopping criterion, the progress callback, and the search result."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from planner.model import Instance
+from planner.objective import Weights
+
+# on_progress(fraction done in [0, 1], best objective so far) -> False to cancel the search
+ProgressCallback = Callable[[float, float], bool]
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Stop on whichever comes first: wall time, iterations, or iterations without improvement."""
+
+    time_limit_s: float | None = 10.0
+    max_iterations: int | None = None
+    max_stagnation: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.time_limit_s is None and self.max_iterations is None and self.max_stagnation is None:
+            raise ValueError("a stopping criterion needs a time limit, iterations or stagnation")
+        if self.time_limit_s is not None and not self.time_limit_s > 0:
+            raise ValueError("time_limit_s must be > 0")
+        for name in ("max_iterations", "max_stagnation"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise ValueError(f"{name} must be >= 1")
+
+
+@dataclass
+class Monitor:
+    """Tracks one run against its `Stop`: elapsed time, iterations, the best value and its history."""
+
+    stop: Stop
+    on_progress: ProgressCallback | None = None
+    started: float = field(default_factory=time.perf_counter)
+    iteration: int = 0
+    since_improvement: int = 0
+    best: float = float("inf")
+    cancelled: bool = False
+    history: list[tuple[float, int, float]] = field(default_factory=list)
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    def record(self, value: float) -> bool:
+        """Note a candidate's objective; True when it is a new best."""
+        if value < self.best - 1e-12:
+            self.best = value
+            self.since_improvement = 0
+            self.history.append((self.elapsed(), self.iteration, value))
+            return True
+        return False
+
+    def step(self) -> None:
+        """End one iteration and report progress."""
+        self.iteration += 1
+        self.since_improvement += 1
+        if self.on_progress is not None and self.on_progress(self.fraction(), self.best) is False:
+            self.cancelled = True
+
+    def fraction(self) -> float:
+        s = self.stop
+        parts = [0.0]
+        if s.time_limit_s is not None:
+            parts.append(self.elapsed() / s.time_limit_s)
+        if s.max_iterations is not None:
+            parts.append(self.iteration / s.max_iterations)
+        if s.max_stagnation is not None:
+            parts.append(self.since_improvement / s.max_stagnation)
+        return min(1.0, max(parts))
+
+    def done(self) -> bool:
+        s = self.stop
+        return (
+            self.cancelled
+            or (s.time_limit_s is not None and self.elapsed() >= s.time_limit_s)
+            or (s.max_iterations is not None and self.iteration >= s.max_iterations)
+            or (s.max_stagnation is not None and self.since_improvement >= s.max_stagnation)
+        )
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """A solver's best route as node numbers, and how it got there."""
+
+    route: list[int]
+    history: list[tuple[float, int, float]]
+    iterations: int
+    cancelled: bool = False
+
+
+class Solver(Protocol):
+    """One search strategy: instance, weights, stopping rule and randomness in; best route out."""
+
+    def __call__(
+        self, instance: Instance, weights: Weights, monitor: Monitor, rng: np.random.Generator
+    ) -> SearchResult: ...
