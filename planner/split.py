@@ -189,7 +189,7 @@ def split(data: KernelData, order: np.ndarray) -> SplitResult:
             radix,
             data.limits,
         )
-        return float(cost), starts, hangars
+        return (float(cost) if cost < INF else float("inf")), starts, hangars
 
     cost, starts, hangars = run(zero, no_radix)
     if not np.isfinite(cost) or np.all(_departures(hangars, m) <= data.limits):

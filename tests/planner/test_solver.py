@@ -1,0 +1,80 @@
+"""The hybrid genetic search: feasible, deterministic, at least as good as the paper's routes."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+from planner import Instance, Weights, evaluate
+from planner.search import Stop
+from planner.solve import solve
+from tests.planner.strategies import instances, weights
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=instances(max_towers=9), w=weights())
+def test_every_plan_passes_the_evaluator(inst: Instance, w: Weights) -> None:
+    """Whatever the instance, the returned route is feasible and its reported scores are the evaluator's."""
+    try:
+        result = solve(inst, w, Stop(time_limit_s=None, max_iterations=15), seed=1)
+    except RuntimeError as exc:  # no order can be flown from the start hangar at all
+        assert "no start order" in str(exc)
+        return
+    ev = evaluate(inst, list(result.evaluation.route), w)
+    assert ev.feasible, ev.violations
+    assert ev.objective == pytest.approx(result.evaluation.objective)
+    assert sorted(t for s in ev.sorties for t in s.towers) == sorted(inst.tower_ids)
+
+
+def test_same_seed_same_plan(paper20: Instance) -> None:
+    """With an iteration limit, one seed always gives the same route."""
+    stop = Stop(time_limit_s=None, max_iterations=20)
+    a = solve(paper20, Weights(0.5, 0.5), stop, seed=7)
+    b = solve(paper20, Weights(0.5, 0.5), stop, seed=7)
+    assert a.evaluation.route == b.evaluation.route
+
+
+def test_paper20_distance_optimum(paper20: Instance) -> None:
+    """Distance only: the plan is feasible and at most 5010 m (the MILP optimum is 5009.16 m)."""
+    result = solve(paper20, Weights(1, 0), Stop(time_limit_s=None, max_iterations=300), seed=0)
+    assert result.evaluation.feasible
+    assert result.evaluation.distance_m <= 5010.0
+    assert result.history and result.history[-1][2] == pytest.approx(result.evaluation.objective)
+
+
+def test_beats_every_table5_route(paper20: Instance, paper_tables) -> None:  # type: ignore[no-untyped-def]
+    """For every (alpha, beta) of Table 5 our objective is at most the paper route's, same evaluator."""
+    for row in paper_tables["table5_routes"]:
+        w = Weights(row["alpha"], row["beta"])
+        ours = solve(paper20, w, Stop(time_limit_s=None, max_iterations=100), seed=0).evaluation
+        theirs = evaluate(paper20, row["route"], w)
+        assert ours.feasible
+        assert ours.objective <= theirs.objective + 1e-12, (row["alpha"], ours.objective, theirs.objective)
+
+
+def test_latency_term_puts_risky_towers_first(paper20: Instance) -> None:
+    """Weighting latency lowers the risk-weighted arrival time against the distance-only plan."""
+    stop = Stop(time_limit_s=None, max_iterations=60)
+    short = solve(paper20, Weights(1, 0), stop, seed=0).evaluation
+    risky = solve(paper20, Weights(0.2, 0.8, "latency"), stop, seed=0).evaluation
+    assert risky.feasible and risky.risk_latency < short.risk_latency
+
+
+def test_progress_callback_can_cancel(paper20: Instance) -> None:
+    """Returning False from on_progress stops the search early with the best plan so far."""
+    calls: list[float] = []
+
+    def progress(fraction: float, best: float) -> bool:
+        calls.append(fraction)
+        return len(calls) < 3
+
+    result = solve(paper20, Weights(), Stop(time_limit_s=None, max_iterations=10_000), on_progress=progress)
+    assert result.cancelled and result.iterations == 3 and result.evaluation.feasible
+
+
+def test_unknown_solver_and_bad_stop_are_refused(paper20: Instance) -> None:
+    """A solver name that does not exist, and a stop with no criterion, raise ValueError."""
+    with pytest.raises(ValueError, match="unknown solver 'nope'"):
+        solve(paper20, solver="nope")
+    with pytest.raises(ValueError, match="stopping criterion"):
+        Stop(time_limit_s=None)
