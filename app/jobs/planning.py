@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.models import Plan, PlanSortie
 from app.models.base import utcnow
 from planner import Instance, Weights, parse_instance
+from planner.solve import Stop, solve
 
 log = logging.getLogger(__name__)
 
@@ -49,8 +50,6 @@ def planner_solve(
     on_progress: Progress,
 ) -> dict[str, Any]:
     """`planner.solve.solve` behind `SolveFn`."""
-    from planner.solve import Stop, solve
-
     stop = Stop(time_limit_s=time_limit_s, max_iterations=max_iterations, max_stagnation=None)
     result = solve(instance, weights, stop, seed=seed, solver=solver, on_progress=on_progress)
     return dict(result.to_dict())
@@ -78,7 +77,7 @@ def run_plan(
         started = session.execute(
             update(Plan)
             .where(Plan.id == plan_id, Plan.status == "queued")
-            .values(status="running", started_at=utcnow(), status_reason=None)
+            .values(status="running", started_at=utcnow())
         )
         session.commit()
         plan = session.get(Plan, plan_id)

@@ -21,6 +21,7 @@ from app.schemas.plan import PlanCreate
 from app.services import crud
 from app.services import lines as line_service
 from planner import InstanceError, parse_instance
+from planner.solve import SOLVERS
 
 UNASSESSED_RISK = 1.0
 MIN_RISK = 1e-6
@@ -98,8 +99,16 @@ def build_instance(
     return instance, len(towers) - len(risk)
 
 
+def check_solver(name: str) -> None:
+    if name not in SOLVERS:
+        raise InvalidInput(
+            f"solver: unknown solver '{name}'; choose one of {', '.join(sorted(SOLVERS))}", "solver"
+        )
+
+
 def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str) -> Plan:
     """Validate the request against the database, store the plan with its instance, queue its job."""
+    check_solver(data.solver)
     line = session.get(Line, data.line_id)
     if line is None:
         raise InvalidInput(f"line_id: line {data.line_id} does not exist", "line_id")

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 
 from sqlalchemy import select
+from typer.testing import CliRunner
 
 from app import db
+from app.cli import cli
 from app.models import ApiKey
 from app.services.access import hash_key
-from tests.app.conftest import BOTH, REPO, Api
+from tests.app.conftest import BOTH, Api
 
 pytestmark = BOTH
 MUTATING = {"post", "put", "patch", "delete"}
@@ -86,21 +85,20 @@ def test_audit_log_records_who_did_what(api: Api) -> None:
     assert all(e["method"] != "GET" for e in entries)
 
 
-def test_cli_creates_a_working_key(db_url: str, api: Api) -> None:
-    """`towerpatrol apikey create --role planner` prints a secret that the API accepts as a planner."""
-    env = {**os.environ, "PYTHONPATH": str(REPO), "TOWERPATROL_DATABASE_URL": db_url}
-    cmd = [sys.executable, "-m", "app.cli", "apikey", "create", "--role", "planner", "--name", "cli test"]
-    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    secret = done.stdout.strip()
+def test_cli_creates_lists_and_revokes_keys(db_url: str, api: Api) -> None:
+    """`towerpatrol apikey create --role planner` prints a secret the API takes as a planner's; `list`
+    shows it without the secret; `revoke` ends it; an unknown role is refused."""
+    env = {"TOWERPATROL_DATABASE_URL": db_url}
+    made = CliRunner().invoke(cli, ["apikey", "create", "--role", "planner", "--name", "cli test"], env=env)
+    assert made.exit_code == 0, made.output
+    secret = made.stdout.strip()
     headers = {"X-API-Key": secret}
     assert api.client.get("/lines", headers=headers).status_code == 200
     assert api.client.post("/lines", headers=headers, json={"name": "n"}).status_code == 403
-    bad = subprocess.run(
-        [sys.executable, "-m", "app.cli", "apikey", "create", "--role", "root"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert bad.returncode == 2 and "--role must be one of" in bad.stderr
+    listed = CliRunner().invoke(cli, ["apikey", "list"], env=env).stdout
+    assert "cli test" in listed and secret not in listed
+    key_id = next(line.split()[0] for line in listed.splitlines() if line.endswith("cli test"))
+    assert CliRunner().invoke(cli, ["apikey", "revoke", key_id], env=env).exit_code == 0
+    assert api.client.get("/lines", headers=headers).status_code == 401
+    bad = CliRunner().invoke(cli, ["apikey", "create", "--role", "root"], env=env)
+    assert bad.exit_code == 2 and "--role must be one of" in bad.stderr

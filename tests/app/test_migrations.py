@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import pytest
 from sqlalchemy import inspect
+from typer.testing import CliRunner
 
 from app import db
+from app.cli import cli
 from app.errors import SchemaOutdated
 from app.main import create_app
 from app.models import Base
-from tests.app.conftest import BOTH, REPO, service_settings
+from tests.app.conftest import BOTH, service_settings
 
 pytestmark = BOTH
 
@@ -57,12 +55,12 @@ def test_app_refuses_an_unmigrated_database(empty_db_url: str) -> None:
 
 def test_cli_upgrade_then_serve_refusal(empty_db_url: str) -> None:
     """`towerpatrol serve` exits 2 with a message on an old schema; `towerpatrol db upgrade` fixes it."""
-    env = {**os.environ, "PYTHONPATH": str(REPO), "TOWERPATROL_DATABASE_URL": empty_db_url}
-    serve = [sys.executable, "-m", "app.cli", "serve", "--port", "0"]
-    refused = subprocess.run(serve, env=env, capture_output=True, text=True, timeout=60)
-    assert refused.returncode == 2
+    env = {"TOWERPATROL_DATABASE_URL": empty_db_url}
+    refused = CliRunner().invoke(cli, ["serve", "--port", "0"], env=env)
+    assert refused.exit_code == 2
     assert "schema" in refused.stderr and "towerpatrol db upgrade" in refused.stderr
-    upgrade = [sys.executable, "-m", "app.cli", "db", "upgrade"]
-    upgraded = subprocess.run(upgrade, env=env, capture_output=True, text=True, timeout=60)
-    assert upgraded.returncode == 0, upgraded.stderr
+    upgraded = CliRunner().invoke(cli, ["db", "upgrade"], env=env)
+    assert upgraded.exit_code == 0, upgraded.output
     assert db.head_revision() in upgraded.stdout
+    current = CliRunner().invoke(cli, ["db", "current"], env=env)
+    assert current.stdout.count(str(db.head_revision())) == 2

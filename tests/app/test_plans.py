@@ -1,0 +1,231 @@
+"""Plans: POST queues a job (202), the job builds the instance from the database and stores the
+result in one transaction; progress, cancel, failures, and recovery of jobs a restart left behind."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app import db
+from app.main import create_app
+from app.models import Plan, RiskAssessment, Tower
+from tests.app.conftest import BOTH, Api, make_keys, service_settings, small_line
+from tests.app.solvers import Blocking, failing
+
+pytestmark = BOTH
+
+
+def wait_for(api: Api, plan_id: int, statuses: set[str], timeout: float = 30.0) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        plan = api.get(f"/plans/{plan_id}").json()
+        if plan["status"] in statuses:
+            return dict(plan)
+        time.sleep(0.02)
+    raise AssertionError(f"plan {plan_id} never reached {statuses}: {plan}")
+
+
+def post_plan(api: Api, made: dict[str, Any], **extra: Any) -> Any:
+    body = {"line_id": made["line_id"], "uav_profile_id": made["uav_profile_id"], "time_limit_s": 5} | extra
+    return api.post("/plans", "planner", json=body)
+
+
+def test_plan_is_accepted_run_and_stored(api: Api) -> None:
+    """POST /plans answers 202 with the plan's URL; polling it ends done with a route over every tower."""
+    made = small_line(api, towers=5)
+    accepted = post_plan(api, made)
+    assert accepted.status_code == 202, accepted.text
+    body = accepted.json()
+    assert body["url"].endswith(f"/plans/{body['id']}") and accepted.headers["location"] == body["url"]
+    plan = wait_for(api, body["id"], {"done", "failed"})
+    assert plan["status"] == "done", plan["status_reason"]
+    assert plan["progress"] == 1.0 and plan["finished_at"] >= plan["started_at"]
+    route = plan["result"]["route"]
+    assert sorted(n for n in route if n.isdigit()) == sorted(str(k) for k in range(5))
+    assert plan["result"]["feasible"] and plan["metrics"]["unassessed_towers"] == 5
+    sorties = api.get(f"/plans/{body['id']}/sorties").json()
+    assert [s["towers"] for s in sorties] == [[str(k)] for k in range(5)]
+    listed = api.get("/plans", params={"line_id": made["line_id"], "status": "done"}).json()
+    assert [p["id"] for p in listed["data"]] == [body["id"]]
+
+
+def test_instance_snapshot_uses_latest_assessment_and_overrides(api: Api, db_url: str) -> None:
+    """The stored instance takes each tower's newest P_H (1.0 if none), its own inspection time, and
+    the hangars' battery sets as departures."""
+    made = small_line(api, towers=3)
+    sessions = db.session_factory(db.make_engine(db_url))
+    with sessions() as session:
+        towers = session.query(Tower).filter_by(line_id=made["line_id"]).order_by(Tower.number).all()
+        session.add_all(
+            [
+                RiskAssessment(tower_id=towers[0].id, p_high=0.2, model_version="old"),
+                RiskAssessment(tower_id=towers[0].id, p_high=0.7, model_version="new"),
+                RiskAssessment(tower_id=towers[1].id, p_high=0.4, model_version="new"),
+            ]
+        )
+        towers[2].inspect_s = 90.0
+        session.commit()
+    plan_id = post_plan(api, made).json()["id"]
+    instance = api.get(f"/plans/{plan_id}/instance").json()
+    assert instance["crs"] == "wgs84"
+    assert [t["risk"] for t in instance["towers"]] == [0.7, 0.4, 1.0]
+    assert [t["inspect_s"] for t in instance["towers"]] == [360.0, 360.0, 90.0]
+    assert [h["max_departures"] for h in instance["hangars"]] == [20, 20]
+    assert instance["start_hangar"] == "test line H1"
+    wait_for(api, plan_id, {"done"})
+
+
+def test_plan_requests_are_validated_against_the_database(api: Api) -> None:
+    """Missing line, a line without hangars, a start hangar not in the plan, zero weights: 422 by field."""
+    made = small_line(api, towers=2)
+    assert post_plan(api, made, line_id=999).json()["errors"][0]["field"] == "line_id"
+    bare = api.post("/lines", "dispatcher", json={"name": "bare"}).json()["id"]
+    no_hangars = post_plan(api, made, line_id=bare)
+    assert no_hangars.status_code == 422 and no_hangars.json()["errors"][0]["field"] == "hangar_ids"
+    wrong_start = post_plan(
+        api, made, hangar_ids=[made["hangar_ids"][0]], start_hangar_id=made["hangar_ids"][1]
+    )
+    assert wrong_start.json()["errors"][0]["field"] == "start_hangar_id"
+    zero = post_plan(api, made, alpha=0, beta=0)
+    assert zero.status_code == 422 and "alpha and beta" in zero.json()["detail"]
+    assert api.get("/plans").json()["count"] == 0
+
+
+def test_unservable_tower_is_named(api: Api) -> None:
+    """A tower no hangar can reach within one battery makes the plan request 422, naming the tower."""
+    made = small_line(api, towers=2)
+    api.post(
+        "/towers", "dispatcher", json={"line_id": made["line_id"], "number": 7, "lat": 10.0, "lon": -66.15}
+    )
+    response = post_plan(api, made)
+    assert response.status_code == 422 and "tower '7'" in response.json()["detail"]
+
+
+@pytest.fixture
+def blocking_api(db_url: str) -> Iterator[tuple[Api, Blocking]]:
+    solver = Blocking()
+    app = create_app(service_settings(db_url), solve=solver)
+    with TestClient(app) as client:
+        yield Api(client, make_keys(db_url)), solver
+        solver.release.set()
+
+
+def test_running_plan_reports_progress_and_can_be_cancelled(blocking_api: tuple[Api, Blocking]) -> None:
+    """A running plan shows progress; cancelling it ends it cancelled; cancelling again is 409."""
+    api, solver = blocking_api
+    made = small_line(api, towers=2)
+    plan_id = post_plan(api, made).json()["id"]
+    assert solver.started.wait(10)
+    deadline = time.monotonic() + 10
+    while api.get(f"/plans/{plan_id}").json()["progress"] == 0 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    running = api.get(f"/plans/{plan_id}").json()
+    assert running["status"] == "running" and 0 < running["progress"] < 1 and running["best_objective"] == 1.0
+    assert api.post(f"/plans/{plan_id}/cancel", "planner").json()["cancel_requested"] is True
+    plan = wait_for(api, plan_id, {"cancelled", "done", "failed"})
+    assert plan["status"] == "cancelled" and plan["result"] is None
+    assert api.post(f"/plans/{plan_id}/cancel", "planner").status_code == 409
+    assert api.get(f"/plans/{plan_id}/sorties").json() == []
+
+
+def test_queued_plan_is_cancelled_before_it_starts(blocking_api: tuple[Api, Blocking]) -> None:
+    """With the one worker busy, a second plan waits queued; cancelling it ends it without running."""
+    api, solver = blocking_api
+    made = small_line(api, towers=2)
+    first = post_plan(api, made).json()["id"]
+    assert solver.started.wait(10)
+    second = post_plan(api, made).json()["id"]
+    cancelled = api.post(f"/plans/{second}/cancel", "planner").json()
+    assert cancelled["status"] == "cancelled" and cancelled["status_reason"] == "cancelled before it started"
+    assert cancelled["started_at"] is None
+    solver.release.set()
+    assert wait_for(api, first, {"done"})["status"] == "done"
+    assert api.get(f"/plans/{second}").json()["started_at"] is None
+
+
+def test_a_failing_solver_fails_the_plan_with_the_reason(db_url: str) -> None:
+    """A planner exception marks the plan failed with the exception's message."""
+    with TestClient(create_app(service_settings(db_url), solve=failing)) as client:
+        api = Api(client, make_keys(db_url))
+        plan_id = post_plan(api, small_line(api, towers=2)).json()["id"]
+        plan = wait_for(api, plan_id, {"failed", "done"})
+    assert plan["status"] == "failed" and "solver exploded" in plan["status_reason"]
+
+
+def test_restart_recovery_settles_this_replicas_plans(db_url: str) -> None:
+    """On start, this replica's running plans are failed with the reason, its queued ones are run, and
+    another replica's plans are left alone."""
+    with TestClient(create_app(service_settings(db_url), solve=Blocking())) as client:
+        api = Api(client, make_keys(db_url))
+        made = small_line(api, towers=2)
+    sessions = db.session_factory(db.make_engine(db_url))
+    base = {
+        "line_id": made["line_id"],
+        "uav_profile_id": made["uav_profile_id"],
+        "start_hangar_id": made["hangar_ids"][0],
+        "alpha": 0.5,
+        "beta": 0.5,
+        "risk_term": "ratio",
+        "solver": "hgs",
+        "time_limit_s": 1.0,
+        "seed": 0,
+    }
+    with TestClient(create_app(service_settings(db_url), solve=failing)) as client:
+        api = Api(client, api.keys)
+        instance_of = post_plan(api, made).json()["id"]
+        wait_for(api, instance_of, {"failed"})
+        instance = api.get(f"/plans/{instance_of}/instance").json()
+    with sessions() as session:
+        ids = {}
+        for name, status, runner in (
+            ("running", "running", "test"),
+            ("queued", "queued", "test"),
+            ("other", "running", "other-replica"),
+        ):
+            plan = Plan(**base, instance=instance, status=status, runner=runner)
+            session.add(plan)
+            session.flush()
+            ids[name] = plan.id
+        session.commit()
+    from tests.app.solvers import sortie_per_tower
+
+    with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
+        api = Api(client, api.keys)
+        failed = api.get(f"/plans/{ids['running']}").json()
+        assert failed["status"] == "failed" and failed["status_reason"].startswith("interrupted")
+        requeued = wait_for(api, ids["queued"], {"done", "failed"})
+        assert requeued["status"] == "done" and "queued again" in requeued["status_reason"]
+        assert api.get(f"/plans/{ids['other']}").json()["status"] == "running"
+
+
+def test_the_real_planner_plans_a_line_and_the_route_maps(db_url: str) -> None:
+    """With `planner.solve`, a posted plan ends done and feasible, and its GeoJSON draws every sortie
+    from hangar to hangar over the stored coordinates."""
+    with TestClient(create_app(service_settings(db_url))) as client:
+        api = Api(client, make_keys(db_url))
+        made = small_line(api, towers=8)
+        plan_id = post_plan(api, made, time_limit_s=1.0, max_iterations=200, seed=3).json()["id"]
+        plan = wait_for(api, plan_id, {"done", "failed"}, timeout=60)
+        assert plan["status"] == "done", plan["status_reason"]
+        assert (
+            plan["result"]["feasible"] and plan["result"]["solver"] == "hgs" and plan["result"]["seed"] == 3
+        )
+        doc = api.get(f"/plans/{plan_id}/geojson").json()
+    sorties = [f for f in doc["features"] if f["properties"]["kind"] == "sortie"]
+    assert len(sorties) == len(plan["result"]["sorties"]) >= 1
+    hangars = {(-66.149, -17.4), (-66.149, round(-17.4 + 0.0027 * 7, 6))}
+    for feature in sorties:
+        ends = feature["geometry"]["coordinates"][0], feature["geometry"]["coordinates"][-1]
+        assert all((lon, round(lat, 6)) in hangars for lon, lat in ends)
+    towers = [f for f in doc["features"] if f["properties"]["kind"] == "tower"]
+    assert sorted(f["properties"]["id"] for f in towers) == sorted(str(k) for k in range(8))
+
+
+def test_unknown_solver_is_422(api: Api) -> None:
+    """A solver name the planner does not have is refused, naming the field."""
+    response = post_plan(api, small_line(api, towers=2), solver="magic")
+    assert response.status_code == 422 and response.json()["errors"][0]["field"] == "solver"
