@@ -99,7 +99,6 @@ PLAN_INPUT = (
     "beta",
     "solver",
     "time_limit_s",
-    "instance",
 )
 
 
@@ -131,6 +130,7 @@ def test_sigkill_during_a_job_marks_the_plan_and_changes_nothing_else(service: S
         plan = client.get(f"/plans/{plan_id}", headers=viewer).json()
     assert plan["status"] == "running", plan
     before = snapshot(db_url)
+    instance = client.get(f"/plans/{plan_id}/instance", headers=viewer).json()
     service.kill()
 
     service.start()
@@ -140,8 +140,7 @@ def test_sigkill_during_a_job_marks_the_plan_and_changes_nothing_else(service: S
         "interrupted: the service stopped while this job was running"
     )
     assert after_restart["finished_at"] is not None and after_restart["result"] is None
-    assert {k: after_restart[k] for k in PLAN_INPUT if k != "instance"} == {
-        k: plan[k] for k in PLAN_INPUT if k != "instance"
-    }
+    assert {k: after_restart[k] for k in PLAN_INPUT} == {k: plan[k] for k in PLAN_INPUT}
+    assert client.get(f"/plans/{plan_id}/instance", headers=viewer).json() == instance
     assert snapshot(db_url) == before
     client.close()
