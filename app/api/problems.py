@@ -111,6 +111,7 @@ READ_ERRORS: dict[int | str, dict[str, Any]] = {
 }
 WRITE_ERRORS: dict[int | str, dict[str, Any]] = {
     **READ_ERRORS,
+    400: _content("the body could not be parsed (broken JSON, multipart or encoding)"),
     409: _content("conflicts with stored data"),
     413: _content("request body too large"),
 }
