@@ -33,7 +33,7 @@ class HGSParams:
     close: int = 5
     neighbours: int = 8
     restart_after: int = 2000
-    block_moves_up_to: int = 200
+    block_moves_up_to: int = 60
 
     def __post_init__(self) -> None:
         if min(self.min_pop, self.generation, self.elite, self.close, self.neighbours) < 1:
