@@ -7,7 +7,15 @@ from fastapi import APIRouter, Request, Response, status
 from app.api.deps import IdFilter, IdPath, PageDep, Planner, QueueDep, SessionDep, SettingsDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.schemas.common import GeoJSON
-from app.schemas.plan import PlanAccepted, PlanCreate, PlanPublic, PlansPublic, PlanStatus, SortiePublic
+from app.schemas.plan import (
+    PlanAccepted,
+    PlanCreate,
+    PlanPublic,
+    PlansPublic,
+    PlanStatus,
+    PlanSummary,
+    SortiePublic,
+)
 from app.services import geojson
 from app.services import lines as line_service
 from app.services import plans as service
@@ -41,7 +49,7 @@ def list_plans(
     status: PlanStatus | None = None,
 ) -> PlansPublic:
     rows, count = service.list_plans(session, page.offset, page.limit, line_id, status)
-    return PlansPublic(data=[PlanPublic.model_validate(r) for r in rows], count=count)
+    return PlansPublic(data=[PlanSummary.model_validate(r) for r in rows], count=count)
 
 
 @router.get("/{plan_id}", response_model=PlanPublic, responses=READ_ERRORS)

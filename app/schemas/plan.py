@@ -50,7 +50,9 @@ class SortiePublic(Output):
     reserve_left_s: float
 
 
-class PlanPublic(Output):
+class PlanSummary(Output):
+    """A plan in a list: its request, status and headline metrics; the route is in `PlanPublic`."""
+
     id: int
     line_id: int
     uav_profile_id: int
@@ -67,14 +69,19 @@ class PlanPublic(Output):
     progress: float
     best_objective: float | None
     cancel_requested: bool
-    result: dict[str, Any] | None
     metrics: dict[str, Any] | None
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
 
 
-class PlansPublic(Page[PlanPublic]):
+class PlanPublic(PlanSummary):
+    """A plan with its result (the plan-result JSON of DESIGN.md) once done."""
+
+    result: dict[str, Any] | None
+
+
+class PlansPublic(Page[PlanSummary]):
     pass
 
 

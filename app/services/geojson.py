@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.models import Hangar, Line, Plan, Tower
+from app.models import Hangar, Line, Plan, RiskAssessment, Tower
 from app.services import lines as line_service
 
 
@@ -16,25 +16,32 @@ def _point(lon: float, lat: float, props: dict[str, Any]) -> dict[str, Any]:
     return {"type": "Feature", "geometry": {"type": "Point", "coordinates": [lon, lat]}, "properties": props}
 
 
-def tower_features(session: Session, towers: Sequence[Tower]) -> list[dict[str, Any]]:
-    risk = line_service.latest_risk(session, [t.id for t in towers])
-    return [
-        _point(
-            t.lon,
-            t.lat,
-            {
-                "kind": "tower",
-                "id": t.id,
-                "line_id": t.line_id,
-                "number": t.number,
-                "name": t.name,
-                "ground_elevation_m": t.ground_elevation_m,
-                "height_m": t.height_m,
-                "p_high": risk[t.id].p_high if t.id in risk else None,
-            },
+def _tower_rows(session: Session, line_id: int) -> Sequence[Any]:
+    """A line's towers in order with their latest P_H, as plain rows (one query, no ORM objects)."""
+    newest = (
+        select(RiskAssessment.tower_id, func.max(RiskAssessment.id).label("assessment_id"))
+        .join(Tower, Tower.id == RiskAssessment.tower_id)
+        .where(Tower.line_id == line_id)
+        .group_by(RiskAssessment.tower_id)
+        .subquery()
+    )
+    stmt = (
+        select(
+            Tower.id,
+            Tower.number,
+            Tower.name,
+            Tower.lat,
+            Tower.lon,
+            Tower.ground_elevation_m,
+            Tower.height_m,
+            RiskAssessment.p_high,
         )
-        for t in towers
-    ]
+        .outerjoin(newest, newest.c.tower_id == Tower.id)
+        .outerjoin(RiskAssessment, RiskAssessment.id == newest.c.assessment_id)
+        .where(Tower.line_id == line_id)
+        .order_by(Tower.number)
+    )
+    return session.execute(stmt).all()
 
 
 def hangar_features(hangars: Sequence[Hangar]) -> list[dict[str, Any]]:
@@ -61,7 +68,7 @@ def collection(features: list[dict[str, Any]], **members: Any) -> dict[str, Any]
 def line_geojson(session: Session, line_id: int) -> dict[str, Any]:
     """The line as a LineString through its towers in order, each tower and each of its hangars."""
     line = line_service.get_line(session, line_id)
-    towers = line_service.line_towers(session, line_id)
+    towers = _tower_rows(session, line_id)
     hangars = session.scalars(select(Hangar).where(Hangar.line_id == line_id).order_by(Hangar.id)).all()
     features = []
     if len(towers) >= 2:
@@ -72,7 +79,24 @@ def line_geojson(session: Session, line_id: int) -> dict[str, Any]:
                 "properties": {"kind": "line", "id": line.id, "name": line.name},
             }
         )
-    features += tower_features(session, towers) + hangar_features(hangars)
+    features += [
+        _point(
+            t.lon,
+            t.lat,
+            {
+                "kind": "tower",
+                "id": t.id,
+                "line_id": line_id,
+                "number": t.number,
+                "name": t.name,
+                "ground_elevation_m": t.ground_elevation_m,
+                "height_m": t.height_m,
+                "p_high": t.p_high,
+            },
+        )
+        for t in towers
+    ]
+    features += hangar_features(hangars)
     return collection(features, name=line.name, attribution=line.attribution, source=line.source)
 
 

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy import select, update
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, defer
 
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
@@ -153,7 +153,7 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str
 def list_plans(
     session: Session, offset: int, limit: int, line_id: int | None, status: str | None
 ) -> tuple[Sequence[Plan], int]:
-    stmt = select(Plan).order_by(Plan.id.desc())
+    stmt = select(Plan).options(defer(Plan.instance), defer(Plan.result)).order_by(Plan.id.desc())
     if line_id is not None:
         stmt = stmt.where(Plan.line_id == line_id)
     if status is not None:
