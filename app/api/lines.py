@@ -6,12 +6,14 @@ from typing import Annotated
 
 from fastapi import APIRouter, File, Query, UploadFile, status
 
-from app.api.deps import Dispatcher, IdPath, NameFilter, PageDep, SessionDep, Viewer
+from app.api.deps import Dispatcher, IdPath, NameFilter, PageDep, Planner, SessionDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.schemas.common import GeoJSON
 from app.schemas.line import LineCreate, LinePublic, LinesPublic, LineUpdate, TowerImport
+from app.schemas.plan import RouteEvaluate
 from app.services import geojson, tower_import
 from app.services import lines as service
+from app.services import plans as plan_service
 
 router = APIRouter(prefix="/lines", tags=["lines"])
 
@@ -80,3 +82,12 @@ def import_towers(
     numbers = [t.number for t in service.line_towers(session, line.id)]
     towers = tower_import.parse_towers(file.file.read(), fmt, line.id, max(numbers, default=-1) + 1)
     return TowerImport(line_id=line.id, imported=service.add_towers(session, line.id, towers))
+
+
+@router.post("/{line_id}/evaluate", responses=WRITE_ERRORS)
+def evaluate_route(
+    session: SessionDep, _key: Planner, line_id: IdPath, body: RouteEvaluate
+) -> dict[str, object]:
+    """Score any route against the line's towers, hangars and latest risk: sorties, energy and reserve,
+    departures, distance, both risk terms, the objective, and every broken rule."""
+    return plan_service.evaluate_route(session, line_id, body)

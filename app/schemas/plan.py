@@ -12,6 +12,8 @@ from app.schemas.common import Id, Input, Output, Page, Storable
 Weight = Annotated[float, Field(ge=0, le=1000)]
 RiskTerm = Literal["ratio", "latency"]
 SolverName = Annotated[str, Field(min_length=1, max_length=50), Storable]
+HangarIds = Annotated[list[Id], Field(min_length=1, max_length=1000)]
+NodeId = Annotated[str, Field(min_length=1, max_length=1_000_000), Storable]
 PlanStatus = Literal["queued", "running", "done", "failed", "cancelled"]
 
 
@@ -22,22 +24,34 @@ class SolverSettings(Input):
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
 
 
-class PlanCreate(SolverSettings):
-    """Plan a line's towers from its active hangars (or the ones named) with one UAV profile."""
-
-    line_id: Id
-    uav_profile_id: Id
-    start_hangar_id: Id | None = None
-    hangar_ids: Annotated[list[Id], Field(min_length=1, max_length=1000)] | None = None
+class WeightsIn(Input):
     alpha: Weight = 0.5
     beta: Weight = 0.5
     risk_term: RiskTerm = "ratio"
 
     @model_validator(mode="after")
-    def _weights_not_both_zero(self) -> PlanCreate:
+    def _weights_not_both_zero(self) -> WeightsIn:
         if self.alpha == 0 and self.beta == 0:
             raise ValueError("alpha and beta: at least one weight must be > 0")
         return self
+
+
+class PlanCreate(SolverSettings, WeightsIn):
+    """Plan a line's towers from its active hangars (or the ones named) with one UAV profile."""
+
+    line_id: Id
+    uav_profile_id: Id
+    start_hangar_id: Id | None = None
+    hangar_ids: HangarIds | None = None
+
+
+class RouteEvaluate(WeightsIn):
+    """A route to score against a line: tower numbers and hangar names, first and last a hangar,
+    as a list or in the paper's printed form "I → 4 → 12 → … → II"."""
+
+    route: Annotated[list[NodeId], Field(min_length=2, max_length=100_000)] | NodeId
+    uav_profile_id: Id
+    hangar_ids: HangarIds | None = None
 
 
 class SortiePublic(Output):

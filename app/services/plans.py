@@ -17,10 +17,10 @@ from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, Plan, PlanSortie, UavProfile
 from app.models.base import utcnow
-from app.schemas.plan import PlanCreate
+from app.schemas.plan import PlanCreate, RouteEvaluate
 from app.services import crud
 from app.services import lines as line_service
-from planner import InstanceError, parse_instance
+from planner import InstanceError, RouteError, Weights, evaluate, parse_instance, parse_route
 from planner.solve import SOLVERS
 
 UNASSESSED_RISK = 1.0
@@ -106,31 +106,42 @@ def check_solver(name: str) -> None:
         )
 
 
+def line_instance(
+    session: Session,
+    line_id: int,
+    uav_profile_id: int,
+    hangar_ids: Sequence[int] | None,
+    start: int | str | None,
+) -> tuple[dict[str, Any], Hangar, int]:
+    """The planner instance of a line with one UAV profile; `start` is a hangar id or name (default:
+    the first hangar). Returns the instance, the start hangar and the number of unassessed towers."""
+    line = session.get(Line, line_id)
+    if line is None:
+        raise InvalidInput(f"line_id: line {line_id} does not exist", "line_id")
+    profile = session.get(UavProfile, uav_profile_id)
+    if profile is None:
+        raise InvalidInput(f"uav_profile_id: UAV profile {uav_profile_id} does not exist", "uav_profile_id")
+    hangars = plan_hangars(session, line.id, hangar_ids)
+    chosen = hangars[0]
+    if start is not None:
+        matches = [h for h in hangars if start in (h.id, h.name)]
+        if not matches:
+            field = "start_hangar_id" if isinstance(start, int) else "route"
+            raise InvalidInput(f"{field}: hangar {start} is not one of the plan's hangars", field)
+        chosen = matches[0]
+    instance, unassessed = build_instance(session, line, profile, hangars, chosen)
+    return instance, chosen, unassessed
+
+
 def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str) -> Plan:
     """Validate the request against the database, store the plan with its instance, queue its job."""
     check_solver(data.solver)
-    line = session.get(Line, data.line_id)
-    if line is None:
-        raise InvalidInput(f"line_id: line {data.line_id} does not exist", "line_id")
-    profile = session.get(UavProfile, data.uav_profile_id)
-    if profile is None:
-        raise InvalidInput(
-            f"uav_profile_id: UAV profile {data.uav_profile_id} does not exist", "uav_profile_id"
-        )
-    hangars = plan_hangars(session, line.id, data.hangar_ids)
-    start = hangars[0]
-    if data.start_hangar_id is not None:
-        chosen = [h for h in hangars if h.id == data.start_hangar_id]
-        if not chosen:
-            raise InvalidInput(
-                f"start_hangar_id: hangar {data.start_hangar_id} is not among the plan's hangars",
-                "start_hangar_id",
-            )
-        start = chosen[0]
-    instance, unassessed = build_instance(session, line, profile, hangars, start)
+    instance, start, unassessed = line_instance(
+        session, data.line_id, data.uav_profile_id, data.hangar_ids, data.start_hangar_id
+    )
     plan = Plan(
-        line_id=line.id,
-        uav_profile_id=profile.id,
+        line_id=data.line_id,
+        uav_profile_id=data.uav_profile_id,
         start_hangar_id=start.id,
         alpha=data.alpha,
         beta=data.beta,
@@ -195,3 +206,16 @@ def plan_sorties(session: Session, plan_id: int) -> Sequence[PlanSortie]:
     return session.scalars(
         select(PlanSortie).where(PlanSortie.plan_id == plan_id).order_by(PlanSortie.seq)
     ).all()
+
+
+def evaluate_route(session: Session, line_id: int, data: RouteEvaluate) -> dict[str, Any]:
+    """Score any route (node ids: tower numbers and hangar names) against the line's current data."""
+    route = parse_route(data.route)
+    if len(route) < 2:
+        raise InvalidInput("route: needs at least a start and an end hangar", "route")
+    instance, _, _ = line_instance(session, line_id, data.uav_profile_id, data.hangar_ids, route[0])
+    try:
+        weights = Weights(data.alpha, data.beta, data.risk_term)
+        return dict(evaluate(parse_instance(instance), route, weights).to_dict())
+    except RouteError as exc:
+        raise InvalidInput(f"route: {exc}", "route") from None

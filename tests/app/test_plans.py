@@ -229,3 +229,23 @@ def test_unknown_solver_is_422(api: Api) -> None:
     """A solver name the planner does not have is refused, naming the field."""
     response = post_plan(api, small_line(api, towers=2), solver="magic")
     assert response.status_code == 422 and response.json()["errors"][0]["field"] == "solver"
+
+
+def test_any_route_is_scored_against_the_line(api: Api) -> None:
+    """A route in the paper's printed form is scored with the line's data; a broken one lists its faults;
+    an unknown node is 422 naming the route."""
+    made = small_line(api, towers=3)
+    url = f"/lines/{made['line_id']}/evaluate"
+    body = {"uav_profile_id": made["uav_profile_id"], "alpha": 1, "beta": 0}
+    good = api.post(url, "planner", json=body | {"route": "test line H1 → 0 → 1 → 2 → test line H2"})
+    assert good.status_code == 200, good.text
+    scored = good.json()
+    assert scored["feasible"] and [s["towers"] for s in scored["sorties"]] == [["0", "1", "2"]]
+    assert scored["distance_m"] > 2 * 300
+    missing_tower = api.post(url, "planner", json=body | {"route": ["test line H1", "0", "test line H1"]})
+    assert missing_tower.status_code == 200 and not missing_tower.json()["feasible"]
+    assert any("'1'" in v for v in missing_tower.json()["violations"])
+    unknown = api.post(url, "planner", json=body | {"route": ["test line H1", "99", "test line H1"]})
+    assert unknown.status_code == 422 and unknown.json()["errors"][0]["field"] == "route"
+    not_a_hangar = api.post(url, "planner", json=body | {"route": ["0", "1", "2"]})
+    assert not_a_hangar.status_code == 422 and not_a_hangar.json()["errors"][0]["field"] == "route"
