@@ -12,20 +12,22 @@ from app.models.base import Base, UTCDateTime, utcnow
 
 
 class RiskRecord(Base):
-    """One observation of a tower: the six influence factors' states and the outcome."""
+    """One observation of a tower: the six influence factors of the paper (named as in
+    `planner.risk.FACTORS`; any may be missing) and, for a decision-table row, the state seen
+    ("abnormal" = high-risk operation, "normal"); a record without a state is one to be scored."""
 
     __tablename__ = "risk_records"
 
     id: Mapped[int] = mapped_column(primary_key=True)
     tower_id: Mapped[int] = mapped_column(ForeignKey("towers.id", ondelete="CASCADE"), index=True)
     observed_on: Mapped[date] = mapped_column(Date)
-    abnormal_frequency: Mapped[str] = mapped_column(String(50))
-    slope: Mapped[str] = mapped_column(String(50))
-    home_distance: Mapped[str] = mapped_column(String(50))
-    river_distance: Mapped[str] = mapped_column(String(50))
-    footing_inclination: Mapped[str] = mapped_column(String(50))
-    external_damage: Mapped[str] = mapped_column(String(50))
-    outcome: Mapped[str] = mapped_column(String(20))
+    abnormal_freq_per_year: Mapped[float | None] = mapped_column(Float)
+    slope_deg: Mapped[float | None] = mapped_column(Float)
+    residential_km: Mapped[float | None] = mapped_column(Float)
+    river_km: Mapped[float | None] = mapped_column(Float)
+    footing_tilt_permille: Mapped[float | None] = mapped_column(Float)
+    hazard_level: Mapped[str | None] = mapped_column(String(4))
+    state: Mapped[str | None] = mapped_column(String(10))
 
 
 class RiskModel(Base):
