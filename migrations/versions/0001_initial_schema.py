@@ -2,7 +2,7 @@
 
 Revision ID: 0001
 Revises: 
-Create Date: 2026-12-14 20:57:39.987894
+Create Date: 2026-12-14 20:59:01.634946
 """
 
 from collections.abc import Sequence
@@ -213,6 +213,8 @@ def upgrade() -> None:
     sa.Column('plan_id', sa.Integer(), nullable=False),
     sa.Column('vehicle_id', sa.Integer(), nullable=False),
     sa.Column('status', sa.String(length=20), nullable=False),
+    sa.Column('state', sa.JSON(), nullable=True),
+    sa.Column('error', sa.Text(), nullable=True),
     sa.Column('created_at', sa.DateTime(timezone=True), nullable=False),
     sa.Column('updated_at', sa.DateTime(timezone=True), nullable=False),
     sa.ForeignKeyConstraint(['plan_id'], ['plans.id'], name=op.f('fk_dispatches_plan_id_plans'), ondelete='RESTRICT'),
@@ -221,6 +223,7 @@ def upgrade() -> None:
     )
     with op.batch_alter_table('dispatches', schema=None) as batch_op:
         batch_op.create_index(batch_op.f('ix_dispatches_plan_id'), ['plan_id'], unique=False)
+        batch_op.create_index(batch_op.f('ix_dispatches_status'), ['status'], unique=False)
         batch_op.create_index(batch_op.f('ix_dispatches_vehicle_id'), ['vehicle_id'], unique=False)
 
     op.create_table('schedule_runs',
@@ -260,7 +263,8 @@ def upgrade() -> None:
     sa.Column('dispatch_id', sa.Integer(), nullable=False),
     sa.Column('time', sa.DateTime(timezone=True), nullable=False),
     sa.Column('kind', sa.String(length=50), nullable=False),
-    sa.Column('data', sa.JSON(), nullable=False),
+    sa.Column('sortie', sa.Integer(), nullable=True),
+    sa.Column('detail', sa.JSON(), nullable=False),
     sa.ForeignKeyConstraint(['dispatch_id'], ['dispatches.id'], name=op.f('fk_dispatch_events_dispatch_id_dispatches'), ondelete='CASCADE'),
     sa.PrimaryKeyConstraint('id', name=op.f('pk_dispatch_events'))
     )
@@ -284,6 +288,7 @@ def downgrade() -> None:
     op.drop_table('schedule_runs')
     with op.batch_alter_table('dispatches', schema=None) as batch_op:
         batch_op.drop_index(batch_op.f('ix_dispatches_vehicle_id'))
+        batch_op.drop_index(batch_op.f('ix_dispatches_status'))
         batch_op.drop_index(batch_op.f('ix_dispatches_plan_id'))
 
     op.drop_table('dispatches')
