@@ -1,0 +1,103 @@
+"""Risk records (the paper's decision table), assessments and models as the API shows and takes them."""
+
+from __future__ import annotations
+
+from datetime import date, datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BeforeValidator, Field
+
+from app.schemas.common import Id, Input, Output, Page
+
+HAZARD_LEVELS = {"I": "I", "II": "II", "III": "III", "IV": "IV", "1": "I", "2": "II", "3": "III", "4": "IV"}
+STATES = {"abnormal": "abnormal", "high-risk": "abnormal", "high": "abnormal", "1": "abnormal"}
+STATES |= {"normal": "normal", "low-risk": "normal", "low": "normal", "0": "normal"}
+
+
+def _hazard(value: Any) -> Any:
+    if isinstance(value, str | int) and not isinstance(value, bool):
+        return HAZARD_LEVELS.get(str(value).strip().upper().removeprefix("LEVEL").strip(), value)
+    return value
+
+
+def _state(value: Any) -> Any:
+    if isinstance(value, str | int) and not isinstance(value, bool):
+        return STATES.get(str(value).strip().lower(), value)
+    return value
+
+
+Hazard = Annotated[Literal["I", "II", "III", "IV"], BeforeValidator(_hazard)]
+State = Annotated[Literal["abnormal", "normal"], BeforeValidator(_state)]
+Distance = Annotated[float, Field(ge=0, le=100_000)]
+
+
+class RiskFactors(Input):
+    """The six influence factors (paper section III); any may be unknown."""
+
+    abnormal_freq_per_year: Annotated[float, Field(ge=0, le=1_000_000)] | None = None
+    slope_deg: Annotated[float, Field(ge=0, le=90)] | None = None
+    residential_km: Distance | None = None
+    river_km: Distance | None = None
+    footing_tilt_permille: Annotated[float, Field(ge=0, le=1000)] | None = None
+    hazard_level: Hazard | None = None
+
+
+class RiskRecordCreate(RiskFactors):
+    """An observation of a tower; `state` is the outcome seen (decision-table rows), absent for rows
+    that are only to be scored."""
+
+    tower_id: Id
+    observed_on: date
+    state: State | None = None
+
+
+class RiskRecordPublic(Output):
+    id: int
+    tower_id: int
+    observed_on: date
+    abnormal_freq_per_year: float | None
+    slope_deg: float | None
+    residential_km: float | None
+    river_km: float | None
+    footing_tilt_permille: float | None
+    hazard_level: str | None
+    state: str | None
+
+
+class RiskRecordsPublic(Page[RiskRecordPublic]):
+    pass
+
+
+class RiskImport(Output):
+    line_id: int
+    imported: int
+
+
+class RiskAssessmentPublic(Output):
+    id: int
+    tower_id: int
+    p_high: float
+    model_version: str
+    assessed_at: datetime
+
+
+class RiskAssessmentsPublic(Page[RiskAssessmentPublic]):
+    pass
+
+
+class RiskModelPublic(Output):
+    id: int
+    version: str
+    parameters: dict[str, Any]
+    metrics: dict[str, Any]
+    created_at: datetime
+
+
+class RiskModelSummary(Output):
+    id: int
+    version: str
+    created_at: datetime
+
+
+class RiskModelsPublic(Page[RiskModelSummary]):
+    pass
