@@ -1,0 +1,133 @@
+"""Checks run on every mission before anything is sent: altitude limits, energy with reserve, geofence.
+
+The energy check recomputes the flight from the mission's own items (`mission.energy`), not from the
+planner's sortie figures, so a mission that climbs higher or detours further than planned is caught.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from shapely.geometry import LineString, Point, Polygon
+
+from mission.build import SortieMission
+from mission.energy import mission_legs
+from mission.geodesy import offset
+from mission.items import Land, MissionItem, Orbit, PointGimbalAt, Takeoff, Waypoint
+from mission.plan import UavProfile
+
+
+class MissionCheckError(ValueError):
+    """A mission that must not be sent; `problems` names each broken rule."""
+
+    def __init__(self, problems: list[str]):
+        super().__init__("mission check failed:\n  " + "\n  ".join(problems))
+        self.problems = problems
+
+
+@dataclass(frozen=True)
+class Limits:
+    """`max_height_m` above the lowest ground of the sortie; `min_clearance_m` over each tower top;
+    `geofence` a polygon of (lat, lon) vertices the whole flight path must stay inside."""
+
+    max_height_m: float = 120.0
+    min_clearance_m: float = 5.0
+    geofence: tuple[tuple[float, float], ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.max_height_m > 0 or not self.min_clearance_m >= 0:
+            raise ValueError("limits: max_height_m must be > 0 and min_clearance_m >= 0")
+        if self.geofence is not None and len(self.geofence) < 3:
+            raise ValueError(f"limits: a geofence needs at least 3 vertices, got {len(self.geofence)}")
+
+
+def _describe(mission: SortieMission, index: int) -> str:
+    for ins in mission.inspections:
+        if ins.item_index == index:
+            return f"item {index} (inspection of tower '{ins.tower.id}')"
+    return f"item {index} ({type(mission.items[index]).__name__})"
+
+
+def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
+    """Every flown item below the ceiling; every inspection at least `min_clearance_m` over its tower."""
+    s = mission.sortie
+    grounds = [s.from_hangar.elevation_m, s.to_hangar.elevation_m, *(t.ground_elevation_m for t in s.towers)]
+    ceiling = min(grounds) + limits.max_height_m
+    problems = []
+    for k, item in enumerate(mission.items):
+        if isinstance(item, Takeoff | Waypoint | Orbit) and item.altitude_amsl_m > ceiling + 1e-6:
+            problems.append(
+                f"sortie {mission.number} {_describe(mission, k)}: altitude "
+                f"{item.altitude_amsl_m:.1f} m AMSL is above the ceiling {ceiling:.1f} m "
+                f"({limits.max_height_m:.0f} m over the lowest ground)"
+            )
+    for ins in mission.inspections:
+        item = mission.items[ins.item_index]
+        assert isinstance(item, Waypoint | Orbit)
+        floor = ins.tower.top_amsl_m + limits.min_clearance_m
+        if item.altitude_amsl_m < floor - 1e-6:
+            problems.append(
+                f"sortie {mission.number} tower '{ins.tower.id}': inspection altitude "
+                f"{item.altitude_amsl_m:.1f} m AMSL is below tower top + clearance ({floor:.1f} m)"
+            )
+    return problems
+
+
+def check_energy(mission: SortieMission, uav: UavProfile) -> list[str]:
+    """The whole mission, leg by leg, within the battery with the reserve left on landing."""
+    h = mission.sortie.from_hangar
+    legs = mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), uav)
+    for leg in legs:
+        if leg.cumulative_s > uav.usable_s + 1e-6:
+            return [
+                f"sortie {mission.number} {_describe(mission, leg.item_index)}: {leg.cumulative_s:.1f} s in "
+                f"the air by its end, more than the {uav.usable_s:.1f} s usable before the "
+                f"{uav.reserve_fraction:.0%} reserve ({uav.endurance_s:.0f} s endurance)"
+            ]
+    return []
+
+
+def flight_path(items: Sequence[MissionItem], start: tuple[float, float]) -> list[tuple[float, float]]:
+    """The (lat, lon) vertices the vehicle flies through, orbits as an octagon of their circle."""
+    path = [start]
+    for item in items:
+        if isinstance(item, Orbit):
+            c = (item.latitude_deg, item.longitude_deg)
+            path += [offset(*c, b, item.radius_m) for b in range(0, 360, 45)]
+        elif isinstance(item, Takeoff | Waypoint | Land):
+            path.append((item.latitude_deg, item.longitude_deg))
+    return path
+
+
+def check_geofence(mission: SortieMission, limits: Limits) -> list[str]:
+    """The flight path and every region of interest inside the geofence polygon."""
+    if limits.geofence is None:
+        return []
+    fence = Polygon([(lon, lat) for lat, lon in limits.geofence])
+    if not fence.is_valid:
+        return [f"sortie {mission.number}: the geofence polygon is not valid (self-intersecting?)"]
+    h = mission.sortie.from_hangar
+    problems = []
+    for k, item in enumerate(mission.items):
+        if not isinstance(item, Takeoff | Waypoint | Orbit | Land | PointGimbalAt):
+            continue
+        if not fence.covers(Point(item.longitude_deg, item.latitude_deg)):
+            problems.append(f"sortie {mission.number} {_describe(mission, k)}: outside the geofence")
+    path = flight_path(mission.items, (h.lat_deg, h.lon_deg))
+    if not problems and not fence.covers(LineString([(lon, lat) for lat, lon in path])):
+        problems.append(f"sortie {mission.number}: a leg of the flight path leaves the geofence")
+    return problems
+
+
+def check_mission(mission: SortieMission, uav: UavProfile, limits: Limits | None = None) -> list[str]:
+    """Every problem of one mission (empty when it may be sent)."""
+    lim = limits or Limits()
+    return check_altitudes(mission, lim) + check_energy(mission, uav) + check_geofence(mission, lim)
+
+
+def check_missions(missions: Sequence[SortieMission], uav: UavProfile, limits: Limits | None = None) -> None:
+    """Raise `MissionCheckError` listing every problem of every mission, or return when all may fly."""
+    problems = [p for m in missions for p in check_mission(m, uav, limits)]
+    if problems:
+        raise MissionCheckError(problems)

@@ -1,0 +1,399 @@
+"""A mock PX4 quadrotor over MAVLink (pymavlink), for `make run` and the flight tests.
+
+It answers what MAVSDK asks of an autopilot: HEARTBEAT as a PX4 quadrotor with PX4 custom modes,
+AUTOPILOT_VERSION and HOME_POSITION on request, SET_MESSAGE_INTERVAL, COMMAND_ACK for every command, the
+full mission protocol (`mission.mock.store`), DO_SET_MODE mission / hold / RTL / land, arm / disarm and
+take-off. It flies the mission at `speedup` times real time (`mission.mock.kinematics`), drains the
+battery by the UAV profile and streams MISSION_CURRENT, MISSION_ITEM_REACHED, GLOBAL_POSITION_INT,
+BATTERY_STATUS, SYS_STATUS and EXTENDED_SYS_STATE. A landed, disarmed vehicle gets a full battery
+`swap_s` simulated seconds later (the hangar it stands in swaps the pack). Messages travel at wall-clock
+speed; only the flight is sped up.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from mission.items import RawItem
+from mission.mock.battery import Battery
+from mission.mock.faults import Faults
+from mission.mock.kinematics import Flight, FlightEvents, custom_mode, mode_named
+from mission.mock.link import UdpLink
+from mission.mock.store import MissionStore
+from mission.plan import UavProfile
+
+log = logging.getLogger(__name__)
+
+SYSTEM_ID = 1
+COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
+TICK_S = 0.01
+FORCE_DISARM_MAGIC = 21196
+_CAPABILITIES = (
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+)
+# Default stream periods in wall-clock seconds, by message id; SET_MESSAGE_INTERVAL changes them.
+_STREAMS: dict[int, float] = {
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.1,
+    mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 0.5,
+    mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 0.5,
+    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 0.5,
+    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 0.5,
+    mavlink.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
+}
+
+
+@dataclass
+class FlightLog:
+    """What happened, for tests and the CLI: missions accepted, items reached, battery, landings."""
+
+    missions: list[list[RawItem]] = field(default_factory=list)
+    reached: list[tuple[RawItem, float]] = field(default_factory=list)
+    landings: list[tuple[float, float, float]] = field(default_factory=list)
+    min_battery_in_air: float = 1.0
+    swaps: int = 0
+
+
+class MockAutopilot:
+    """One simulated vehicle on one MAVLink link; `start` runs it in a thread, `run` in the caller."""
+
+    def __init__(
+        self,
+        listen: str,
+        home: tuple[float, float, float],
+        uav: UavProfile,
+        *,
+        speedup: float = 1.0,
+        swap_s: float = 120.0,
+        faults: Faults | None = None,
+    ):
+        if not (math.isfinite(speedup) and speedup > 0):
+            raise ValueError(f"speedup must be > 0, got {speedup}")
+        if not swap_s >= 0:
+            raise ValueError(f"swap_s must be >= 0, got {swap_s}")
+        self.faults = faults or Faults()
+        self.speedup = speedup
+        self.swap_s = swap_s
+        self.log = FlightLog()
+        self.link = UdpLink(listen, self.faults, SYSTEM_ID, COMPONENT_ID)
+        self._mav = self.link.mav
+        self.battery = Battery(uav.endurance_s, self.faults.battery_factor)
+        self.flight = Flight(
+            home, uav, self.battery, FlightEvents(self._on_reached, self._on_current, self._on_landed)
+        )
+        self.store = MissionStore(self._mav, self.link.send, self.faults, self._on_mission, self._on_drop)
+        self._periods = dict(_STREAMS)
+        self._next_send = dict.fromkeys(_STREAMS, 0.0)
+        self._boot = time.monotonic()
+        self._disarmed_s = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+
+    # --- life cycle -----------------------------------------------------------------------------
+
+    @property
+    def address(self) -> tuple[str, int]:
+        return self.link.address
+
+    def start(self) -> MockAutopilot:
+        self._thread = threading.Thread(target=self.run, name="mock-autopilot", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        self.link.close()
+
+    def __enter__(self) -> MockAutopilot:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def run(self) -> None:
+        """Serve until `stop`: receive, simulate, stream."""
+        last = time.monotonic()
+        while not self._stop.is_set():
+            for msg in self.link.receive(TICK_S):
+                try:
+                    with self._lock:
+                        self._handle(msg)
+                except Exception:  # one bad message must not stop the vehicle
+                    log.exception("mock autopilot: failed to handle %s", msg.get_type())
+            now = time.monotonic()
+            with self._lock:
+                self._simulate((now - last) * self.speedup)
+                self.store.tick()
+                self._stream(now)
+            last = now
+            self.link.flush()
+
+    def locked(self, action: Callable[[MockAutopilot], object]) -> object:
+        """Run `action` on the vehicle between two ticks (for tests that inspect or poke it)."""
+        with self._lock:
+            return action(self)
+
+    # --- simulation -----------------------------------------------------------------------------
+
+    def _simulate(self, dt: float) -> None:
+        f = self.flight
+        f.step(dt)
+        if not f.on_ground:
+            self.log.min_battery_in_air = min(self.log.min_battery_in_air, self.battery.remaining)
+        if f.armed or not f.on_ground:
+            self._disarmed_s = 0.0
+        elif self.battery.remaining < 1.0:
+            self._disarmed_s += dt
+            if self._disarmed_s >= self.swap_s:
+                self.battery.swap()
+                self.log.swaps += 1
+
+    def _on_mission(self, items: list[RawItem]) -> None:
+        self.log.missions.append(items)
+        self.flight.set_mission(items)
+
+    def _on_drop(self) -> None:
+        log.warning("mock autopilot: dropping the link for %.1f s (fault injection)", self.faults.drop_link_s)
+        self.link.drop_for(self.faults.drop_link_s)
+
+    def _on_reached(self, seq: int) -> None:
+        self.log.reached.append((self.flight.mission[seq], self.battery.remaining))
+        self.link.send(self._mav.mission_item_reached_encode(seq))
+
+    def _on_current(self, seq: int) -> None:
+        self._send_mission_current()
+
+    def _on_landed(self) -> None:
+        f = self.flight
+        self.log.landings.append((f.lat, f.lon, f.alt))
+
+    # --- messages in ----------------------------------------------------------------------------
+
+    def _handle(self, msg: mavlink.MAVLink_message) -> None:
+        target = getattr(msg, "target_system", SYSTEM_ID)
+        if target not in (0, SYSTEM_ID):
+            return
+        kind = msg.get_type()
+        if kind == "MISSION_SET_CURRENT":
+            if self.flight.set_current(msg.seq):
+                self._send_mission_current()
+        elif self.store.handle(msg):
+            pass
+        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._command(msg)
+        elif kind == "SET_MODE":
+            self._set_mode(msg.base_mode, msg.custom_mode)
+
+    def _command(self, msg: mavlink.MAVLink_message) -> None:
+        c = msg.command
+        p = [msg.param1, msg.param2, msg.param3, msg.param4]
+        if msg.get_type() == "COMMAND_INT":
+            p += [msg.x / 1e7, msg.y / 1e7, msg.z]
+        else:
+            p += [msg.param5, msg.param6, msg.param7]
+        result, after = self._execute(c, p)
+        self.link.send(
+            self._mav.command_ack_encode(c, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        )
+        if after is not None:
+            after()
+
+    def _execute(self, c: int, p: list[float]) -> tuple[int, Callable[[], None] | None]:
+        ok, denied = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED
+        f = self.flight
+        if c == mavlink.MAV_CMD_REQUEST_MESSAGE:
+            sender = self._on_request(int(p[0]))
+            return (ok, sender) if sender else (mavlink.MAV_RESULT_UNSUPPORTED, None)
+        if c == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return ok, self._send_autopilot_version
+        if c == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
+            self._set_interval(int(p[0]), p[1])
+            return ok, None
+        if c == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            done = f.arm() if p[0] == 1 else f.disarm(force=round(p[1]) == FORCE_DISARM_MAGIC)
+            return (ok if done else denied), None
+        if c == mavlink.MAV_CMD_DO_SET_MODE:
+            return (ok if self._set_mode(int(p[0]), int(p[1]) << 16 | int(p[2]) << 24) else denied), None
+        if c == mavlink.MAV_CMD_MISSION_START:
+            return (ok if f.set_mode("mission") else denied), None
+        if c == mavlink.MAV_CMD_NAV_TAKEOFF:
+            return (ok if f.takeoff(None if math.isnan(p[6]) else p[6]) else denied), None
+        if c == mavlink.MAV_CMD_NAV_LAND:
+            return (ok if f.set_mode("land") else denied), None
+        if c == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return (ok if f.set_mode("rtl") else denied), None
+        if c == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+            return (ok if f.set_current(int(p[0])) else denied), self._send_mission_current
+        if c == mavlink.MAV_CMD_DO_REPOSITION:
+            alt = f.alt if math.isnan(p[6]) else p[6]
+            return (ok if f.reposition(p[4], p[5], alt) else denied), None
+        if c == mavlink.MAV_CMD_DO_CHANGE_SPEED and p[1] > 0:
+            f.speed_mps = p[1]
+            return ok, None
+        return mavlink.MAV_RESULT_UNSUPPORTED, None
+
+    def _set_mode(self, base_mode: int, custom: int) -> bool:
+        if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return False
+        name = mode_named((custom >> 16) & 0xFF, (custom >> 24) & 0xFF)
+        return name is not None and self.flight.set_mode(name)
+
+    def _set_interval(self, msg_id: int, interval_us: float) -> None:
+        if msg_id not in _STREAMS:
+            return
+        if interval_us < 0:
+            self._periods[msg_id] = math.inf
+        elif interval_us == 0:
+            self._periods[msg_id] = _STREAMS[msg_id]
+        else:
+            self._periods[msg_id] = max(0.02, interval_us / 1e6)
+        self._next_send[msg_id] = 0.0
+
+    def _on_request(self, msg_id: int) -> Callable[[], None] | None:
+        if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return self._send_autopilot_version
+        if msg_id in _STREAMS:
+            return lambda: self._send_stream(msg_id)
+        return None
+
+    # --- messages out ---------------------------------------------------------------------------
+
+    def _stream(self, now: float) -> None:
+        for msg_id, period in self._periods.items():
+            if now >= self._next_send[msg_id]:
+                self._next_send[msg_id] = now + period
+                self._send_stream(msg_id)
+
+    def _send_stream(self, msg_id: int) -> None:
+        m, f, b = self._mav, self.flight, self.battery
+        boot_ms = int((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF
+        if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
+            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
+                mavlink.MAV_MODE_FLAG_SAFETY_ARMED if f.armed else 0
+            )
+            status = mavlink.MAV_STATE_ACTIVE if f.armed else mavlink.MAV_STATE_STANDBY
+            msg = m.heartbeat_encode(
+                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, base, custom_mode(f.mode), status
+            )
+        elif msg_id == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            vn, ve, vd = f.velocity_ned
+            msg = m.global_position_int_encode(
+                boot_ms,
+                round(f.lat * 1e7),
+                round(f.lon * 1e7),
+                round(f.alt * 1000),
+                round((f.alt - f.home[2]) * 1000),
+                round(vn * 100),
+                round(ve * 100),
+                round(vd * 100),
+                round(f.heading_deg * 100) % 36000,
+            )
+        elif msg_id == mavlink.MAVLINK_MSG_ID_GPS_RAW_INT:
+            msg = m.gps_raw_int_encode(
+                boot_ms * 1000,
+                mavlink.GPS_FIX_TYPE_3D_FIX,
+                round(f.lat * 1e7),
+                round(f.lon * 1e7),
+                round(f.alt * 1000),
+                80,
+                120,
+                0,
+                0,
+                14,
+            )
+        elif msg_id == mavlink.MAVLINK_MSG_ID_BATTERY_STATUS:
+            cells = [round(b.voltage_v / 4 * 1000)] * 4 + [65535] * 6
+            msg = m.battery_status_encode(
+                0,
+                mavlink.MAV_BATTERY_FUNCTION_ALL,
+                mavlink.MAV_BATTERY_TYPE_LIPO,
+                2500,
+                cells,
+                -1,
+                -1,
+                -1,
+                b.percent,
+                round(b.time_remaining_s),
+            )
+        elif msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
+            sensors = mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
+            msg = m.sys_status_encode(
+                sensors, sensors, sensors, 100, round(b.voltage_v * 1000), -1, b.percent, 0, 0, 0, 0, 0, 0
+            )
+        elif msg_id == mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
+            msg = m.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, self._landed_state())
+        elif msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
+            self._send_mission_current()
+            return
+        elif msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
+            lat, lon, alt = f.home
+            msg = m.home_position_encode(
+                round(lat * 1e7),
+                round(lon * 1e7),
+                round(alt * 1000),
+                0,
+                0,
+                0,
+                [1, 0, 0, 0],
+                0,
+                0,
+                0,
+                boot_ms * 1000,
+            )
+        else:
+            return
+        self.link.send(msg)
+
+    def _landed_state(self) -> int:
+        f = self.flight
+        if f.on_ground:
+            return mavlink.MAV_LANDED_STATE_ON_GROUND
+        if f.landing:
+            return mavlink.MAV_LANDED_STATE_LANDING
+        return mavlink.MAV_LANDED_STATE_IN_AIR
+
+    def _send_mission_current(self) -> None:
+        f = self.flight
+        n = len(f.mission)
+        if not n:
+            state = mavlink.MISSION_STATE_NO_MISSION
+        elif f.current >= n:
+            state = mavlink.MISSION_STATE_COMPLETE
+        elif f.mode == "mission" and f.armed:
+            state = mavlink.MISSION_STATE_ACTIVE
+        else:
+            state = mavlink.MISSION_STATE_NOT_STARTED
+        seq = min(f.current, max(n - 1, 0))
+        self.link.send(self._mav.mission_current_encode(seq, n, state, int(f.mode == "mission")))
+
+    def _send_autopilot_version(self) -> None:
+        self.link.send(
+            self._mav.autopilot_version_encode(
+                _CAPABILITIES,
+                (1 << 24) | (15 << 16) | (0 << 8) | 255,
+                0,
+                0,
+                0,
+                [0] * 8,
+                [0] * 8,
+                [0] * 8,
+                0,
+                0,
+                0x746F776572,
+                [0] * 18,
+            )
+        )

@@ -1,0 +1,42 @@
+"""Faults the mock autopilot can inject, chosen by command-line flags."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Faults:
+    """What goes wrong: message loss each way, a one-way delay, a refused mission item, a link that drops
+    mid-upload for a while, a battery that drains faster than the UAV profile says."""
+
+    loss_in: float = 0.0
+    """Fraction of messages from the ground station that are lost."""
+    loss_out: float = 0.0
+    """Fraction of messages to the ground station that are lost."""
+    delay_s: float = 0.0
+    """Added to every message to the ground station (wall-clock seconds)."""
+    refuse_item: int | None = None
+    """Mission item seq the vehicle answers with MAV_MISSION_DENIED (every upload)."""
+    drop_link_at_item: int | None = None
+    """In the first upload, the link goes dead after this item seq arrives ..."""
+    drop_link_s: float = 10.0
+    """... for this many wall-clock seconds."""
+    battery_factor: float = 1.0
+    """The battery drains this many times faster than the profile's endurance."""
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("loss_in", "loss_out"):
+            if not 0 <= getattr(self, name) < 1:
+                raise ValueError(f"fault {name} must be in [0, 1), got {getattr(self, name)}")
+        for name in ("delay_s", "drop_link_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"fault {name} must be >= 0, got {getattr(self, name)}")
+        for name in ("refuse_item", "drop_link_at_item"):
+            value = getattr(self, name)
+            if value is not None and value < 0:
+                raise ValueError(f"fault {name} must be a mission item seq >= 0, got {value}")
+        if not (math.isfinite(self.battery_factor) and self.battery_factor > 0):
+            raise ValueError(f"fault battery_factor must be > 0, got {self.battery_factor}")

@@ -1,0 +1,194 @@
+"""The plain plan structure that `mission` flies: sorties of geo-referenced towers and hangars.
+
+`mission` never sees the solver: it takes a `MissionPlan`. `from_evaluation` builds one from a planner
+`Evaluation` of a WGS84 instance; `place_instance` puts a local-metre instance (such as paper20) at a real
+place, so that it can be flown. Towers and hangars carry no heights in the planner's contract, so the
+documented defaults apply: a 40 m tower on flat ground at elevation 0 m AMSL (or at the caller's value).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from planner import Evaluation, Instance, instance_to_dict, parse_instance
+from planner.geo import to_wgs84
+
+DEFAULT_TOWER_HEIGHT_M = 40.0
+DEFAULT_CLIMB_RATE_MPS = 3.0
+DEFAULT_DESCENT_RATE_MPS = 2.0
+
+
+def _check_lat_lon(what: str, lat: float, lon: float) -> None:
+    if not (math.isfinite(lat) and -90 <= lat <= 90 and math.isfinite(lon) and -180 <= lon <= 180):
+        raise ValueError(f"{what}: latitude/longitude ({lat}, {lon}) out of range")
+
+
+@dataclass(frozen=True)
+class GeoTower:
+    """A tower to inspect: where it stands, how tall it is, and how long to look at it."""
+
+    id: str
+    lat_deg: float
+    lon_deg: float
+    ground_elevation_m: float
+    height_m: float
+    inspect_s: float
+
+    def __post_init__(self) -> None:
+        _check_lat_lon(f"tower '{self.id}'", self.lat_deg, self.lon_deg)
+        if not (math.isfinite(self.height_m) and self.height_m > 0):
+            raise ValueError(f"tower '{self.id}': height_m must be > 0, got {self.height_m}")
+        if not (math.isfinite(self.inspect_s) and self.inspect_s >= 0):
+            raise ValueError(f"tower '{self.id}': inspect_s must be >= 0, got {self.inspect_s}")
+        if not math.isfinite(self.ground_elevation_m):
+            raise ValueError(f"tower '{self.id}': ground_elevation_m must be finite")
+
+    @property
+    def top_amsl_m(self) -> float:
+        return self.ground_elevation_m + self.height_m
+
+
+@dataclass(frozen=True)
+class GeoHangar:
+    """A hangar (dock) the UAV takes off from and lands in; `elevation_m` is its landing pad AMSL."""
+
+    id: str
+    lat_deg: float
+    lon_deg: float
+    elevation_m: float
+
+    def __post_init__(self) -> None:
+        _check_lat_lon(f"hangar '{self.id}'", self.lat_deg, self.lon_deg)
+        if not math.isfinite(self.elevation_m):
+            raise ValueError(f"hangar '{self.id}': elevation_m must be finite")
+
+
+@dataclass(frozen=True)
+class GeoSortie:
+    """One battery: take off at `from_hangar`, inspect `towers` in order, land at `to_hangar`."""
+
+    from_hangar: GeoHangar
+    to_hangar: GeoHangar
+    towers: tuple[GeoTower, ...]
+
+
+@dataclass(frozen=True)
+class UavProfile:
+    """What the mission checks and the mock autopilot assume of the UAV; energy is time in the air."""
+
+    cruise_speed_mps: float
+    endurance_s: float
+    reserve_fraction: float
+    climb_rate_mps: float = DEFAULT_CLIMB_RATE_MPS
+    descent_rate_mps: float = DEFAULT_DESCENT_RATE_MPS
+
+    def __post_init__(self) -> None:
+        for name in ("cruise_speed_mps", "endurance_s", "climb_rate_mps", "descent_rate_mps"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"uav.{name} must be > 0, got {value}")
+        if not 0 <= self.reserve_fraction < 1:
+            raise ValueError(f"uav.reserve_fraction must be in [0, 1), got {self.reserve_fraction}")
+
+    @property
+    def reserve_s(self) -> float:
+        return self.endurance_s * self.reserve_fraction
+
+    @property
+    def usable_s(self) -> float:
+        return self.endurance_s - self.reserve_s
+
+
+@dataclass(frozen=True)
+class MissionPlan:
+    """A plan ready to fly: its sorties in order, every hangar it may use, and the UAV."""
+
+    name: str
+    sorties: tuple[GeoSortie, ...]
+    hangars: tuple[GeoHangar, ...]
+    uav: UavProfile
+
+    def __post_init__(self) -> None:
+        if not self.sorties:
+            raise ValueError(f"plan '{self.name}' has no sorties")
+        known = {h.id for h in self.hangars}
+        for k, s in enumerate(self.sorties, 1):
+            for h in (s.from_hangar, s.to_hangar):
+                if h.id not in known:
+                    raise ValueError(f"plan '{self.name}' sortie {k}: hangar '{h.id}' is not in the plan")
+
+    @property
+    def towers(self) -> tuple[GeoTower, ...]:
+        return tuple(t for s in self.sorties for t in s.towers)
+
+
+def place_instance(instance: Instance, origin_lat_lon: tuple[float, float]) -> Instance:
+    """A local-metre instance laid out around `origin_lat_lon` (its (0, 0) there), as a WGS84 instance."""
+    if instance.crs != "local":
+        raise ValueError(f"instance '{instance.name}' is already in crs {instance.crs}")
+    _check_lat_lon("origin", *origin_lat_lon)
+    data = instance_to_dict(instance)
+    latlon = to_wgs84(np.asarray(instance.xy, float), origin_lat_lon)
+    for k, item in enumerate([*data["towers"], *data["hangars"]]):
+        item.pop("x")
+        item.pop("y")
+        item["lat"], item["lon"] = float(latlon[k, 0]), float(latlon[k, 1])
+    data["crs"] = "wgs84"
+    return parse_instance(data)
+
+
+def from_evaluation(
+    instance: Instance,
+    evaluation: Evaluation,
+    *,
+    tower_height_m: float = DEFAULT_TOWER_HEIGHT_M,
+    ground_elevation_m: float = 0.0,
+    climb_rate_mps: float = DEFAULT_CLIMB_RATE_MPS,
+    descent_rate_mps: float = DEFAULT_DESCENT_RATE_MPS,
+) -> MissionPlan:
+    """The `MissionPlan` of a scored route on a WGS84 instance: every tower `tower_height_m` tall, and
+    towers and hangars all on flat ground at `ground_elevation_m` AMSL (the planner knows no heights)."""
+    if instance.crs != "wgs84" or instance.origin_lat_lon is None:
+        raise ValueError(
+            f"instance '{instance.name}' is in crs {instance.crs}; flying needs crs wgs84 "
+            "(use mission.plan.place_instance for a local instance)"
+        )
+    if not evaluation.feasible:
+        raise ValueError("the route is not feasible: " + "; ".join(evaluation.violations))
+    latlon = to_wgs84(np.asarray(instance.xy, float), instance.origin_lat_lon)
+    n = instance.num_towers
+    towers = {
+        tid: GeoTower(
+            tid,
+            float(latlon[i, 0]),
+            float(latlon[i, 1]),
+            ground_elevation_m,
+            tower_height_m,
+            float(instance.inspect_s[i]),
+        )
+        for i, tid in enumerate(instance.tower_ids)
+    }
+    hangars = {
+        hid: GeoHangar(hid, float(latlon[n + j, 0]), float(latlon[n + j, 1]), ground_elevation_m)
+        for j, hid in enumerate(instance.hangar_ids)
+    }
+    sorties = tuple(
+        GeoSortie(hangars[s.from_hangar], hangars[s.to_hangar], tuple(towers[t] for t in s.towers))
+        for s in evaluation.sorties
+    )
+    uav = UavProfile(
+        instance.uav.cruise_speed_mps,
+        instance.uav.endurance_s,
+        instance.uav.reserve_fraction,
+        climb_rate_mps,
+        descent_rate_mps,
+    )
+    return MissionPlan(instance.name, sorties, tuple(hangars.values()), uav)
+
+
+def with_uav(plan: MissionPlan, **changes: float) -> MissionPlan:
+    """The same plan with some UAV profile fields changed (for checks and tests of the energy rule)."""
+    return replace(plan, uav=replace(plan.uav, **changes))

@@ -1,0 +1,291 @@
+"""The link to one vehicle through MAVSDK (the native `mavsdk` binding, asyncio API).
+
+`Vehicle.connect(url)` finds the first autopilot on a MAVSDK connection URL (`udpin://`, `udpout://`,
+`serial://`, ...). `upload` sends a mission with MissionRaw and, after any failure that is not a refusal,
+downloads the vehicle's mission and compares it before deciding: a lost final MISSION_ACK makes MAVSDK
+report TIMEOUT although the vehicle stored the mission. Whole uploads are retried a bounded number of
+times. Every failure is a `VehicleError` naming the step that failed and MAVSDK's result.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import astuple, dataclass, fields
+from types import TracebackType
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError, System
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
+from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync, MissionRawError, MissionRawResult
+from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
+from mavsdk.logging import LogLevel, log_subscribe
+
+from mission.geodesy import distance_m
+from mission.items import RawItem, same_mission
+
+log = logging.getLogger(__name__)
+_mavsdk_log = logging.getLogger("mavsdk")
+_REFUSALS = frozenset(
+    {
+        MissionRawResult.DENIED,
+        MissionRawResult.INVALID_ARGUMENT,
+        MissionRawResult.TOO_MANY_MISSION_ITEMS,
+        MissionRawResult.UNSUPPORTED,
+        MissionRawResult.INT_MESSAGES_NOT_SUPPORTED,
+        MissionRawResult.MISSION_TYPE_NOT_CONSISTENT,
+    }
+)
+_LEVELS = {
+    LogLevel.DEBUG: logging.DEBUG,
+    LogLevel.INFO: logging.INFO,
+    LogLevel.WARN: logging.WARNING,
+    LogLevel.ERROR: logging.ERROR,
+}
+
+
+def _route_mavsdk_logs() -> None:
+    """Send MAVSDK's own log lines to the `mavsdk` Python logger instead of stdout."""
+
+    def handler(level: LogLevel, message: str, file: str | None, line: int) -> bool:
+        _mavsdk_log.log(_LEVELS.get(level, logging.INFO), "%s", message)
+        return True
+
+    log_subscribe(handler)
+
+
+class VehicleError(RuntimeError):
+    """A step of talking to the vehicle failed; `step` says which, `result` MAVSDK's result name."""
+
+    def __init__(self, step: str, detail: str, result: str | None = None):
+        super().__init__(f"{step} failed: {detail}" + (f" (MAVSDK result {result})" if result else ""))
+        self.step = step
+        self.detail = detail
+        self.result = result
+
+
+@dataclass(frozen=True)
+class UploadReport:
+    """How an upload succeeded: after how many whole attempts, and whether only a download proved it."""
+
+    attempts: int
+    verified_by_download: bool
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The vehicle as last reported: position (AMSL), battery, landed state, arming, mission progress."""
+
+    latitude_deg: float
+    longitude_deg: float
+    altitude_amsl_m: float
+    battery_fraction: float
+    landed_state: str
+    armed: bool
+    mission_current: int
+    mission_total: int
+    connected: bool
+
+    @property
+    def on_ground(self) -> bool:
+        return self.landed_state == LandedState.ON_GROUND.name
+
+    @property
+    def in_air(self) -> bool:
+        return self.landed_state in (
+            LandedState.IN_AIR.name,
+            LandedState.TAKING_OFF.name,
+            LandedState.LANDING.name,
+        )
+
+    def distance_to_m(self, lat: float, lon: float) -> float:
+        if math.isnan(self.latitude_deg) or math.isnan(self.longitude_deg):
+            return math.inf
+        return distance_m(self.latitude_deg, self.longitude_deg, lat, lon)
+
+
+def to_mavsdk(items: Sequence[RawItem]) -> list[MissionItem]:
+    """MAVSDK's MissionItem has MISSION_ITEM_INT's fields in RawItem's order."""
+    return [MissionItem(*astuple(r)) for r in items]
+
+
+def from_mavsdk(items: Sequence[MissionItem]) -> list[RawItem]:
+    return [RawItem(*(getattr(i, f.name) for f in fields(RawItem))) for i in items]
+
+
+class Vehicle:
+    """One connected autopilot; use `async with await Vehicle.connect(url)` or call `close`."""
+
+    def __init__(self, sdk: Mavsdk, system: System):
+        self._sdk = sdk
+        self.system = system
+        self.mission = MissionRawAsync(system)
+        self.action = ActionAsync(system)
+        self.telemetry = TelemetryAsync(system)
+
+    @classmethod
+    async def connect(cls, url: str, timeout_s: float = 15.0) -> Vehicle:
+        """Connect to `url` and wait for its autopilot."""
+        _route_mavsdk_logs()
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            await sdk.add_any_connection(url)
+        except MavsdkConnectionError as exc:
+            sdk.destroy()
+            raise VehicleError("connect", f"cannot open {url}: {exc}") from None
+        system = await sdk.first_autopilot(timeout_s=timeout_s)
+        if system is None:
+            sdk.destroy()
+            raise VehicleError("connect", f"no autopilot heard on {url} within {timeout_s:.0f} s")
+        return cls(sdk, system)
+
+    async def close(self) -> None:
+        for plugin in (self.mission, self.action, self.telemetry):
+            plugin.destroy()
+        self._sdk.destroy()
+
+    async def __aenter__(self) -> Vehicle:
+        return self
+
+    async def __aexit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        await self.close()
+
+    # --- missions -------------------------------------------------------------------------------
+
+    async def download(self) -> list[RawItem]:
+        """The mission stored on the vehicle."""
+        try:
+            return from_mavsdk(await self.mission.download_mission())
+        except MissionRawError as exc:
+            if exc.result == MissionRawResult.NO_MISSION_AVAILABLE:
+                return []
+            raise VehicleError(
+                "mission download", "the vehicle did not send its mission", exc.result.name
+            ) from None
+
+    async def upload(self, items: Sequence[RawItem], attempts: int = 3) -> UploadReport:
+        """Upload `items`, verifying by download after any failure; at most `attempts` whole uploads."""
+        if attempts < 1:
+            raise ValueError("attempts must be >= 1")
+        notes: list[str] = []
+        for attempt in range(1, attempts + 1):
+            try:
+                await self.mission.upload_mission(to_mavsdk(items))
+                return UploadReport(attempt, False)
+            except MissionRawError as exc:
+                if exc.result in _REFUSALS:
+                    raise VehicleError(
+                        "mission upload",
+                        f"the vehicle refused the mission on attempt {attempt}",
+                        exc.result.name,
+                    ) from None
+                upload_result = exc.result.name
+            try:
+                stored = await self.download()
+            except VehicleError as exc:
+                notes.append(f"attempt {attempt}: upload {upload_result}, verifying download {exc.result}")
+                continue
+            if same_mission(stored, items):
+                log.info("upload reported %s but the vehicle holds the mission: success", upload_result)
+                return UploadReport(attempt, True)
+            notes.append(
+                f"attempt {attempt}: upload {upload_result}, the vehicle holds {len(stored)} other items"
+            )
+        raise VehicleError(
+            "mission upload", f"{attempts} attempts failed and none verified: " + "; ".join(notes)
+        )
+
+    # --- flying ---------------------------------------------------------------------------------
+
+    async def snapshot(self) -> Snapshot:
+        """The latest telemetry (MAVSDK keeps the last value of each stream)."""
+        t = self.telemetry
+        pos = await t.position()
+        battery = await t.battery()
+        landed = await t.landed_state()
+        progress = await self.mission.mission_progress()
+        remaining = battery.remaining_percent
+        fraction = remaining / 100 if remaining > 1.0 else remaining
+        return Snapshot(
+            pos.latitude_deg,
+            pos.longitude_deg,
+            pos.absolute_altitude_m,
+            fraction,
+            LandedState(landed).name,
+            await t.armed(),
+            progress.current,
+            progress.total,
+            await self.system.is_connected(),
+        )
+
+    async def home(self) -> tuple[float, float, float]:
+        """The vehicle's home position (lat, lon, altitude AMSL), waiting for the first report."""
+        for _ in range(100):
+            h = await self.telemetry.home()
+            if not math.isnan(h.latitude_deg) and not (h.latitude_deg == 0 and h.longitude_deg == 0):
+                return h.latitude_deg, h.longitude_deg, h.absolute_altitude_m
+            await asyncio.sleep(0.1)
+        raise VehicleError("home position", "the vehicle reported no home position within 10 s")
+
+    async def arm_and_start(self) -> None:
+        """Arm, then start the uploaded mission (DO_SET_MODE to PX4's AUTO.MISSION)."""
+        try:
+            await self.action.arm()
+        except ActionError as exc:
+            raise VehicleError("arm", "the vehicle did not arm", exc.result.name) from None
+        try:
+            await self.mission.start_mission()
+        except MissionRawError as exc:
+            raise VehicleError(
+                "start mission", "the vehicle did not start the mission", exc.result.name
+            ) from None
+
+    async def restart_mission(self) -> None:
+        """Make the uploaded mission current from item 0 and fly it (used to divert in flight)."""
+        try:
+            await self.mission.set_current_mission_item(0)
+            await self.mission.start_mission()
+        except MissionRawError as exc:
+            raise VehicleError(
+                "start mission", "the vehicle did not take the new mission", exc.result.name
+            ) from None
+
+    async def follow(
+        self,
+        until_at: tuple[float, float],
+        *,
+        timeout_s: float,
+        link_timeout_s: float = 20.0,
+        arrival_tolerance_m: float = 10.0,
+        on_sample: Callable[[Snapshot], None] | None = None,
+        stop: asyncio.Event | None = None,
+        period_s: float = 0.1,
+    ) -> Snapshot:
+        """Follow a flight until the vehicle has flown and stands landed and disarmed; then it must be within
+        `arrival_tolerance_m` of `until_at`. Returns early (the latest snapshot) when `stop` is set."""
+        start = time.monotonic()
+        lost_since: float | None = None
+        flown = False
+        while True:
+            s = await self.snapshot()
+            if on_sample is not None:
+                on_sample(s)
+            flown = flown or s.in_air
+            if flown and s.on_ground and not s.armed:
+                d = s.distance_to_m(*until_at)
+                if d > arrival_tolerance_m:
+                    raise VehicleError("flight", f"the vehicle landed {d:.0f} m from where it should have")
+                return s
+            if stop is not None and stop.is_set():
+                return s
+            now = time.monotonic()
+            lost_since = None if s.connected else (lost_since or now)
+            if lost_since is not None and now - lost_since > link_timeout_s:
+                raise VehicleError("flight", f"no telemetry for {link_timeout_s:.0f} s: the link is lost")
+            if now - start > timeout_s:
+                raise VehicleError("flight", f"the vehicle has not landed after {timeout_s:.0f} s")
+            await asyncio.sleep(period_s)
