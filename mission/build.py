@@ -8,7 +8,6 @@ own ground elevation, so hangars and towers may stand at different heights.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -131,10 +130,3 @@ def land_at(lat_deg: float, lon_deg: float, elevation_m: float, altitude_amsl_m:
         Waypoint(lat_deg, lon_deg, max(altitude_amsl_m, elevation_m + 2.0)),
         Land(lat_deg, lon_deg, elevation_m, True),
     ]
-
-
-def horizontal_m(a: tuple[float, float], b: tuple[float, float]) -> float:
-    """Ground distance between two (lat, lon) points (NaN-safe for missing positions)."""
-    if any(math.isnan(v) for v in (*a, *b)):
-        return math.inf
-    return distance_m(*a, *b)

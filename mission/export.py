@@ -2,8 +2,9 @@
 
 `.plan` and WPL are written from the MISSION_ITEM_INT form (`mission.items.to_raw`), so that MAVSDK's
 importers (`import_qgroundcontrol_mission`, `import_mission_planner_mission`) read back the very items
-that would be uploaded. In WPL 110, line 0 is the home position (the departure hangar), as Mission
-Planner writes it; the mission proper starts at line 1.
+that would be uploaded. The WPL file holds the mission items only, numbered from 0 as PX4 numbers them
+(MAVSDK reads every line as an item for PX4); Mission Planner, which takes line 0 for an ArduPilot home
+position, is not the target: the missions are PX4-flavoured.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ FORMATS: tuple[Format, ...] = ("plan", "wpl", "geojson")
 _MAV_AUTOPILOT_PX4 = 12
 _MAV_TYPE_QUADROTOR = 2
 _ALTITUDE_MODE_AMSL = 2
-_MAV_CMD_NAV_WAYPOINT = 16
 
 
 def _json_number(value: float) -> float | None:
@@ -75,42 +75,11 @@ def _wpl_number(value: float) -> str:
 
 
 def to_wpl(mission: SortieMission) -> str:
-    """The WPL 110 text of one mission: line 0 home at the departure hangar, then the items from 1."""
-    h = mission.sortie.from_hangar
-    home = (
-        0,
-        1,
-        FRAME_GLOBAL,
-        _MAV_CMD_NAV_WAYPOINT,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        h.lat_deg,
-        h.lon_deg,
-        h.elevation_m,
-        1,
-    )
-    rows = [home]
-    for r in mission.raw():
-        rows.append(
-            (
-                r.seq + 1,
-                0,
-                r.frame,
-                r.command,
-                r.param1,
-                r.param2,
-                r.param3,
-                r.param4,
-                r.x / 1e7,
-                r.y / 1e7,
-                float(r.z),
-                r.autocontinue,
-            )
-        )
+    """The WPL 110 text of one mission: a header line, then one tab-separated line per item."""
     lines = ["QGC WPL 110"]
-    for row in rows:
+    for r in mission.raw():
+        row = (r.seq, r.current, r.frame, r.command, r.param1, r.param2, r.param3, r.param4)
+        row += (r.x / 1e7, r.y / 1e7, float(r.z), r.autocontinue)
         lines.append("\t".join(_wpl_number(v) if isinstance(v, float) else str(v) for v in row))
     return "\n".join(lines) + "\n"
 

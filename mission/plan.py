@@ -125,13 +125,23 @@ class MissionPlan:
         return tuple(t for s in self.sorties for t in s.towers)
 
 
-def place_instance(instance: Instance, origin_lat_lon: tuple[float, float]) -> Instance:
-    """A local-metre instance laid out around `origin_lat_lon` (its (0, 0) there), as a WGS84 instance."""
+def place_instance(
+    instance: Instance, origin_lat_lon: tuple[float, float], anchor: str | None = None
+) -> Instance:
+    """A local-metre instance laid out on the map as a WGS84 instance: its point (0, 0) at
+    `origin_lat_lon`, or, given `anchor` (a tower or hangar id), that node there (e.g. a hangar at a
+    vehicle's home position)."""
     if instance.crs != "local":
         raise ValueError(f"instance '{instance.name}' is already in crs {instance.crs}")
     _check_lat_lon("origin", *origin_lat_lon)
+    xy = np.asarray(instance.xy, float)
+    if anchor is not None:
+        index = instance.node_index()
+        if anchor not in index:
+            raise ValueError(f"anchor '{anchor}' is not a tower or hangar of instance '{instance.name}'")
+        xy = xy - xy[index[anchor]]
     data = instance_to_dict(instance)
-    latlon = to_wgs84(np.asarray(instance.xy, float), origin_lat_lon)
+    latlon = to_wgs84(xy, origin_lat_lon)
     for k, item in enumerate([*data["towers"], *data["hangars"]]):
         item.pop("x")
         item.pop("y")

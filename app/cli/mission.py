@@ -1,0 +1,195 @@
+"""`towerpatrol mock-autopilot`, `towerpatrol export-mission` and `towerpatrol fly`: the MAVLink side."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+from pathlib import Path
+from typing import Annotated, cast
+
+import typer
+
+from app.cli.plan import InstanceArg, fail, load
+from mission.build import MissionOptions, build_plan
+from mission.checks import Limits, MissionCheckError, check_missions
+from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.export import FORMATS, Format, write_exports
+from mission.mock.autopilot import MockAutopilot
+from mission.mock.faults import Faults
+from mission.plan import DEFAULT_TOWER_HEIGHT_M, MissionPlan, UavProfile, from_evaluation, place_instance
+from mission.store import JsonFileStore, Status
+from planner import RouteError, evaluate, parse_route
+
+RouteArg = Annotated[str, typer.Argument(help="node ids: 'I → 4 → 12 …', 'I,4,12,…' or a JSON file")]
+OriginOpt = Annotated[
+    str | None, typer.Option("--origin", help="LAT,LON where a local instance's (0, 0) is placed")
+]
+TowerHeightOpt = Annotated[float, typer.Option("--tower-height-m", help="height of every tower")]
+GroundOpt = Annotated[float, typer.Option("--ground-elevation-m", help="flat ground elevation AMSL")]
+InspectOpt = Annotated[str, typer.Option("--inspect", help="hold or orbit at each tower")]
+
+
+def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n:
+        raise fail(f"{what} must be {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def mission_plan(
+    instance: Path, route: str, origin: str | None, tower_height_m: float, ground_m: float
+) -> MissionPlan:
+    """The `MissionPlan` of a route on an instance file (a local instance placed at `origin`)."""
+    inst = load(instance)
+    if inst.crs == "local":
+        if origin is None:
+            raise fail(f"{instance} is in local metres: give --origin LAT,LON to place it on the map")
+        lat, lon = _floats(origin, 2, "--origin")
+        try:
+            inst = place_instance(inst, (lat, lon))
+        except ValueError as exc:
+            raise fail(str(exc)) from None
+    text = Path(route).read_text(encoding="utf-8") if Path(route).is_file() else route
+    try:
+        nodes = json.loads(text) if text.lstrip().startswith("[") and '"' in text else parse_route(text)
+        ev = evaluate(inst, parse_route(nodes))
+        return from_evaluation(inst, ev, tower_height_m=tower_height_m, ground_elevation_m=ground_m)
+    except (RouteError, ValueError) as exc:
+        raise fail(str(exc)) from None
+
+
+def _options(inspect: str) -> MissionOptions:
+    try:
+        return MissionOptions(inspect=inspect)  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+
+
+def export_cmd(
+    instance: InstanceArg,
+    route: RouteArg,
+    out: Annotated[Path, typer.Option("--out", help="directory to write into")] = Path("."),
+    fmt: Annotated[
+        str, typer.Option("--format", help="plan (QGroundControl), wpl (WPL 110) or geojson")
+    ] = "plan",
+    origin: OriginOpt = None,
+    tower_height_m: TowerHeightOpt = DEFAULT_TOWER_HEIGHT_M,
+    ground_elevation_m: GroundOpt = 0.0,
+    inspect: InspectOpt = "hold",
+) -> None:
+    """Write the missions of a route: one .plan or .waypoints file per sortie, or one .geojson."""
+    if fmt not in FORMATS:
+        raise fail(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    plan = mission_plan(instance, route, origin, tower_height_m, ground_elevation_m)
+    missions = build_plan(plan, _options(inspect))
+    try:
+        check_missions(missions, plan.uav)
+    except MissionCheckError as exc:
+        raise fail(str(exc)) from None
+    for path in write_exports(plan, missions, out, cast(Format, fmt)):
+        typer.echo(str(path))
+
+
+def fly_cmd(
+    instance: InstanceArg,
+    route: RouteArg,
+    vehicle: Annotated[
+        str, typer.Option("--vehicle", help="MAVSDK connection URL, e.g. udpout://127.0.0.1:14580")
+    ],
+    state: Annotated[Path, typer.Option("--state", help="dispatch state file; resumed if present")] = Path(
+        "dispatch-state.json"
+    ),
+    origin: OriginOpt = None,
+    tower_height_m: TowerHeightOpt = DEFAULT_TOWER_HEIGHT_M,
+    ground_elevation_m: GroundOpt = 0.0,
+    inspect: InspectOpt = "hold",
+    swap_s: Annotated[float, typer.Option("--swap-s", help="simulated hangar battery swap time")] = 5.0,
+    flight_timeout_s: Annotated[float | None, typer.Option("--flight-timeout-s", help="per sortie")] = None,
+) -> None:
+    """Fly a route on a vehicle, sortie after sortie, without the service (resumes from --state)."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    logging.getLogger("mavsdk").setLevel(logging.WARNING)
+    plan = mission_plan(instance, route, origin, tower_height_m, ground_elevation_m)
+    try:
+        dispatcher = Dispatcher(
+            plan,
+            vehicle,
+            JsonFileStore(state),
+            SimulatedHangar(swap_s),
+            options=_options(inspect),
+            limits=Limits(),
+            flight_timeout_s=flight_timeout_s,
+        )
+        result = asyncio.run(dispatcher.run())
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    typer.echo(f"dispatch {result.status}: sorties " + ", ".join(str(s) for s in result.steps))
+    if result.error:
+        typer.echo(f"error: {result.error}", err=True)
+    raise typer.Exit(0 if result.status == Status.DONE else 1)
+
+
+def mock_cmd(
+    listen: Annotated[
+        str,
+        typer.Option("--listen", help="udpin://HOST:PORT (bind; GCS uses udpout://) or udpout://HOST:PORT"),
+    ],
+    home: Annotated[str, typer.Option("--home", help="LAT,LON,ALT (AMSL) where the vehicle stands")],
+    speedup: Annotated[
+        float, typer.Option("--speedup", help="flight simulated this many times faster")
+    ] = 1.0,
+    cruise_speed_mps: Annotated[float, typer.Option("--cruise-speed-mps")] = 20.0,
+    endurance_s: Annotated[
+        float, typer.Option("--endurance-s", help="flight time of a full battery")
+    ] = 2280.0,
+    swap_s: Annotated[
+        float, typer.Option("--swap-s", help="simulated s after disarming until a full pack")
+    ] = 120.0,
+    loss_in: Annotated[float, typer.Option("--loss-in", help="fraction of GCS->vehicle messages lost")] = 0.0,
+    loss_out: Annotated[
+        float, typer.Option("--loss-out", help="fraction of vehicle->GCS messages lost")
+    ] = 0.0,
+    delay_s: Annotated[float, typer.Option("--delay-s", help="added to vehicle->GCS messages")] = 0.0,
+    refuse_item: Annotated[
+        int | None, typer.Option("--refuse-item", help="mission seq answered DENIED")
+    ] = None,
+    drop_link_at_item: Annotated[
+        int | None, typer.Option("--drop-link-at-item", help="first upload: link dies after this seq")
+    ] = None,
+    drop_link_s: Annotated[float, typer.Option("--drop-link-s", help="how long the link stays dead")] = 10.0,
+    battery_factor: Annotated[
+        float, typer.Option("--battery-factor", help="battery drains N times faster")
+    ] = 1.0,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the injected loss")] = 0,
+) -> None:
+    """A mock PX4 quadrotor (MAVLink) that flies uploaded missions, with optional fault injection."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    lat, lon, alt = _floats(home, 3, "--home")
+    try:
+        uav = UavProfile(cruise_speed_mps, endurance_s, 0.0)
+        faults = Faults(
+            loss_in, loss_out, delay_s, refuse_item, drop_link_at_item, drop_link_s, battery_factor, seed
+        )
+        mock = MockAutopilot(listen, (lat, lon, alt), uav, speedup=speedup, swap_s=swap_s, faults=faults)
+    except (ValueError, OSError) as exc:
+        raise fail(str(exc)) from None
+    host, port = mock.address
+    typer.echo(
+        f"mock autopilot on {host}:{port} (PX4 quadrotor, speed-up {speedup:g}); Ctrl-C stops it", err=True
+    )
+    try:
+        mock.run()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        mock.link.close()
+
+
+def register(cli: typer.Typer) -> None:
+    cli.command("mock-autopilot")(mock_cmd)
+    cli.command("export-mission")(export_cmd)
+    cli.command("fly")(fly_cmd)

@@ -1,0 +1,277 @@
+"""Fly a whole plan: sortie after sortie, with a battery swap at the hangar in between, resumable.
+
+`Dispatcher.run` builds and checks every mission first (nothing is sent if one fails), then for each
+sortie not yet done: checks the vehicle stands disarmed at the departure hangar with battery enough for
+the mission plus the reserve, uploads (verified), arms and starts, follows the flight until the vehicle
+stands landed and disarmed at the arrival hangar, and waits for the hangar to swap the battery. Every
+step is saved in the `DispatchStore` before the next begins, so a restarted dispatch resumes at the
+right sortie and never flies a finished one again: a sortie seen airborne is followed, not re-flown.
+
+Abort (`request_abort`): a vehicle in the air is sent to land at the nearest hangar of the plan by
+uploading a two-item mission (waypoint over the hangar at the current or transit altitude, then a
+precision landing) and restarting the mission from item 0; that works the same on PX4 and the mock and
+keeps the precision landing, unlike RTL (which goes to home, the departure hangar).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import json
+import logging
+from collections.abc import Callable
+from dataclasses import astuple
+from typing import Protocol
+
+from mission.build import MissionOptions, SortieMission, build_plan, land_at
+from mission.checks import Limits, MissionCheckError, check_missions
+from mission.energy import mission_legs
+from mission.items import same_mission, to_raw
+from mission.plan import GeoHangar, MissionPlan
+from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
+from mission.vehicle import Snapshot, Vehicle, VehicleError
+
+log = logging.getLogger(__name__)
+
+
+class Hangar(Protocol):
+    """The hangars' side: a swap of the battery of the vehicle standing in hangar `hangar_id`."""
+
+    async def swap_battery(self, hangar_id: str) -> None:
+        """Return when the hangar reports the battery swapped."""
+        ...
+
+
+class SimulatedHangar:
+    """Every hangar swaps a battery in `swap_s` seconds (wall clock)."""
+
+    def __init__(self, swap_s: float = 0.0):
+        if not swap_s >= 0:
+            raise ValueError(f"swap_s must be >= 0, got {swap_s}")
+        self.swap_s = swap_s
+        self.swaps: list[str] = []
+
+    async def swap_battery(self, hangar_id: str) -> None:
+        await asyncio.sleep(self.swap_s)
+        self.swaps.append(hangar_id)
+
+
+def fingerprint(missions: list[SortieMission]) -> str:
+    """A digest of every item of every mission: a stored dispatch resumes only the very same missions."""
+    data = [[astuple(r) for r in m.raw()] for m in missions]
+    return hashlib.sha256(json.dumps(data).encode()).hexdigest()[:16]
+
+
+class Dispatcher:
+    """Flies `plan` on the vehicle at `vehicle_url`, persisting every step in `store`."""
+
+    def __init__(
+        self,
+        plan: MissionPlan,
+        vehicle_url: str,
+        store: DispatchStore,
+        hangar: Hangar,
+        *,
+        options: MissionOptions | None = None,
+        limits: Limits | None = None,
+        upload_attempts: int = 3,
+        connect_timeout_s: float = 15.0,
+        flight_timeout_s: float | None = None,
+        battery_wait_s: float = 60.0,
+        arrival_tolerance_m: float = 10.0,
+        on_event: Callable[[DispatchEvent], None] | None = None,
+    ):
+        self.plan = plan
+        self.url = vehicle_url
+        self.store = store
+        self.hangar = hangar
+        self.options = options or MissionOptions()
+        self.limits = limits or Limits()
+        self.upload_attempts = upload_attempts
+        self.connect_timeout_s = connect_timeout_s
+        self.flight_timeout_s = flight_timeout_s
+        self.battery_wait_s = battery_wait_s
+        self.arrival_tolerance_m = arrival_tolerance_m
+        self.on_event = on_event
+        self.missions = build_plan(plan, self.options)
+        self._abort = asyncio.Event()
+
+    # --- public ---------------------------------------------------------------------------------
+
+    def request_abort(self) -> None:
+        """Stop the dispatch: a flying vehicle lands at the nearest hangar, no further sortie starts."""
+        self._abort.set()
+
+    async def run(self) -> DispatchState:
+        """Fly (or resume) the plan; the returned state says done, failed (with the error) or aborted."""
+        state = self._load()
+        if state.status == Status.DONE:
+            return state
+        try:
+            check_missions(self.missions, self.plan.uav, self.limits)
+        except MissionCheckError as exc:
+            return self._fail(state, str(exc))
+        state.status, state.error = Status.RUNNING, None
+        self.store.save(state)
+        self._event("dispatch started" if state.current == 0 else "dispatch resumed", state.current)
+        try:
+            vehicle = await Vehicle.connect(self.url, self.connect_timeout_s)
+        except VehicleError as exc:
+            return self._fail(state, str(exc))
+        try:
+            async with vehicle:
+                for k, mission in enumerate(self.missions):
+                    if state.steps[k] == Step.DONE:
+                        continue
+                    await self._sortie(vehicle, state, k, mission)
+                    if self._abort.is_set():
+                        return await self._land_nearest(vehicle, state)
+        except VehicleError as exc:
+            return self._fail(
+                state, f"sortie {state.current + 1 if state.current is not None else '-'}: {exc}"
+            )
+        state.status = Status.DONE
+        self.store.save(state)
+        self._event("dispatch done")
+        return state
+
+    # --- steps ----------------------------------------------------------------------------------
+
+    def _load(self) -> DispatchState:
+        fp = fingerprint(self.missions)
+        state = self.store.load()
+        if state is None:
+            state = DispatchState(self.plan.name, fp, [Step.PENDING] * len(self.missions))
+            self.store.save(state)
+        elif state.fingerprint != fp or len(state.steps) != len(self.missions):
+            raise ValueError(
+                f"the stored dispatch is of other missions (plan '{state.plan_name}', fingerprint "
+                f"{state.fingerprint}); these are {fp}: start a new dispatch with an empty store"
+            )
+        return state
+
+    def _set(self, state: DispatchState, k: int, step: Step, **detail: object) -> None:
+        state.steps[k] = step
+        self.store.save(state)
+        self._event(str(step), k, **detail)
+
+    def _event(self, kind: str, k: int | None = None, **detail: object) -> None:
+        event = DispatchEvent(kind, None if k is None else k + 1, dict(detail))
+        self.store.append_event(event)
+        log.info("dispatch %s: %s %s", self.plan.name, kind, detail or "")
+        if self.on_event is not None:
+            self.on_event(event)
+
+    def _fail(self, state: DispatchState, error: str) -> DispatchState:
+        state.status, state.error = Status.FAILED, error
+        self.store.save(state)
+        self._event("dispatch failed", state.current, error=error)
+        return state
+
+    def _energy_s(self, mission: SortieMission) -> float:
+        h = mission.sortie.from_hangar
+        return mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.plan.uav)[
+            -1
+        ].cumulative_s
+
+    async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
+        s = await vehicle.snapshot()
+        step = state.steps[k]
+        if step in (Step.STARTED, Step.AIRBORNE) and (s.in_air or (s.armed and step == Step.AIRBORNE)):
+            if not same_mission(await vehicle.download(), mission.raw()):
+                raise VehicleError(
+                    "resume", "the vehicle in the air flies another mission than this sortie's"
+                )
+            self._set(state, k, Step.AIRBORNE, resumed=True)
+        elif step == Step.AIRBORNE:
+            self._check_at(s, mission.sortie.to_hangar, "resume")
+            self._set(state, k, Step.LANDED, resumed=True)
+        elif step in (Step.PENDING, Step.UPLOADED, Step.STARTED):
+            if self._abort.is_set():
+                return
+            await self._preflight(vehicle, k, mission)
+            report = await vehicle.upload(mission.raw(), self.upload_attempts)
+            self._set(state, k, Step.UPLOADED, attempts=report.attempts, verified=report.verified_by_download)
+            await vehicle.arm_and_start()
+            self._set(state, k, Step.STARTED)
+        if state.steps[k] in (Step.STARTED, Step.AIRBORNE):
+            await self._follow(vehicle, state, k, mission)
+        if state.steps[k] == Step.LANDED and not self._abort.is_set():
+            if k + 1 < len(self.missions):
+                await self.hangar.swap_battery(mission.sortie.to_hangar.id)
+            self._set(state, k, Step.DONE, hangar=mission.sortie.to_hangar.id)
+
+    def _check_at(self, s: Snapshot, hangar: GeoHangar, step: str) -> None:
+        d = s.distance_to_m(hangar.lat_deg, hangar.lon_deg)
+        if d > self.arrival_tolerance_m:
+            raise VehicleError(step, f"the vehicle stands {d:.0f} m from hangar '{hangar.id}'")
+
+    async def _preflight(self, vehicle: Vehicle, k: int, mission: SortieMission) -> None:
+        """On the ground, disarmed, at the departure hangar, with battery for the mission and the reserve."""
+        s = await vehicle.snapshot()
+        if not s.on_ground or s.armed:
+            raise VehicleError(
+                "pre-flight", f"the vehicle is {s.landed_state}, armed={s.armed}; it must be landed"
+            )
+        self._check_at(s, mission.sortie.from_hangar, "pre-flight")
+        need = self._energy_s(mission) / self.plan.uav.endurance_s + self.plan.uav.reserve_fraction
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + self.battery_wait_s
+        while s.battery_fraction < need:
+            if loop.time() > deadline:
+                raise VehicleError(
+                    "pre-flight",
+                    f"battery at {s.battery_fraction:.0%} at hangar '{mission.sortie.from_hangar.id}'; "
+                    f"sortie {k + 1} needs {need:.0%} (mission and reserve)",
+                )
+            await asyncio.sleep(0.1)
+            s = await vehicle.snapshot()
+        self._event("pre-flight ok", k, battery=s.battery_fraction, needed=round(need, 3))
+
+    async def _follow(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
+        inspected: set[str] = set()
+        low = [1.0]
+
+        def sample(s: Snapshot) -> None:
+            if s.in_air:
+                low[0] = min(low[0], s.battery_fraction)
+                if state.steps[k] == Step.STARTED:
+                    self._set(state, k, Step.AIRBORNE)
+            for ins in mission.inspections:
+                if ins.tower.id not in inspected and s.mission_current > ins.item_index and s.mission_total:
+                    inspected.add(ins.tower.id)
+                    self._event("tower inspected", k, tower=ins.tower.id, battery=s.battery_fraction)
+
+        to = mission.sortie.to_hangar
+        timeout = self.flight_timeout_s or 2 * self._energy_s(mission) + 120
+        s = await vehicle.follow(
+            (to.lat_deg, to.lon_deg),
+            timeout_s=timeout,
+            arrival_tolerance_m=self.arrival_tolerance_m,
+            on_sample=sample,
+            stop=self._abort,
+        )
+        if self._abort.is_set() and not s.on_ground:
+            return
+        self._set(state, k, Step.LANDED, hangar=to.id, battery=s.battery_fraction, battery_min=low[0])
+
+    async def _land_nearest(self, vehicle: Vehicle, state: DispatchState) -> DispatchState:
+        s = await vehicle.snapshot()
+        if s.in_air:
+            hangar = min(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
+            altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.options.transit_height_m)
+            self._event("abort: landing at the nearest hangar", state.current, hangar=hangar.id)
+            await vehicle.upload(
+                to_raw(land_at(hangar.lat_deg, hangar.lon_deg, hangar.elevation_m, altitude))
+            )
+            await vehicle.restart_mission()
+            s = await vehicle.follow(
+                (hangar.lat_deg, hangar.lon_deg),
+                timeout_s=self.flight_timeout_s or 2 * self.plan.uav.endurance_s,
+                arrival_tolerance_m=self.arrival_tolerance_m,
+            )
+            self._event("abort: landed", state.current, hangar=hangar.id, battery=s.battery_fraction)
+        state.status = Status.ABORTED
+        self.store.save(state)
+        self._event("dispatch aborted", state.current)
+        return state
