@@ -19,6 +19,7 @@ import asyncio
 import hashlib
 import json
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import astuple
 from typing import Protocol
@@ -217,7 +218,7 @@ class Dispatcher:
         need = self._energy_s(mission) / self.plan.uav.endurance_s + self.plan.uav.reserve_fraction
         loop = asyncio.get_running_loop()
         deadline = loop.time() + self.battery_wait_s
-        while s.battery_fraction < need:
+        while not s.battery_fraction >= need:  # NaN (unknown) is not enough either
             if loop.time() > deadline:
                 raise VehicleError(
                     "pre-flight",
@@ -230,10 +231,10 @@ class Dispatcher:
 
     async def _follow(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         inspected: set[str] = set()
-        low = [1.0]
+        low = [math.inf]
 
         def sample(s: Snapshot) -> None:
-            if s.in_air:
+            if s.in_air and math.isfinite(s.battery_fraction):
                 low[0] = min(low[0], s.battery_fraction)
                 if state.steps[k] == Step.STARTED:
                     self._set(state, k, Step.AIRBORNE)
@@ -244,20 +245,27 @@ class Dispatcher:
 
         to = mission.sortie.to_hangar
         timeout = self.flight_timeout_s or 2 * self._energy_s(mission) + 120
-        s = await vehicle.follow(
+        s, finished = await vehicle.follow(
             (to.lat_deg, to.lon_deg),
             timeout_s=timeout,
             arrival_tolerance_m=self.arrival_tolerance_m,
             on_sample=sample,
             stop=self._abort,
         )
-        if self._abort.is_set() and not s.on_ground:
-            return
-        self._set(state, k, Step.LANDED, hangar=to.id, battery=s.battery_fraction, battery_min=low[0])
+        if not finished:
+            return  # aborted in flight
+        self._set(
+            state,
+            k,
+            Step.LANDED,
+            hangar=to.id,
+            battery=s.battery_fraction,
+            battery_min=low[0] if math.isfinite(low[0]) else None,
+        )
 
     async def _land_nearest(self, vehicle: Vehicle, state: DispatchState) -> DispatchState:
         s = await vehicle.snapshot()
-        if s.in_air:
+        if s.in_air or s.armed:
             hangar = min(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
             altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.options.transit_height_m)
             self._event("abort: landing at the nearest hangar", state.current, hangar=hangar.id)
@@ -265,7 +273,7 @@ class Dispatcher:
                 to_raw(land_at(hangar.lat_deg, hangar.lon_deg, hangar.elevation_m, altitude))
             )
             await vehicle.restart_mission()
-            s = await vehicle.follow(
+            s, _ = await vehicle.follow(
                 (hangar.lat_deg, hangar.lon_deg),
                 timeout_s=self.flight_timeout_s or 2 * self.plan.uav.endurance_s,
                 arrival_tolerance_m=self.arrival_tolerance_m,

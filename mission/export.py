@@ -78,8 +78,17 @@ def to_wpl(mission: SortieMission) -> str:
     """The WPL 110 text of one mission: a header line, then one tab-separated line per item."""
     lines = ["QGC WPL 110"]
     for r in mission.raw():
-        row = (r.seq, r.current, r.frame, r.command, r.param1, r.param2, r.param3, r.param4)
-        row += (r.x / 1e7, r.y / 1e7, float(r.z), r.autocontinue)
+        row: list[int | float] = [
+            r.seq,
+            r.current,
+            r.frame,
+            r.command,
+            r.param1,
+            r.param2,
+            r.param3,
+            r.param4,
+        ]
+        row += [r.x / 1e7, r.y / 1e7, float(r.z), r.autocontinue]
         lines.append("\t".join(_wpl_number(v) if isinstance(v, float) else str(v) for v in row))
     return "\n".join(lines) + "\n"
 

@@ -147,7 +147,8 @@ def _deg7(value: float) -> int:
 
 def _raw(seq: int, command: int, p: Sequence[float], x: int = 0, y: int = 0, z: float = 0.0) -> RawItem:
     frame = FRAME_GLOBAL if command in _POSITIONAL_COMMANDS else FRAME_MISSION
-    return RawItem(seq, frame, command, int(seq == 0), 1, *(float(v) for v in p), x, y, float(z))
+    p1, p2, p3, p4 = (float(v) for v in p)
+    return RawItem(seq, frame, command, int(seq == 0), 1, p1, p2, p3, p4, x, y, float(z))
 
 
 def to_raw(items: Sequence[MissionItem]) -> list[RawItem]:

@@ -82,6 +82,7 @@ class Snapshot:
     longitude_deg: float
     altitude_amsl_m: float
     battery_fraction: float
+    """0..1; NaN while unknown."""
     landed_state: str
     armed: bool
     mission_current: int
@@ -139,7 +140,24 @@ class Vehicle:
         if system is None:
             sdk.destroy()
             raise VehicleError("connect", f"no autopilot heard on {url} within {timeout_s:.0f} s")
-        return cls(sdk, system)
+        vehicle = cls(sdk, system)
+        await vehicle._first_telemetry(timeout_s)
+        return vehicle
+
+    async def _first_telemetry(self, timeout_s: float) -> None:
+        """Wait until position and landed state have been reported, so that snapshots mean something."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            s = await self.snapshot()
+            known = not math.isnan(s.latitude_deg) and not math.isnan(s.battery_fraction)
+            if known and s.landed_state != LandedState.UNKNOWN.name:
+                return
+            if time.monotonic() > deadline:
+                await self.close()
+                raise VehicleError(
+                    "connect", f"the autopilot sent no position, battery or landed state in {timeout_s:.0f} s"
+                )
+            await asyncio.sleep(0.05)
 
     async def close(self) -> None:
         for plugin in (self.mission, self.action, self.telemetry):
@@ -208,13 +226,11 @@ class Vehicle:
         battery = await t.battery()
         landed = await t.landed_state()
         progress = await self.mission.mission_progress()
-        remaining = battery.remaining_percent
-        fraction = remaining / 100 if remaining > 1.0 else remaining
         return Snapshot(
             pos.latitude_deg,
             pos.longitude_deg,
             pos.absolute_altitude_m,
-            fraction,
+            battery.remaining_percent / 100,  # MAVSDK 4 reports percent; NaN until the first report
             LandedState(landed).name,
             await t.armed(),
             progress.current,
@@ -254,6 +270,21 @@ class Vehicle:
                 "start mission", "the vehicle did not take the new mission", exc.result.name
             ) from None
 
+    async def _settled_at(
+        self, where: tuple[float, float], tolerance_m: float, settle_s: float = 3.0
+    ) -> Snapshot:
+        """The landed vehicle's snapshot once its position report is within `tolerance_m` of `where`; the
+        landed state may arrive before the last position report, so wait up to `settle_s` for it."""
+        deadline = time.monotonic() + settle_s
+        while True:
+            s = await self.snapshot()
+            d = s.distance_to_m(*where)
+            if d <= tolerance_m:
+                return s
+            if time.monotonic() > deadline:
+                raise VehicleError("flight", f"the vehicle landed {d:.0f} m from where it should have")
+            await asyncio.sleep(0.05)
+
     async def follow(
         self,
         until_at: tuple[float, float],
@@ -264,9 +295,10 @@ class Vehicle:
         on_sample: Callable[[Snapshot], None] | None = None,
         stop: asyncio.Event | None = None,
         period_s: float = 0.1,
-    ) -> Snapshot:
+    ) -> tuple[Snapshot, bool]:
         """Follow a flight until the vehicle has flown and stands landed and disarmed; then it must be within
-        `arrival_tolerance_m` of `until_at`. Returns early (the latest snapshot) when `stop` is set."""
+        `arrival_tolerance_m` of `until_at`. Returns the latest snapshot and whether the flight ended that
+        way (False: `stop` was set first)."""
         start = time.monotonic()
         lost_since: float | None = None
         flown = False
@@ -276,12 +308,9 @@ class Vehicle:
                 on_sample(s)
             flown = flown or s.in_air
             if flown and s.on_ground and not s.armed:
-                d = s.distance_to_m(*until_at)
-                if d > arrival_tolerance_m:
-                    raise VehicleError("flight", f"the vehicle landed {d:.0f} m from where it should have")
-                return s
+                return await self._settled_at(until_at, arrival_tolerance_m), True
             if stop is not None and stop.is_set():
-                return s
+                return s, False
             now = time.monotonic()
             lost_since = None if s.connected else (lost_since or now)
             if lost_since is not None and now - lost_since > link_timeout_s:

@@ -48,7 +48,7 @@ _STREAMS: dict[int, float] = {
     mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 0.5,
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
     mavlink.MAVLINK_MSG_ID_SYS_STATUS: 0.5,
-    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 0.5,
+    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 0.2,
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 0.5,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
 }
@@ -136,7 +136,14 @@ class MockAutopilot:
                     log.exception("mock autopilot: failed to handle %s", msg.get_type())
             now = time.monotonic()
             with self._lock:
+                before = (self.flight.armed, self._landed_state())
                 self._simulate((now - last) * self.speedup)
+                if (
+                    self.flight.armed,
+                    self._landed_state(),
+                ) != before:  # tell at once, not at the next period
+                    self._send_stream(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+                    self._send_stream(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
                 self.store.tick()
                 self._stream(now)
             last = now

@@ -1,0 +1,1 @@
+"""The mock PX4 autopilot: link, mission protocol, kinematics, battery, faults."""

@@ -1,0 +1,174 @@
+"""Whole dispatches over real UDP: paper20 flown sortie after sortie, restart in the middle, abort."""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from mission.build import build_plan
+from mission.checks import Limits
+from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.geodesy import distance_m
+from mission.items import same_mission
+from mission.plan import MissionPlan
+from mission.store import DispatchEvent, InMemoryStore, JsonFileStore, Status, Step
+from tests.mission.conftest import EXTERNAL_URL, Endpoint, start_mock, url_of
+
+FLIGHT_TIMEOUT_S = None if EXTERNAL_URL else 60.0
+
+
+def dispatcher(plan: MissionPlan, url: str, store: object, **kw: object) -> Dispatcher:
+    return Dispatcher(
+        plan,
+        url,
+        store,
+        SimulatedHangar(0.2),
+        flight_timeout_s=FLIGHT_TIMEOUT_S,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def test_paper20_flies_every_sortie_to_done(flight: tuple[Endpoint, MissionPlan]) -> None:
+    """paper20 flies all five sorties: every tower inspected, battery never under the reserve, done."""
+    endpoint, plan = flight
+    store = InMemoryStore()
+    state = asyncio.run(dispatcher(plan, endpoint.url, store).run())
+    assert state.status == Status.DONE, state.error
+    assert state.steps == [Step.DONE] * len(plan.sorties)
+    inspected = [e.detail["tower"] for e in store.events if e.kind == "tower inspected"]
+    assert sorted(inspected) == sorted(t.id for t in plan.towers)
+    landed = [e for e in store.events if e.kind == "landed"]
+    assert [e.detail["hangar"] for e in landed] == [s.to_hangar.id for s in plan.sorties]
+    assert all(e.detail["battery_min"] is not None for e in landed)  # battery was seen in the air
+    assert min(e.detail["battery_min"] for e in landed) >= plan.uav.reserve_fraction
+    if endpoint.mock is not None:
+        log = endpoint.mock.log
+        assert len(log.missions) == len(plan.sorties)
+        assert log.min_battery_in_air >= plan.uav.reserve_fraction
+        for mission, accepted in zip(build_plan(plan), log.missions, strict=True):
+            assert same_mission(accepted, mission.raw())
+        reached = {(item.x, item.y) for item, _ in log.reached}
+        for mission in build_plan(plan):
+            for ins in mission.inspections:
+                item = mission.raw()[ins.item_index]
+                assert (item.x, item.y) in reached, f"tower {ins.tower.id} not reached"
+
+
+def test_restart_mid_flight_resumes_at_the_right_sortie(
+    flight: tuple[Endpoint, MissionPlan], tmp_path: Path
+) -> None:
+    """Killed while sortie 3 is airborne, a new dispatcher follows sortie 3 without re-flying 1 to 3,
+    and once done, running it again flies nothing."""
+    endpoint, plan = flight
+    store = JsonFileStore(tmp_path / "dispatch.json")
+
+    async def first_run() -> None:
+        task: asyncio.Task[object] | None = None
+
+        def on_event(event: DispatchEvent) -> None:
+            if event.kind == "airborne" and event.sortie == 3 and task is not None:
+                task.cancel()
+
+        task = asyncio.create_task(dispatcher(plan, endpoint.url, store, on_event=on_event).run())
+        with pytest.raises(asyncio.CancelledError):
+            await task
+
+    asyncio.run(first_run())
+    stored = store.load()
+    assert stored is not None and stored.steps[:3] == [Step.DONE, Step.DONE, Step.AIRBORNE]
+    state = asyncio.run(dispatcher(plan, endpoint.url, store).run())
+    assert state.status == Status.DONE, state.error
+    events = store.events()
+    resumed = [k for k, e in enumerate(events) if e.kind == "dispatch resumed"]
+    assert len(resumed) == 1 and events[resumed[0]].sortie == 3
+    after = events[resumed[0] :]
+    assert [e.sortie for e in after if e.kind == "uploaded"] == [4, 5]
+    assert [e.sortie for e in after if e.kind == "landed"] == [3, 4, 5]
+    if endpoint.mock is not None:
+        assert len(endpoint.mock.log.missions) == len(plan.sorties)
+    again = asyncio.run(dispatcher(plan, endpoint.url, store).run())
+    assert again.status == Status.DONE
+    assert store.events()[-1].kind == "dispatch done"  # nothing else happened: no "dispatch resumed"
+    if endpoint.mock is not None:
+        assert len(endpoint.mock.log.missions) == len(plan.sorties)
+
+
+def test_abort_lands_at_the_nearest_hangar(flight: tuple[Endpoint, MissionPlan]) -> None:
+    """An abort during the first inspection lands the vehicle at the hangar nearest to it."""
+    endpoint, plan = flight
+    store = InMemoryStore()
+
+    async def run() -> object:
+        d = dispatcher(plan, endpoint.url, store)
+
+        def on_event(event: DispatchEvent) -> None:
+            if event.kind == "tower inspected":
+                d.request_abort()
+
+        d.on_event = on_event
+        return await d.run()
+
+    state = asyncio.run(run())
+    assert state.status == Status.ABORTED  # type: ignore[attr-defined]
+    diverted = [e for e in store.events if e.kind == "abort: landed"]
+    assert len(diverted) == 1
+    assert not any(e.kind == "uploaded" and e.sortie == 2 for e in store.events)
+    if endpoint.mock is not None:
+        lat, lon, _ = endpoint.mock.log.landings[-1]
+        hangar = next(h for h in plan.hangars if h.id == diverted[0].detail["hangar"])
+        others = [h for h in plan.hangars if h.id != hangar.id]
+        at = distance_m(lat, lon, hangar.lat_deg, hangar.lon_deg)
+        assert at < 5.0
+        first_tower = plan.sorties[0].towers[0]
+        d_chosen = distance_m(first_tower.lat_deg, first_tower.lon_deg, hangar.lat_deg, hangar.lon_deg)
+        for h in others:
+            assert d_chosen <= distance_m(first_tower.lat_deg, first_tower.lon_deg, h.lat_deg, h.lon_deg) + 30
+
+
+def test_a_failing_check_sends_nothing(paper_plan: MissionPlan) -> None:
+    """A plan whose missions break a limit fails before the vehicle is even contacted."""
+    store = InMemoryStore()
+    state = asyncio.run(
+        dispatcher(paper_plan, "udpout://127.0.0.1:9", store, limits=Limits(max_height_m=30.0)).run()
+    )
+    assert state.status == Status.FAILED
+    assert state.error is not None and "ceiling" in state.error
+    assert not any(e.kind == "uploaded" for e in store.events)
+
+
+def test_a_store_of_other_missions_is_refused(paper_plan: MissionPlan) -> None:
+    """Resuming with a store that holds another plan's dispatch is an error that says so."""
+    store = InMemoryStore()
+    asyncio.run(dispatcher(paper_plan, "udpout://127.0.0.1:9", store, limits=Limits(max_height_m=30.0)).run())
+    other = replace(paper_plan, sorties=paper_plan.sorties[::-1])
+    with pytest.raises(ValueError, match="other missions"):
+        asyncio.run(dispatcher(other, "udpout://127.0.0.1:9", store).run())
+
+
+def test_an_unreachable_vehicle_fails_with_the_connect_step(paper_plan: MissionPlan) -> None:
+    """No autopilot on the URL: the dispatch fails naming the connect step, and can be retried."""
+    store = InMemoryStore()
+    d = Dispatcher(paper_plan, "udpout://127.0.0.1:9", store, SimulatedHangar(0), connect_timeout_s=1.0)
+    state = asyncio.run(d.run())
+    assert state.status == Status.FAILED and state.error is not None
+    assert state.error.startswith("connect failed")
+
+
+def test_low_battery_after_landing_blocks_the_next_sortie(paper_plan: MissionPlan) -> None:
+    """Without a swap the next sortie does not start: the pre-flight check names the battery."""
+    if EXTERNAL_URL:
+        pytest.skip("needs the mock's swap time")
+    h = paper_plan.sorties[0].from_hangar
+    mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), paper_plan, swap_s=float("inf"))
+    try:
+        store = InMemoryStore()
+        d = dispatcher(paper_plan, url_of(mock), store, battery_wait_s=1.0)
+        state = asyncio.run(d.run())
+    finally:
+        mock.stop()
+    assert state.status == Status.FAILED and state.error is not None
+    assert "pre-flight" in state.error and "sortie 2 needs" in state.error
+    assert state.steps[0] == Step.DONE and state.steps[1] == Step.PENDING
