@@ -1,0 +1,198 @@
+"""Plans on the map, missions built from sorties, and the checks run before anything is sent."""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mission.build import MissionOptions, build_plan, build_sortie
+from mission.checks import Limits, MissionCheckError, check_mission, check_missions
+from mission.energy import mission_legs
+from mission.geodesy import distance_m, offset
+from mission.items import (
+    GimbalNeutral,
+    Land,
+    Orbit,
+    PointGimbalAt,
+    StartPhotos,
+    StopPhotos,
+    Takeoff,
+    Waypoint,
+)
+from mission.plan import (
+    GeoHangar,
+    GeoSortie,
+    GeoTower,
+    MissionPlan,
+    UavProfile,
+    from_evaluation,
+    place_instance,
+)
+from planner import Instance, evaluate
+from tests.mission.conftest import LINARES_B1, PAPER_ROUTE
+
+UAV = UavProfile(20.0, 2280.0, 0.2)
+
+
+def test_placing_an_instance_keeps_its_distances(paper20_local: Instance) -> None:
+    """paper20 laid out near Linares keeps every distance to within 0.1 %, hangar I at the origin."""
+    placed = place_instance(paper20_local, LINARES_B1, anchor="I")
+    assert placed.crs == "wgs84"
+    n = paper20_local.num_towers
+    latlon = placed.origin_lat_lon
+    assert latlon is not None
+    d_local = paper20_local.dist
+    assert np.allclose(placed.dist, d_local, rtol=1e-3, atol=0.5)
+    plan = from_evaluation(placed, evaluate(placed, PAPER_ROUTE))
+    hangar_i = next(h for h in plan.hangars if h.id == "I")
+    assert distance_m(hangar_i.lat_deg, hangar_i.lon_deg, *LINARES_B1) < 0.5
+    assert len(plan.towers) == n
+
+
+def test_a_plan_needs_a_wgs84_instance_and_a_feasible_route(paper20_local: Instance) -> None:
+    """A local instance, or a route that breaks a rule, is refused with a message that says why."""
+    with pytest.raises(ValueError, match="crs local"):
+        from_evaluation(paper20_local, evaluate(paper20_local, PAPER_ROUTE))
+    placed = place_instance(paper20_local, LINARES_B1)
+    with pytest.raises(ValueError, match="not feasible"):
+        from_evaluation(placed, evaluate(placed, ["I", "1", "I"]))
+    with pytest.raises(ValueError, match="anchor 'X'"):
+        place_instance(paper20_local, LINARES_B1, anchor="X")
+
+
+def test_records_validate_their_fields() -> None:
+    """A bad tower, hangar or UAV value is an error naming the item and the field."""
+    with pytest.raises(ValueError, match="tower 'T9': height_m"):
+        GeoTower("T9", 38.0, -3.0, 0.0, -1.0, 60)
+    with pytest.raises(ValueError, match="hangar 'H': latitude"):
+        GeoHangar("H", 91.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r"uav\.reserve_fraction"):
+        UavProfile(20, 2000, 1.5)
+
+
+def test_every_sortie_takes_off_inspects_and_lands_where_planned(paper_plan: MissionPlan) -> None:
+    """Each mission: take-off at the departure hangar, per tower gimbal, approach, photos, hold, then a
+    precision landing at the arrival hangar."""
+    opts = MissionOptions()
+    for m in build_plan(paper_plan, opts):
+        s = m.sortie
+        first, last = m.items[0], m.items[-1]
+        assert isinstance(first, Takeoff) and (first.latitude_deg, first.longitude_deg) == (
+            s.from_hangar.lat_deg,
+            s.from_hangar.lon_deg,
+        )
+        assert isinstance(last, Land) and last.precision and last.altitude_amsl_m == s.to_hangar.elevation_m
+        assert [i.tower for i in m.inspections] == list(s.towers)
+        for ins in m.inspections:
+            t, k = ins.tower, ins.item_index
+            hold = m.items[k]
+            assert isinstance(hold, Waypoint) and hold.hold_s == t.inspect_s
+            assert hold.altitude_amsl_m == pytest.approx(t.ground_elevation_m + t.height_m + opts.clearance_m)
+            assert distance_m(hold.latitude_deg, hold.longitude_deg, t.lat_deg, t.lon_deg) == pytest.approx(
+                opts.standoff_m, abs=0.01
+            )
+            roi = m.items[k - 3]
+            assert isinstance(roi, PointGimbalAt) and (roi.latitude_deg, roi.longitude_deg) == (
+                t.lat_deg,
+                t.lon_deg,
+            )
+            assert isinstance(m.items[k - 1], StartPhotos) and isinstance(m.items[k + 1], StopPhotos)
+        assert any(isinstance(i, GimbalNeutral) for i in m.items)
+        assert m.transit_altitude_amsl_m >= max(t.top_amsl_m for t in s.towers) + opts.clearance_m
+
+
+def _hilly_sortie() -> GeoSortie:
+    low = GeoHangar("low", 38.0, -3.0, 100.0)
+    high = GeoHangar("high", *offset(38.0, -3.0, 90, 2000), 400.0)
+    hill = GeoTower("hill", *offset(38.0, -3.0, 90, 1000), 350.0, 40.0, 60)
+    return GeoSortie(low, high, (hill,))
+
+
+def test_altitudes_follow_each_tower_and_hangar_elevation() -> None:
+    """With the hangars at 100 m and 400 m and a tower on a 350 m hill, every altitude is right AMSL."""
+    m = build_sortie(_hilly_sortie(), UAV, MissionOptions(transit_height_m=60, clearance_m=10))
+    assert m.transit_altitude_amsl_m == 460.0
+    hold = m.items[m.inspections[0].item_index]
+    assert isinstance(hold, Waypoint) and hold.altitude_amsl_m == 400.0
+    land = m.items[-1]
+    assert isinstance(land, Land) and land.altitude_amsl_m == 400.0
+    assert check_mission(m, UAV, Limits(max_height_m=400)) == []
+
+
+def test_orbit_inspection_circles_the_tower() -> None:
+    """inspect='orbit' circles the tower at the standoff radius for its inspection time."""
+    s = _hilly_sortie()
+    m = build_sortie(s, UAV, MissionOptions(inspect="orbit", standoff_m=20))
+    orbit = m.items[m.inspections[0].item_index]
+    t = s.towers[0]
+    assert isinstance(orbit, Orbit) and (orbit.latitude_deg, orbit.longitude_deg) == (t.lat_deg, t.lon_deg)
+    assert orbit.radius_m == 20 and orbit.loiter_s == t.inspect_s
+
+
+def test_the_paper_plan_passes_every_check(paper_plan: MissionPlan) -> None:
+    """The paper's alpha = 1 route flies within the battery with the 20 % reserve, under 120 m."""
+    check_missions(build_plan(paper_plan), paper_plan.uav)
+
+
+def test_energy_is_recomputed_from_the_mission_itself(paper_plan: MissionPlan) -> None:
+    """A mission that climbs far higher than planned fails the energy check though the plan is feasible."""
+    missions = build_plan(paper_plan, MissionOptions(transit_height_m=900))
+    with pytest.raises(MissionCheckError) as info:
+        check_missions(missions, paper_plan.uav, Limits(max_height_m=2000))
+    assert any("usable before the 20% reserve" in p for p in info.value.problems)
+    assert all(p.startswith("sortie ") for p in info.value.problems)
+
+
+def test_a_weaker_battery_fails_naming_the_item(paper_plan: MissionPlan) -> None:
+    """With a 25-minute battery the first leg beyond the usable energy is named, per sortie."""
+    weak = replace(paper_plan.uav, endurance_s=1500.0)
+    problems = [p for m in build_plan(paper_plan) for p in check_mission(m, weak)]
+    assert [p.split()[1] for p in problems] == [str(k) for k in range(1, len(paper_plan.sorties) + 1)]
+    assert all(re.match(r"sortie \d item \d+ \(\w+", p) and "usable before" in p for p in problems)
+
+
+def test_energy_legs_add_up_and_grow(paper_plan: MissionPlan) -> None:
+    """Cumulative energy grows leg by leg, and exceeds the planner's flat sortie energy (climbs count)."""
+    m = build_plan(paper_plan)[0]
+    h = m.sortie.from_hangar
+    legs = mission_legs(m.items, (h.lat_deg, h.lon_deg, h.elevation_m), paper_plan.uav)
+    assert all(b.cumulative_s >= a.cumulative_s for a, b in itertools.pairwise(legs))
+    assert legs[-1].cumulative_s == pytest.approx(sum(leg.time_s for leg in legs))
+    holds = sum(t.inspect_s for t in m.sortie.towers)
+    assert legs[-1].cumulative_s > holds
+
+
+def test_ceiling_and_clearance_limits(paper_plan: MissionPlan) -> None:
+    """A transit above the ceiling and an approach too close to the tower top are both reported."""
+    m = build_plan(paper_plan, MissionOptions(transit_height_m=150, clearance_m=2))[0]
+    problems = check_mission(m, paper_plan.uav, Limits(max_height_m=120, min_clearance_m=5))
+    assert any("above the ceiling" in p for p in problems)
+    assert sum("below tower top + clearance" in p for p in problems) == len(m.sortie.towers)
+
+
+def test_geofence(paper_plan: MissionPlan) -> None:
+    """A fence around the whole line passes; one that leaves out a tower names that tower's item."""
+    pts = [(t.lat_deg, t.lon_deg) for t in paper_plan.towers] + [
+        (h.lat_deg, h.lon_deg) for h in paper_plan.hangars
+    ]
+    lats, lons = [p[0] for p in pts], [p[1] for p in pts]
+    pad = 0.002
+    box = ((min(lats) - pad, min(lons) - pad), (min(lats) - pad, max(lons) + pad),
+           (max(lats) + pad, max(lons) + pad), (max(lats) + pad, min(lons) - pad))  # fmt: skip
+    missions = build_plan(paper_plan)
+    check_missions(missions, paper_plan.uav, Limits(geofence=box))
+    m = missions[0]
+    h = m.sortie.from_hangar
+    around_hangar = tuple(offset(h.lat_deg, h.lon_deg, b, 50.0) for b in (45, 135, 225, 315))
+    problems = check_mission(m, paper_plan.uav, Limits(geofence=around_hangar))
+    first = m.inspections[0]
+    assert f"sortie 1 item {first.item_index} (inspection of tower '{first.tower.id}'): outside" in "\n".join(
+        problems
+    )
+    assert not any("item 0 " in p for p in problems)  # the take-off, over the hangar, is inside
+    with pytest.raises(ValueError, match="at least 3 vertices"):
+        Limits(geofence=((0.0, 0.0), (1.0, 1.0)))
