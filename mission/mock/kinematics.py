@@ -216,8 +216,14 @@ class Flight:
         return distance_m(self.lat, self.lon, lat, lon) < _ARRIVED_M and abs(self.alt - alt) < _ARRIVED_M
 
     def _move_to(self, lat: float, lon: float, alt: float, dt: float) -> float:
-        """Fly toward a point, horizontally and vertically at once; the time left after arriving."""
+        """Fly toward a point, horizontally and vertically at once; the time left after arriving. From
+        the ground it lifts off first, rather than slide along it."""
         d = distance_m(self.lat, self.lon, lat, lon)
+        lift = self.ground_alt + DEFAULT_TAKEOFF_HEIGHT_M
+        if self.on_ground and d > _ARRIVED_M and alt < lift:
+            dt = self._move_to(self.lat, self.lon, lift, dt)
+            if dt <= 0:
+                return 0.0
         dz = alt - self.alt
         rate = self.uav.climb_rate_mps if dz > 0 else self.uav.descent_rate_mps
         need = max(d / self.speed_mps, abs(dz) / rate)
