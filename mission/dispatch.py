@@ -81,6 +81,7 @@ class Dispatcher:
         battery_wait_s: float = 60.0,
         arrival_tolerance_m: float = 10.0,
         on_event: Callable[[DispatchEvent], None] | None = None,
+        on_telemetry: Callable[[int, Snapshot], None] | None = None,
     ):
         self.plan = plan
         self.url = vehicle_url
@@ -94,6 +95,7 @@ class Dispatcher:
         self.battery_wait_s = battery_wait_s
         self.arrival_tolerance_m = arrival_tolerance_m
         self.on_event = on_event
+        self.on_telemetry = on_telemetry
         self.missions = build_plan(plan, self.options)
         self._abort = asyncio.Event()
 
@@ -102,6 +104,16 @@ class Dispatcher:
     def request_abort(self) -> None:
         """Stop the dispatch: a flying vehicle lands at the nearest hangar, no further sortie starts."""
         self._abort.set()
+
+    async def abort(self) -> DispatchState:
+        """Abort a dispatch that is not running here (e.g. after a restart): connect, land a flying vehicle
+        at the nearest hangar, and mark the dispatch aborted. A running `run` takes `request_abort`."""
+        state = self._load()
+        try:
+            async with await Vehicle.connect(self.url, self.connect_timeout_s) as vehicle:
+                return await self._land_nearest(vehicle, state)
+        except VehicleError as exc:
+            return self._fail(state, f"abort: {exc}")
 
     async def run(self) -> DispatchState:
         """Fly (or resume) the plan; the returned state says done, failed (with the error) or aborted."""
@@ -234,6 +246,8 @@ class Dispatcher:
         low = [math.inf]
 
         def sample(s: Snapshot) -> None:
+            if self.on_telemetry is not None:
+                self.on_telemetry(k + 1, s)
             if s.in_air and math.isfinite(s.battery_fraction):
                 low[0] = min(low[0], s.battery_fraction)
                 if state.steps[k] == Step.STARTED:

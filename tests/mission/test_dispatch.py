@@ -13,6 +13,7 @@ from mission.checks import Limits
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.geodesy import distance_m
 from mission.items import same_mission
+from mission.mock.faults import Faults
 from mission.plan import MissionPlan
 from mission.store import DispatchEvent, InMemoryStore, JsonFileStore, Status, Step
 from tests.mission.conftest import EXTERNAL_URL, Endpoint, start_mock, url_of
@@ -172,3 +173,52 @@ def test_low_battery_after_landing_blocks_the_next_sortie(paper_plan: MissionPla
     assert state.status == Status.FAILED and state.error is not None
     assert "pre-flight" in state.error and "sortie 2 needs" in state.error
     assert state.steps[0] == Step.DONE and state.steps[1] == Step.PENDING
+
+
+def test_abort_after_a_restart_lands_the_flying_vehicle(flight: tuple[Endpoint, MissionPlan]) -> None:
+    """With the dispatcher gone mid-flight, `abort` from a new one lands the vehicle at the nearest hangar."""
+    endpoint, plan = flight
+    store = InMemoryStore()
+    samples: list[tuple[int, float]] = []
+
+    async def crash_in_flight() -> None:
+        task: asyncio.Task[object] | None = None
+
+        def on_event(event: DispatchEvent) -> None:
+            if event.kind == "tower inspected" and task is not None:
+                task.cancel()
+
+        d = dispatcher(plan, endpoint.url, store, on_event=on_event)
+        d.on_telemetry = lambda sortie, s: samples.append((sortie, s.battery_fraction))
+        task = asyncio.create_task(d.run())
+        with pytest.raises(asyncio.CancelledError):
+            await task
+
+    asyncio.run(crash_in_flight())
+    assert samples and {k for k, _ in samples} == {1}
+    state = asyncio.run(dispatcher(plan, endpoint.url, store).abort())
+    assert state.status == Status.ABORTED, state.error
+    landed = [e for e in store.events if e.kind == "abort: landed"]
+    assert len(landed) == 1
+    if endpoint.mock is not None:
+        hangar = next(h for h in plan.hangars if h.id == landed[0].detail["hangar"])
+        lat, lon, _ = endpoint.mock.log.landings[-1]
+        assert distance_m(lat, lon, hangar.lat_deg, hangar.lon_deg) < 5.0
+        assert len(endpoint.mock.log.missions) == 2  # the sortie, then the landing mission
+
+
+def test_a_battery_failing_faster_ends_the_dispatch_with_a_clear_error(paper_plan: MissionPlan) -> None:
+    """A pack draining twice as fast makes the vehicle land short: the dispatch fails saying where."""
+    if EXTERNAL_URL:
+        pytest.skip("needs the mock's battery fault")
+    h = paper_plan.sorties[0].from_hangar
+    mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), paper_plan, Faults(battery_factor=2.0))
+    try:
+        state = asyncio.run(dispatcher(paper_plan, url_of(mock), InMemoryStore()).run())
+    finally:
+        mock.stop()
+    assert state.status == Status.FAILED and state.error is not None
+    assert (
+        state.error.startswith("sortie 1: flight failed: the vehicle landed")
+        and "m from where" in state.error
+    )

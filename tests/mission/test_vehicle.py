@@ -140,3 +140,19 @@ def test_a_link_dropped_mid_upload_fails_clearly_and_the_dispatch_can_be_retried
         mock.stop()
     assert second.status == Status.DONE, second.error
     assert len(mock.log.missions) == len(paper_plan.sorties)
+
+
+def test_a_delayed_link_still_uploads(paper_plan: MissionPlan) -> None:
+    """With every message to the ground station 200 ms late, the upload still succeeds."""
+    mock = start_mock(home_of(paper_plan), paper_plan, Faults(delay_s=0.2))
+    items = build_plan(paper_plan)[0].raw()
+
+    async def main() -> None:
+        async with await Vehicle.connect(url_of(mock)) as v:
+            await v.upload(items)
+
+    try:
+        asyncio.run(main())
+    finally:
+        mock.stop()
+    assert same_mission(stored(mock), items)
