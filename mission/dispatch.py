@@ -282,7 +282,12 @@ class Dispatcher:
         if s.in_air or s.armed:
             hangar = min(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
             altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.options.transit_height_m)
-            self._event("abort: landing at the nearest hangar", state.current, hangar=hangar.id)
+            self._event(
+                "abort: landing at the nearest hangar",
+                state.current,
+                hangar=hangar.id,
+                from_lat_lon=[s.latitude_deg, s.longitude_deg],
+            )
             await vehicle.upload(
                 to_raw(land_at(hangar.lat_deg, hangar.lon_deg, hangar.elevation_m, altitude))
             )

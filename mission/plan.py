@@ -9,7 +9,7 @@ documented defaults apply: a 40 m tower on flat ground at elevation 0 m AMSL (or
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -197,8 +197,3 @@ def from_evaluation(
         descent_rate_mps,
     )
     return MissionPlan(instance.name, sorties, tuple(hangars.values()), uav)
-
-
-def with_uav(plan: MissionPlan, **changes: float) -> MissionPlan:
-    """The same plan with some UAV profile fields changed (for checks and tests of the energy rule)."""
-    return replace(plan, uav=replace(plan.uav, **changes))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -15,21 +16,23 @@ from mission.geodesy import distance_m
 from mission.items import same_mission
 from mission.mock.faults import Faults
 from mission.plan import MissionPlan
-from mission.store import DispatchEvent, InMemoryStore, JsonFileStore, Status, Step
+from mission.store import (
+    DispatchEvent,
+    DispatchState,
+    DispatchStore,
+    InMemoryStore,
+    JsonFileStore,
+    Status,
+    Step,
+)
 from tests.mission.conftest import EXTERNAL_URL, Endpoint, start_mock, url_of
 
 FLIGHT_TIMEOUT_S = None if EXTERNAL_URL else 60.0
 
 
-def dispatcher(plan: MissionPlan, url: str, store: object, **kw: object) -> Dispatcher:
-    return Dispatcher(
-        plan,
-        url,
-        store,
-        SimulatedHangar(0.2),
-        flight_timeout_s=FLIGHT_TIMEOUT_S,
-        **kw,  # type: ignore[arg-type]
-    )
+def dispatcher(plan: MissionPlan, url: str, store: DispatchStore, **kw: Any) -> Dispatcher:
+    """A dispatcher with a quick simulated hangar and flight timeouts fit for the sped-up mock."""
+    return Dispatcher(plan, url, store, SimulatedHangar(0.2), flight_timeout_s=FLIGHT_TIMEOUT_S, **kw)
 
 
 def test_paper20_flies_every_sortie_to_done(flight: tuple[Endpoint, MissionPlan]) -> None:
@@ -102,7 +105,7 @@ def test_abort_lands_at_the_nearest_hangar(flight: tuple[Endpoint, MissionPlan])
     endpoint, plan = flight
     store = InMemoryStore()
 
-    async def run() -> object:
+    async def run() -> DispatchState:
         d = dispatcher(plan, endpoint.url, store)
 
         def on_event(event: DispatchEvent) -> None:
@@ -113,20 +116,18 @@ def test_abort_lands_at_the_nearest_hangar(flight: tuple[Endpoint, MissionPlan])
         return await d.run()
 
     state = asyncio.run(run())
-    assert state.status == Status.ABORTED  # type: ignore[attr-defined]
+    assert state.status == Status.ABORTED
     diverted = [e for e in store.events if e.kind == "abort: landed"]
     assert len(diverted) == 1
     assert not any(e.kind == "uploaded" and e.sortie == 2 for e in store.events)
     if endpoint.mock is not None:
         lat, lon, _ = endpoint.mock.log.landings[-1]
         hangar = next(h for h in plan.hangars if h.id == diverted[0].detail["hangar"])
-        others = [h for h in plan.hangars if h.id != hangar.id]
-        at = distance_m(lat, lon, hangar.lat_deg, hangar.lon_deg)
-        assert at < 5.0
-        first_tower = plan.sorties[0].towers[0]
-        d_chosen = distance_m(first_tower.lat_deg, first_tower.lon_deg, hangar.lat_deg, hangar.lon_deg)
-        for h in others:
-            assert d_chosen <= distance_m(first_tower.lat_deg, first_tower.lon_deg, h.lat_deg, h.lon_deg) + 30
+        assert distance_m(lat, lon, hangar.lat_deg, hangar.lon_deg) < 5.0  # the mock really landed there
+    chosen = next(e for e in store.events if e.kind == "abort: landing at the nearest hangar")
+    lat, lon = chosen.detail["from_lat_lon"]
+    nearest = min(plan.hangars, key=lambda h: distance_m(lat, lon, h.lat_deg, h.lon_deg))
+    assert chosen.detail["hangar"] == nearest.id == diverted[0].detail["hangar"]
 
 
 def test_a_failing_check_sends_nothing(paper_plan: MissionPlan) -> None:
