@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import socket
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -156,3 +157,22 @@ def test_a_delayed_link_still_uploads(paper_plan: MissionPlan) -> None:
     finally:
         mock.stop()
     assert same_mission(stored(mock), items)
+
+
+def test_the_mock_can_also_call_the_ground_station_like_px4_sitl(paper_plan: MissionPlan) -> None:
+    """With --listen udpout://HOST:PORT the mock sends to a ground station listening on udpin://HOST:PORT."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = int(s.getsockname()[1])
+    home = home_of(paper_plan)
+    mock = MockAutopilot(f"udpout://127.0.0.1:{port}", home, paper_plan.uav).start()
+
+    async def main() -> tuple[float, float, float]:
+        async with await Vehicle.connect(f"udpin://127.0.0.1:{port}") as v:
+            return await v.home()
+
+    try:
+        lat, lon, alt = asyncio.run(main())
+    finally:
+        mock.stop()
+    assert (lat, lon) == pytest.approx(home[:2], abs=1e-6) and alt == pytest.approx(home[2], abs=0.01)
