@@ -190,12 +190,13 @@ class Dispatcher:
     async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         s = await vehicle.snapshot()
         step = state.steps[k]
-        if step in (Step.STARTED, Step.AIRBORNE) and (s.in_air or (s.armed and step == Step.AIRBORNE)):
+        if step in (Step.STARTED, Step.AIRBORNE) and (s.in_air or s.armed):
             if not same_mission(await vehicle.download(), mission.raw()):
-                raise VehicleError(
-                    "resume", "the vehicle in the air flies another mission than this sortie's"
-                )
-            self._set(state, k, Step.AIRBORNE, resumed=True)
+                raise VehicleError("resume", "the armed vehicle holds another mission than this sortie's")
+            if s.in_air:
+                self._set(state, k, Step.AIRBORNE, resumed=True)
+            else:
+                self._event("resumed on the ground, armed", k, step=str(step))
         elif step == Step.AIRBORNE:
             self._check_at(s, mission.sortie.to_hangar, "resume")
             self._set(state, k, Step.LANDED, resumed=True)
@@ -261,6 +262,7 @@ class Dispatcher:
         timeout = self.flight_timeout_s or 2 * self._energy_s(mission) + 120
         s, finished = await vehicle.follow(
             (to.lat_deg, to.lon_deg),
+            flown=state.steps[k] == Step.AIRBORNE,
             timeout_s=timeout,
             arrival_tolerance_m=self.arrival_tolerance_m,
             on_sample=sample,

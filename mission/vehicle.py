@@ -290,18 +290,18 @@ class Vehicle:
         until_at: tuple[float, float],
         *,
         timeout_s: float,
+        flown: bool = False,
         link_timeout_s: float = 20.0,
         arrival_tolerance_m: float = 10.0,
         on_sample: Callable[[Snapshot], None] | None = None,
         stop: asyncio.Event | None = None,
         period_s: float = 0.1,
     ) -> tuple[Snapshot, bool]:
-        """Follow a flight until the vehicle has flown and stands landed and disarmed; then it must be within
-        `arrival_tolerance_m` of `until_at`. Returns the latest snapshot and whether the flight ended that
-        way (False: `stop` was set first)."""
+        """Follow a flight until the vehicle has flown (or `flown` says it did, when resuming) and stands
+        landed and disarmed; then it must be within `arrival_tolerance_m` of `until_at`. Returns the latest
+        snapshot and whether the flight ended that way (False: `stop` was set first)."""
         start = time.monotonic()
         lost_since: float | None = None
-        flown = False
         while True:
             s = await self.snapshot()
             if on_sample is not None:

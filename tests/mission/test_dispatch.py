@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -223,3 +224,46 @@ def test_a_battery_failing_faster_ends_the_dispatch_with_a_clear_error(paper_pla
         state.error.startswith("sortie 1: flight failed: the vehicle landed")
         and "m from where" in state.error
     )
+
+
+def test_a_sortie_that_landed_during_the_outage_is_not_flown_again(
+    flight: tuple[Endpoint, MissionPlan],
+) -> None:
+    """Killed in flight, restarted after the vehicle landed: sortie 1 is recorded landed, not re-uploaded."""
+    endpoint, plan = flight
+    if endpoint.mock is None:
+        pytest.skip("needs the mock's flight log to see the landing happen during the outage")
+    mock = endpoint.mock
+    store = InMemoryStore()
+    last_tower = plan.sorties[0].towers[-1].id
+
+    async def crash_in_flight() -> None:
+        task: asyncio.Task[object] | None = None
+
+        def on_event(event: DispatchEvent) -> None:
+            if event.kind == "tower inspected" and event.detail["tower"] == last_tower and task is not None:
+                task.cancel()
+
+        task = asyncio.create_task(dispatcher(plan, endpoint.url, store, on_event=on_event).run())
+        with pytest.raises(asyncio.CancelledError):
+            await task
+
+    asyncio.run(crash_in_flight())
+    for _ in range(400):  # the vehicle lands while nobody watches (a few seconds at most)
+        if mock.log.landings and not mock.flight.armed:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail("the vehicle did not land on its own")
+    assert store.load().steps[0] == Step.AIRBORNE  # type: ignore[union-attr]
+
+    async def resume() -> DispatchState:
+        d = dispatcher(plan, endpoint.url, store)
+        d.on_event = lambda e: d.request_abort() if e.kind == "done" else None
+        return await d.run()
+
+    state = asyncio.run(resume())
+    assert state.steps[0] == Step.DONE and state.status == Status.ABORTED
+    landed = [e for e in store.events if e.kind == "landed"]
+    assert len(landed) == 1 and landed[0].detail == {"resumed": True}
+    assert len(mock.log.missions) == 1
