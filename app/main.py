@@ -11,6 +11,7 @@ from app.api import router
 from app.api.middleware import AuditLog, BodyLimit
 from app.api.problems import install
 from app.db import check_schema, make_engine, session_factory
+from app.jobs.dispatching import InProcessDispatchRunner
 from app.jobs.inprocess import InProcessJobQueue
 from app.jobs.planning import SolveFn, planner_solve
 from app.jobs.queue import JobQueue
@@ -40,10 +41,15 @@ def create_app(
         sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
     )
 
+    runner = InProcessDispatchRunner(
+        sessions, settings.replica_name, settings.hangar_swap_s, settings.vehicle_connect_timeout_s
+    )
+
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         check_schema(engine)
         jobs.recover_on_start()
+        runner.recover_on_start()
         scheduler = Scheduler(sessions, jobs, settings.replica_name, settings.scheduler_tick_s, clock)
         if settings.scheduler_enabled:
             scheduler.start()
@@ -52,6 +58,7 @@ def create_app(
         finally:
             scheduler.stop()
             jobs.shutdown()
+            runner.shutdown()
             engine.dispose()
 
     app = FastAPI(title="towerpatrol", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
@@ -59,6 +66,7 @@ def create_app(
     app.state.engine = engine
     app.state.sessions = sessions
     app.state.queue = jobs
+    app.state.dispatch_runner = runner
     install(app)
     app.include_router(router)
     app.add_middleware(AuditLog, sessions=sessions)

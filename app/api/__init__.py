@@ -2,8 +2,32 @@
 
 from fastapi import APIRouter
 
-from app.api import hangars, health, keys, lines, plans, risk, schedules, towers, uav_profiles, vehicles
+from app.api import (
+    dispatches,
+    hangars,
+    health,
+    keys,
+    lines,
+    plans,
+    risk,
+    schedules,
+    towers,
+    uav_profiles,
+    vehicles,
+)
 
 router = APIRouter()
-for module in (health, lines, towers, hangars, uav_profiles, vehicles, risk, plans, schedules, keys):
+for module in (
+    health,
+    lines,
+    towers,
+    hangars,
+    uav_profiles,
+    vehicles,
+    risk,
+    plans,
+    schedules,
+    dispatches,
+    keys,
+):
     router.include_router(module.router)

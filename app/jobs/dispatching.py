@@ -1,0 +1,109 @@
+"""Flying dispatches in the service: mission's `Dispatcher` on one asyncio loop in a background thread,
+its state and events in the database, resumed after a restart.
+
+Hangars are simulated (`mission.dispatch.SimulatedHangar`, a battery swap takes `swap_s`): the service
+has no hangar integration yet."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import threading
+from concurrent.futures import Future
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.models import Dispatch, Plan, Vehicle
+from app.models.base import utcnow
+from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
+from mission.dispatch import Dispatcher, SimulatedHangar
+
+log = logging.getLogger(__name__)
+
+
+class InProcessDispatchRunner:
+    def __init__(
+        self,
+        sessions: sessionmaker[Session],
+        replica: str,
+        swap_s: float = 0.0,
+        connect_timeout_s: float = 15.0,
+    ):
+        self.sessions, self.replica = sessions, replica
+        self.swap_s, self.connect_timeout_s = swap_s, connect_timeout_s
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
+        self._thread.start()
+        self._flying: dict[int, Dispatcher] = {}
+        self._futures: dict[int, Future[None]] = {}
+
+    def _dispatcher(self, dispatch_id: int) -> Dispatcher:
+        with self.sessions() as session:
+            dispatch = session.get(Dispatch, dispatch_id)
+            assert dispatch is not None
+            plan = session.get(Plan, dispatch.plan_id)
+            vehicle = session.get(Vehicle, dispatch.vehicle_id)
+            if plan is None or vehicle is None:
+                raise ValueError("its plan or vehicle was deleted")
+            flyable = mission_plan(session, plan)
+            url = vehicle.connection_url
+        store = DbDispatchStore(self.sessions, dispatch_id)
+        return Dispatcher(
+            flyable, url, store, SimulatedHangar(self.swap_s), connect_timeout_s=self.connect_timeout_s
+        )
+
+    def _fail(self, dispatch_id: int, error: str) -> None:
+        with self.sessions() as session:
+            session.execute(
+                update(Dispatch)
+                .where(Dispatch.id == dispatch_id)
+                .values(status="failed", error=error, updated_at=utcnow())
+            )
+            session.commit()
+
+    async def _run(self, dispatch_id: int, abort_only: bool) -> None:
+        try:
+            dispatcher = self._dispatcher(dispatch_id)
+            self._flying[dispatch_id] = dispatcher
+            await (dispatcher.abort() if abort_only else dispatcher.run())
+        except Exception as exc:
+            log.exception("dispatch %s failed", dispatch_id)
+            self._fail(dispatch_id, f"{type(exc).__name__}: {exc}")
+        finally:
+            self._flying.pop(dispatch_id, None)
+            self._futures.pop(dispatch_id, None)
+
+    def start(self, dispatch_id: int) -> None:
+        self._futures[dispatch_id] = asyncio.run_coroutine_threadsafe(
+            self._run(dispatch_id, False), self._loop
+        )
+
+    def abort(self, dispatch_id: int) -> None:
+        """A dispatch flying here is told to land at the nearest hangar; another is aborted directly."""
+        dispatcher = self._flying.get(dispatch_id)
+        if dispatcher is not None:
+            self._loop.call_soon_threadsafe(dispatcher.request_abort)
+        else:
+            self._futures[dispatch_id] = asyncio.run_coroutine_threadsafe(
+                self._run(dispatch_id, True), self._loop
+            )
+
+    def recover_on_start(self) -> list[int]:
+        """Resume this replica's unfinished dispatches where their stored state says they stopped."""
+        with self.sessions() as session:
+            ids = list(
+                session.scalars(
+                    select(Dispatch.id).where(Dispatch.runner == self.replica, Dispatch.status.in_(ACTIVE))
+                )
+            )
+        for dispatch_id in ids:
+            self.start(dispatch_id)
+        return ids
+
+    def shutdown(self) -> None:
+        """Stop following flights (their state stays stored, so the next start resumes them)."""
+        for future in list(self._futures.values()):
+            future.cancel()
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(10)

@@ -1,0 +1,160 @@
+"""Dispatches: turn a done plan into the missions `mission` flies, keep each dispatch's state and events
+in the database (`DbDispatchStore`, mission's `DispatchStore`), list and show them."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from datetime import datetime
+from typing import Protocol
+
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.errors import Conflict, InvalidInput
+from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, UavProfile, Vehicle
+from app.models.base import utcnow
+from app.schemas.dispatch import DispatchCreate
+from app.services import crud
+from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan
+from mission.plan import UavProfile as MissionUav
+from mission.store import DispatchEvent as MissionEvent
+from mission.store import DispatchState
+
+ACTIVE = ("pending", "running")
+
+
+class DispatchRunner(Protocol):
+    """Where dispatches fly (`app.jobs.dispatching.InProcessDispatchRunner` in the service)."""
+
+    def start(self, dispatch_id: int) -> None: ...
+
+    def abort(self, dispatch_id: int) -> None: ...
+
+
+class DbDispatchStore:
+    """mission's `DispatchStore` over the dispatches and dispatch_events tables: one commit per step,
+    so a restarted service resumes the dispatch at the right sortie."""
+
+    def __init__(self, sessions: sessionmaker[Session], dispatch_id: int):
+        self.sessions, self.dispatch_id = sessions, dispatch_id
+
+    def load(self) -> DispatchState | None:
+        with self.sessions() as session:
+            state = session.scalar(select(Dispatch.state).where(Dispatch.id == self.dispatch_id))
+        return None if state is None else DispatchState.from_dict(state)
+
+    def save(self, state: DispatchState) -> None:
+        with self.sessions() as session:
+            session.execute(
+                update(Dispatch)
+                .where(Dispatch.id == self.dispatch_id)
+                .values(
+                    state=state.to_dict(), status=str(state.status), error=state.error, updated_at=utcnow()
+                )
+            )
+            session.commit()
+
+    def append_event(self, event: MissionEvent) -> None:
+        with self.sessions() as session:
+            session.add(
+                DispatchEvent(
+                    dispatch_id=self.dispatch_id,
+                    time=datetime.fromisoformat(event.at),
+                    kind=event.kind,
+                    sortie=event.sortie,
+                    detail=dict(event.detail),
+                )
+            )
+            session.commit()
+
+
+def mission_plan(session: Session, plan: Plan) -> MissionPlan:
+    """The flyable plan of a done plan: its sorties over the stored instance's positions, with each
+    tower's height and ground elevation and each hangar's pad elevation from the database."""
+    if plan.status != "done" or not plan.result:
+        raise InvalidInput(
+            f"plan_id: plan {plan.id} is {plan.status}; only a done plan can be flown", "plan_id"
+        )
+    if not plan.result.get("feasible"):
+        raise InvalidInput(f"plan_id: plan {plan.id} is not feasible", "plan_id")
+    profile = crud.get_or_404(session, UavProfile, plan.uav_profile_id, "UAV profile")
+    towers_db = {
+        str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == plan.line_id))
+    }
+    names = [h["id"] for h in plan.instance["hangars"]]
+    hangars_db = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(names)))}
+    towers, hangars = {}, {}
+    for t in plan.instance["towers"]:
+        row = towers_db.get(t["id"])
+        if row is None:
+            raise InvalidInput(
+                f"plan_id: tower {t['id']} of plan {plan.id} was deleted from the line", "plan_id"
+            )
+        towers[t["id"]] = GeoTower(
+            t["id"], t["lat"], t["lon"], row.ground_elevation_m, row.height_m, t["inspect_s"]
+        )
+    for h in plan.instance["hangars"]:
+        pad = hangars_db.get(h["id"])
+        hangars[h["id"]] = GeoHangar(h["id"], h["lat"], h["lon"], pad.elevation_m if pad else 0.0)
+    sorties = tuple(
+        GeoSortie(hangars[s["from"]], hangars[s["to"]], tuple(towers[t] for t in s["towers"]))
+        for s in plan.result["sorties"]
+    )
+    uav = MissionUav(profile.cruise_speed_mps, profile.endurance_s, profile.reserve_fraction)
+    return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav)
+
+
+def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:
+    """Check the plan can be flown and the vehicle is free, store the dispatch, and start it."""
+    plan = session.get(Plan, data.plan_id)
+    if plan is None:
+        raise InvalidInput(f"plan_id: plan {data.plan_id} does not exist", "plan_id")
+    if session.get(Vehicle, data.vehicle_id) is None:
+        raise InvalidInput(f"vehicle_id: vehicle {data.vehicle_id} does not exist", "vehicle_id")
+    try:
+        mission_plan(session, plan)
+    except ValueError as exc:
+        raise InvalidInput(f"plan_id: plan {plan.id} cannot be flown: {exc}", "plan_id") from None
+    busy = session.scalar(
+        select(Dispatch.id).where(Dispatch.vehicle_id == data.vehicle_id, Dispatch.status.in_(ACTIVE))
+    )
+    if busy is not None:
+        raise Conflict(f"vehicle {data.vehicle_id} is flying dispatch {busy}")
+    dispatch = Dispatch(plan_id=plan.id, vehicle_id=data.vehicle_id, status="pending", runner=replica)
+    session.add(dispatch)
+    session.commit()
+    runner.start(dispatch.id)
+    return dispatch
+
+
+def list_dispatches(
+    session: Session, offset: int, limit: int, plan_id: int | None, vehicle_id: int | None, status: str | None
+) -> tuple[Sequence[Dispatch], int]:
+    stmt = select(Dispatch).order_by(Dispatch.id.desc())
+    if plan_id is not None:
+        stmt = stmt.where(Dispatch.plan_id == plan_id)
+    if vehicle_id is not None:
+        stmt = stmt.where(Dispatch.vehicle_id == vehicle_id)
+    if status is not None:
+        stmt = stmt.where(Dispatch.status == status)
+    return crud.page(session, stmt, offset, limit)
+
+
+def get_dispatch(session: Session, dispatch_id: int) -> Dispatch:
+    return crud.get_or_404(session, Dispatch, dispatch_id, "dispatch")
+
+
+def list_events(
+    session: Session, dispatch_id: int, offset: int, limit: int
+) -> tuple[Sequence[DispatchEvent], int]:
+    get_dispatch(session, dispatch_id)
+    stmt = select(DispatchEvent).where(DispatchEvent.dispatch_id == dispatch_id).order_by(DispatchEvent.id)
+    return crud.page(session, stmt, offset, limit)
+
+
+def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -> Dispatch:
+    dispatch = get_dispatch(session, dispatch_id)
+    if dispatch.status not in ACTIVE:
+        raise Conflict(f"dispatch {dispatch_id} is already {dispatch.status}")
+    runner.abort(dispatch_id)
+    return dispatch

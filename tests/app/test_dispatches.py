@@ -1,0 +1,105 @@
+"""Dispatches through the API: a done plan flown on the mock autopilot over real UDP, its state and
+events in the database; abort in flight; plans that cannot be flown are refused."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from sqlalchemy import update
+
+from app import db
+from app.models import Plan
+from mission.mock.autopilot import MockAutopilot
+from mission.plan import UavProfile
+from tests.app.conftest import BOTH, Api, small_line
+from tests.app.test_plans import post_plan, wait_for
+
+pytestmark = BOTH
+HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
+
+
+@pytest.fixture
+def vehicle() -> Iterator[MockAutopilot]:
+    """A mock quadrotor, 500x faster than life, standing in hangar 1."""
+    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=500, swap_s=30)
+    mock.start()
+    yield mock
+    mock.stop()
+
+
+def _fly_setup(api: Api, mock: MockAutopilot, towers: int) -> tuple[dict[str, Any], int, int]:
+    made = small_line(api, towers=towers)
+    plan_id = post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"]
+    assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
+    url = f"udpout://127.0.0.1:{mock.address[1]}"
+    body = {"name": "quad 1", "connection_url": url, "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+    return made, plan_id, vehicle_id
+
+
+def _wait(api: Api, dispatch_id: int, until: set[str], timeout: float = 90) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        d = api.get(f"/dispatches/{dispatch_id}").json()
+        if d["status"] in until:
+            return dict(d)
+        time.sleep(0.05)
+    raise AssertionError(f"dispatch {dispatch_id} never reached {until}: {d}")
+
+
+def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: MockAutopilot) -> None:
+    """POST /dispatches flies every sortie; the stored state ends done and every tower was inspected."""
+    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=2)
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    assert api.post("/dispatches", "planner", json=body).status_code == 403
+    started = api.post("/dispatches", "dispatcher", json=body)
+    assert started.status_code == 202, started.text
+    dispatch = _wait(api, started.json()["id"], {"done", "failed", "aborted"})
+    assert dispatch["status"] == "done", dispatch["error"]
+    assert dispatch["state"]["steps"] == ["done", "done"]
+    events = api.get(f"/dispatches/{dispatch['id']}/events", params={"limit": 1000}).json()["data"]
+    assert sorted(e["detail"]["tower"] for e in events if e["kind"] == "tower inspected") == ["0", "1"]
+    assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2]
+    assert len(vehicle.log.missions) == 2
+    assert api.get("/dispatches", params={"vehicle_id": vehicle_id, "status": "done"}).json()["count"] == 1
+
+
+def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot) -> None:
+    """While a dispatch flies the vehicle takes no other (409); aborting it ends it aborted."""
+    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
+        if "airborne" in kinds:
+            break
+        time.sleep(0.02)
+    busy = api.post("/dispatches", "dispatcher", json=body)
+    assert busy.status_code == 409
+    assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 202
+    dispatch = _wait(api, dispatch_id, {"aborted", "failed", "done"})
+    assert dispatch["status"] == "aborted", dispatch["error"]
+    assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 409
+
+
+def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
+    """A failed plan, a missing plan or a missing vehicle is 422 naming the field; nothing is stored."""
+    made = small_line(api, towers=1)
+    body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+    plan_id = post_plan(api, made).json()["id"]
+    wait_for(api, plan_id, {"done"})
+    bad_vehicle = api.post("/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": 999})
+    assert bad_vehicle.json()["errors"][0]["field"] == "vehicle_id"
+    bad_plan = api.post("/dispatches", "dispatcher", json={"plan_id": 999, "vehicle_id": vehicle_id})
+    assert bad_plan.json()["errors"][0]["field"] == "plan_id"
+    with db.session_factory(db.make_engine(db_url))() as session:
+        session.execute(update(Plan).where(Plan.id == plan_id).values(status="failed"))
+        session.commit()
+    failed = api.post("/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id})
+    assert failed.status_code == 422 and "only a done plan can be flown" in failed.json()["detail"]
+    assert api.get("/dispatches").json()["count"] == 0
