@@ -11,17 +11,21 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from planner.evaluate import Evaluation
 from planner.model import Instance
+from planner.objective import Weights
+from planner.search import Stop
 from planner.siting.cluster import kmeans_sites
 from planner.siting.cover import min_cover, p_median
 from planner.siting.groups import group_centres, group_in_threes
+from planner.siting.islands import hangar_islands, split_islands
 from planner.siting.problem import SitingError, SitingProblem
+from planner.solve import solve
 
 Planner = Callable[[Instance], Evaluation]
 
@@ -38,21 +42,35 @@ class Layout:
 
 @dataclass(frozen=True)
 class LayoutResult:
-    """One layout, planned: the towers it cannot reach and the plan of the ones it can."""
+    """One layout, planned: the towers it cannot reach, and one plan per hangar island (see `islands`)."""
 
     layout: Layout
     out_of_reach: tuple[str, ...]
-    evaluation: Evaluation | None
+    plans: tuple[Evaluation, ...] = ()
+    islands: tuple[tuple[str, ...], ...] = ()
     hangar_ids: tuple[str, ...] = ()
     note: str = ""
-    departures: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool | None:
+        return all(ev.feasible for ev in self.plans) if self.plans else None
+
+    @property
+    def distance_m(self) -> float | None:
+        return sum(ev.distance_m for ev in self.plans) if self.plans else None
+
+    @property
+    def departures(self) -> dict[str, int]:
+        used = Counter(s.from_hangar for ev in self.plans for s in ev.sorties)
+        return {h: used.get(h, 0) for h in self.hangar_ids}
 
     @property
     def serves_all(self) -> bool:
-        return not self.out_of_reach and self.evaluation is not None and self.evaluation.feasible
+        """Every tower reached, one island (so one route flies it all), and that plan feasible."""
+        return not self.out_of_reach and len(self.plans) == 1 and self.feasible is True
 
     def to_dict(self) -> dict[str, Any]:
-        ev = self.evaluation
+        deps = self.departures
         return {
             "k": self.layout.k,
             "method": self.layout.method,
@@ -66,13 +84,14 @@ class LayoutResult:
                 for j, (h, p) in enumerate(zip(self.hangar_ids, self.layout.hangars_xy, strict=True))
             ],
             "towers_out_of_reach": list(self.out_of_reach),
-            "towers_planned": 0 if ev is None else sum(len(s.towers) for s in ev.sorties),
-            "distance_m": None if ev is None else ev.distance_m,
-            "sorties": None if ev is None else len(ev.sorties),
-            "departures": dict(self.departures),
-            "hangars_used": sum(1 for v in self.departures.values() if v),
-            "feasible": None if ev is None else ev.feasible,
-            "violations": [] if ev is None else list(ev.violations),
+            "towers_planned": sum(len(s.towers) for ev in self.plans for s in ev.sorties),
+            "distance_m": self.distance_m,
+            "sorties": sum(len(ev.sorties) for ev in self.plans) if self.plans else None,
+            "departures": deps,
+            "hangars_used": sum(1 for v in deps.values() if v),
+            "islands": [list(i) for i in self.islands],
+            "feasible": self.feasible,
+            "violations": [v for ev in self.plans for v in ev.violations],
             "serves_all": self.serves_all,
             "note": self.note,
         }
@@ -115,20 +134,25 @@ def candidate_layouts(
 
 
 def plan_layout(problem: SitingProblem, layout: Layout, planner: Planner) -> LayoutResult:
-    """Plan the towers this layout reaches and report the rest as out of reach."""
+    """Plan the towers this layout reaches, island by island, and report the rest as out of reach."""
     instance, out = problem.served_instance(layout.hangars_xy)
     missing = tuple(problem.tower_ids[i] for i in out)
+    ids = tuple(f"H{j + 1}" for j in range(len(layout.hangars_xy)))
     if instance is None:
-        return LayoutResult(layout, missing, None, note="no tower within reach of any hangar")
-    ev = planner(instance)
-    used = Counter(s.from_hangar for s in ev.sorties)
+        return LayoutResult(layout, missing, hangar_ids=ids, note="no tower within reach of any hangar")
+    parts = split_islands(instance)
+    notes = []
+    if missing:
+        notes.append(f"{len(missing)} towers out of reach; plan covers the {instance.num_towers} others")
+    if len(parts) > 1:
+        notes.append(f"hangars form {len(parts)} islands no sortie connects: planned apart, a UAV each")
     return LayoutResult(
         layout,
         missing,
-        ev,
+        plans=tuple(planner(p) for p in parts),
+        islands=tuple(p.hangar_ids for p in parts),
         hangar_ids=instance.hangar_ids,
-        departures={h: used.get(h, 0) for h in instance.hangar_ids},
-        note=f"plan covers the {instance.num_towers} reachable towers only" if missing else "",
+        note="; ".join(notes),
     )
 
 
@@ -154,7 +178,6 @@ def compare(
                 LayoutResult(
                     Layout(k, "p-median over candidates", np.empty((0, 2))),
                     problem.tower_ids,
-                    None,
                     note=str(layout),
                 )
             )
@@ -166,26 +189,44 @@ def compare(
 def sites_needed(
     problem: SitingProblem, candidates: tuple[Sequence[str], np.ndarray] | None = None
 ) -> Layout:
-    """The fewest hangars that reach every tower: set cover over the candidate sites, or over the tower
-    groups' centres when none are given; among equally few, the p-median choice (least distance)."""
+    """The fewest hangars that reach every tower and form one island: starting from the set-cover minimum
+    over the candidate sites (or the tower groups' centres when none are given), the p-median choice of k
+    sites for k = minimum, minimum + 1, ... until its hangars are linked into one island."""
     if candidates is None:
         groups = group_in_threes(problem.xy)
         sites = group_centres(problem.xy, groups)
-        ids: Sequence[str] = [f"centre of {','.join(problem.tower_ids[t] for t in g)}" for g in groups]
-        method = "set cover over group centres"
+        ids: Sequence[str] = [f"centre of {'+'.join(problem.tower_ids[t] for t in g)}" for g in groups]
+        method = "set cover + p-median, group centres"
     else:
         ids, sites = candidates
-        method = "set cover over candidates"
+        method = "set cover + p-median, candidates"
     reach = problem.reachable(sites)
-    k = len(min_cover(reach, problem.tower_ids))
+    cover = len(min_cover(reach, problem.tower_ids))
     dist = np.linalg.norm(problem.xy[:, None, :] - sites[None, :, :], axis=2)
-    chosen = p_median(dist, reach, k, problem.tower_ids)
-    return Layout(k, method, sites[chosen], tuple(ids[j] for j in chosen))
+    for k in range(cover, len(sites) + 1):
+        chosen = p_median(dist, reach, k, problem.tower_ids)
+        layout = Layout(k, method, sites[chosen], tuple(ids[j] for j in chosen))
+        instance, out = problem.served_instance(layout.hangars_xy)
+        if instance is not None and not len(out) and hangar_islands(instance).max() == 0:
+            return layout
+    raise SitingError(
+        f"no choice of the {len(sites)} sites reaches every tower with hangars linked into one island"
+    )
 
 
 def choose(results: Sequence[LayoutResult]) -> LayoutResult | None:
     """The fewest hangars that serve every tower with a feasible plan; ties go to the shorter plan."""
-    ok = [r for r in results if r.serves_all and r.evaluation is not None]
-    if not ok:
-        return None
-    return min(ok, key=lambda r: (r.layout.k, r.evaluation.distance_m if r.evaluation else 0.0))
+    ok = [r for r in results if r.serves_all]
+    return min(ok, key=lambda r: (r.layout.k, r.distance_m or 0.0)) if ok else None
+
+
+def solver_planner(
+    weights: Weights | None = None, time_limit_s: float = 3.0, seed: int = 0, solver: str = "hgs"
+) -> Planner:
+    """The planner's `solve` with a modest time limit, as the judge of every layout."""
+    stop = Stop(time_limit_s=time_limit_s)
+
+    def plan(instance: Instance) -> Evaluation:
+        return solve(instance, weights or Weights(), stop, seed=seed, solver=solver).evaluation
+
+    return plan
