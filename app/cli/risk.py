@@ -1,4 +1,8 @@
-"""`towerpatrol risk train|score|report|synth`: the tower risk model on CSV tables and JSON model files."""
+"""`towerpatrol risk train|score|report|synth`: the tower risk model on CSV tables and JSON model files.
+
+planner.risk pulls in scikit-learn (seconds to import), so it is imported inside the commands: every other
+`towerpatrol` command starts without paying for it.
+"""
 
 from __future__ import annotations
 
@@ -7,15 +11,14 @@ import io
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from app.cli.plan import fail
-from planner.risk import FACTOR_NAMES, RiskInputError, RiskModel, TrainConfig, assess, score, train
-from planner.risk.io import format_model, format_table, read_model, read_table
-from planner.risk.quantise import describe_intervals
-from planner.risk.synthetic import PAPER_ABNORMAL, PAPER_RECORDS, synthetic_records
+
+if TYPE_CHECKING:
+    from planner.risk import RiskModel
 
 risk_app = typer.Typer(
     help="Tower risk probabilities: naive Bayes over six influence factors (paper III).", no_args_is_help=True
@@ -33,6 +36,8 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="print JSON")]
 
 def _thresholds(specs: list[str]) -> dict[str, list[float]]:
     """--thresholds slope_deg=5,15,30 (repeatable) into {factor: [thresholds]}."""
+    from planner.risk import FACTOR_NAMES
+
     out: dict[str, list[float]] = {}
     for spec in specs:
         name, sep, values = spec.partition("=")
@@ -49,6 +54,9 @@ def _thresholds(specs: list[str]) -> dict[str, list[float]]:
 
 
 def _load_model(path: Path) -> RiskModel:
+    from planner.risk import RiskInputError
+    from planner.risk.io import read_model
+
     try:
         return read_model(path)
     except RiskInputError as exc:
@@ -83,6 +91,9 @@ def train_cmd(
     seed: Annotated[int, typer.Option("--seed", help="cross-validation shuffle seed")] = 0,
 ) -> None:
     """Train the model on a decision table, cross-validate it, and save it as JSON."""
+    from planner.risk import RiskInputError, TrainConfig, train
+    from planner.risk.io import format_model, read_table
+
     try:
         config = TrainConfig(n_bins=bins, thresholds=_thresholds(thresholds or []), alpha=alpha)
         model = train(read_table(table), config, folds=folds, seed=seed, source=table.name)
@@ -104,6 +115,9 @@ def score_cmd(
     as_json: JsonOpt = False,
 ) -> None:
     """Print P_H (high-risk probability) per tower as CSV (tower_id,p_high) or JSON."""
+    from planner.risk import RiskInputError, score
+    from planner.risk.io import read_table
+
     nb = _load_model(model)
     try:
         scores = score(nb, read_table(towers, with_state=False))
@@ -124,6 +138,10 @@ def score_cmd(
 @risk_app.command("report")
 def report_cmd(model: ModelArg, table: TableArg, as_json: JsonOpt = False) -> None:
     """The model's intervals and likelihoods, its cross-validated metrics, and its metrics on TABLE."""
+    from planner.risk import FACTOR_NAMES, RiskInputError, assess
+    from planner.risk.io import read_table
+    from planner.risk.quantise import describe_intervals
+
     nb = _load_model(model)
     try:
         on_table = assess(nb, read_table(table))
@@ -150,12 +168,15 @@ def report_cmd(model: ModelArg, table: TableArg, as_json: JsonOpt = False) -> No
 @risk_app.command("synth")
 def synth_cmd(
     output: Annotated[Path, typer.Option("-o", "--output", help="where to write the CSV")],
-    records: Annotated[int, typer.Option("--records")] = PAPER_RECORDS,
-    abnormal: Annotated[int, typer.Option("--abnormal")] = PAPER_ABNORMAL,
+    records: Annotated[int, typer.Option("--records", help="the paper's table has 372")] = 372,
+    abnormal: Annotated[int, typer.Option("--abnormal", help="the paper's table has 189")] = 189,
     seed: Annotated[int, typer.Option("--seed")] = 0,
     missing: Annotated[float, typer.Option("--missing", help="probability a factor value is blank")] = 0.0,
 ) -> None:
     """Write a SYNTHETIC decision table of the paper's shape (generating model: planner/risk/synthetic.py)."""
+    from planner.risk.io import format_table
+    from planner.risk.synthetic import synthetic_records
+
     try:
         recs = synthetic_records(records, abnormal, seed=seed, missing_fraction=missing)
     except ValueError as exc:

@@ -1,5 +1,9 @@
 """`towerpatrol site-hangars`: site hangars for a line (paper section II), compare k by planning each
-layout, and write the chosen hangars into an instance file the planner takes."""
+layout, and write the chosen hangars into an instance file the planner takes.
+
+planner.siting pulls in scikit-learn and HiGHS, so it is imported inside the command: other `towerpatrol`
+commands start without paying for it.
+"""
 
 from __future__ import annotations
 
@@ -10,23 +14,15 @@ import re
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import highspy
 import typer
 
 from app.cli.plan import fail
 from planner import InstanceError, Weights, parse_instance
-from planner.siting import (
-    LayoutResult,
-    SitingError,
-    choose,
-    compare,
-    plan_layout,
-    sites_needed,
-)
-from planner.siting.compare import solver_planner
-from planner.siting.io import read_candidates, read_siting
+
+if TYPE_CHECKING:
+    from planner.siting import LayoutResult
 
 _K = re.compile(r"^\s*(\d+)\s*(?:\.\.\s*(\d+))?\s*$")
 
@@ -48,6 +44,8 @@ def parse_ks(text: str) -> list[int]:
 def _highs_banner_to_stderr() -> None:
     """HiGHS prints a banner on stdout when its first solver object is made; send it to stderr instead so
     that --json output stays JSON."""
+    import highspy
+
     sys.stdout.flush()
     saved = os.dup(1)
     os.dup2(2, 1)
@@ -124,6 +122,10 @@ def site_hangars_cmd(
 ) -> None:
     """Site hangars for k = 2..6 (k-means on tower-group centres, or p-median over candidate sites), plan
     each layout, print the comparison, and write the chosen hangars into an instance file."""
+    from planner.siting import SitingError, choose, compare, plan_layout, sites_needed
+    from planner.siting.compare import solver_planner
+    from planner.siting.io import read_candidates, read_siting
+
     _highs_banner_to_stderr()
     try:
         ks = parse_ks(k)
