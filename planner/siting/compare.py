@@ -50,9 +50,12 @@ class LayoutResult:
     islands: tuple[tuple[str, ...], ...] = ()
     hangar_ids: tuple[str, ...] = ()
     note: str = ""
+    failures: tuple[str, ...] = ()
 
     @property
     def feasible(self) -> bool | None:
+        if self.failures:
+            return False
         return all(ev.feasible for ev in self.plans) if self.plans else None
 
     @property
@@ -92,6 +95,7 @@ class LayoutResult:
             "islands": [list(i) for i in self.islands],
             "feasible": self.feasible,
             "violations": [v for ev in self.plans for v in ev.violations],
+            "planner_failures": list(self.failures),
             "serves_all": self.serves_all,
             "note": self.note,
         }
@@ -146,13 +150,20 @@ def plan_layout(problem: SitingProblem, layout: Layout, planner: Planner) -> Lay
         notes.append(f"{len(missing)} towers out of reach; plan covers the {instance.num_towers} others")
     if len(parts) > 1:
         notes.append(f"hangars form {len(parts)} islands no sortie connects: planned apart, a UAV each")
+    plans, failures = [], []
+    for part in parts:
+        try:
+            plans.append(planner(part))
+        except (RuntimeError, ValueError) as exc:  # the planner gave up on this island: report, go on
+            failures.append(f"island {', '.join(part.hangar_ids)} ({part.num_towers} towers): {exc}")
     return LayoutResult(
         layout,
         missing,
-        plans=tuple(planner(p) for p in parts),
+        plans=tuple(plans),
         islands=tuple(p.hangar_ids for p in parts),
         hangar_ids=instance.hangar_ids,
         note="; ".join(notes),
+        failures=tuple(failures),
     )
 
 

@@ -129,3 +129,16 @@ def test_wgs84_line_keeps_geography() -> None:
     assert data["crs"] == "wgs84" and data["towers"][3]["lat"] == pytest.approx(-16.491)
     inst = parse_instance(data)
     assert np.all(inst.risk == 0.4)
+
+
+def test_planner_giving_up_is_reported_not_raised() -> None:
+    """When the planner finds no plan for an island, the layout says so and counts as not serving."""
+
+    def gives_up(inst: Instance) -> Evaluation:
+        raise RuntimeError("no start order could be split into feasible sorties")
+
+    problem = parse_line_csv(LINE, default_risk=0.5)
+    [r] = compare(problem, [2], gives_up)
+    d = r.to_dict()
+    assert d["feasible"] is False and not r.serves_all
+    assert "no start order" in d["planner_failures"][0] and d["distance_m"] is None
