@@ -181,7 +181,14 @@ def site_hangars_cmd(
             typer.echo(_row(r))
         if needed is not None:
             typer.echo(_row(needed, "needed"))
-            typer.echo(f"fewest hangars that reach every tower ({needed.layout.method}): {needed.layout.k}")
+        for r in [*results, *([needed] if needed else [])]:
+            for line in ([r.note] if r.note else []) + [f"planner gave up on {f}" for f in r.failures]:
+                typer.echo(f"  k={r.layout.k} {r.layout.method}: {line}")
+        if needed is not None:
+            typer.echo(
+                f"fewest hangars that reach every tower in one island ({needed.layout.method}): "
+                f"{needed.layout.k}"
+            )
         if picked is not None:
             typer.echo(f"chosen: {picked.layout.k} hangars ({picked.layout.method}) -> {written}")
     if picked is None:
