@@ -16,7 +16,7 @@ from sklearn.metrics import accuracy_score, brier_score_loss, log_loss, roc_auc_
 from sklearn.model_selection import StratifiedKFold
 
 from planner.risk.factors import ABNORMAL, NORMAL, Record, RiskInputError, as_records, matrix
-from planner.risk.model import RiskModel, TrainConfig, _check_training, fit
+from planner.risk.model import RiskModel, TrainConfig, check_training, fit
 
 
 def reliability_table(y: np.ndarray, p: np.ndarray, n_bins: int = 5) -> list[dict[str, Any]]:
@@ -61,7 +61,7 @@ def cross_validate(
     """Stratified k-fold: intervals and probabilities are learned on each training part only."""
     config = config or TrainConfig()
     recs = as_records(records, with_state=True)
-    _check_training(recs, config)
+    check_training(recs)
     y = np.array([r.abnormal for r in recs], dtype=np.int64)
     fewest = int(min(np.bincount(y, minlength=2)))
     if folds < 2 or folds > fewest:

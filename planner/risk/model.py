@@ -162,7 +162,8 @@ class RiskModel:
         return np.asarray(expit(self.log_odds(x)), dtype=float)
 
 
-def _check_training(records: Sequence[Record], config: TrainConfig) -> None:
+def check_training(records: Sequence[Record]) -> None:
+    """Refuse tables that cannot train: empty, one state only, or a factor with no value anywhere."""
     if not records:
         raise RiskInputError(["the decision table is empty: training needs records of both states"])
     y = np.array([r.abnormal for r in records], dtype=bool)
@@ -186,7 +187,7 @@ def fit(
     """Train on decision records (mappings keyed by factor name plus `state`, or `Record`s)."""
     config = config or TrainConfig()
     recs = as_records(records, with_state=True)
-    _check_training(recs, config)
+    check_training(recs)
     x = matrix(recs)
     y = np.array([r.abnormal for r in recs], dtype=np.int64)
     bins = fit_bins(x, config.n_bins, config.thresholds)
