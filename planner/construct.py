@@ -41,8 +41,9 @@ def risk_first(data: KernelData) -> np.ndarray:
 
 
 def initial_orders(data: KernelData, rng: np.random.Generator, count: int) -> list[np.ndarray]:
-    """`count` diverse orders: plain and perturbed nearest neighbour, risk-first, and random ones."""
-    orders = [nearest_neighbour(data, rng), risk_first(data)]
+    """`count` diverse orders: the input order (a line's own order is often a good one), plain and
+    perturbed nearest neighbour, risk-first, and random ones."""
+    orders = [np.arange(data.n, dtype=np.int64), nearest_neighbour(data, rng), risk_first(data)]
     while len(orders) < count:
         if len(orders) % 2 == 0 or data.n > 300:
             orders.append(nearest_neighbour(data, rng, noise=0.3))
