@@ -8,7 +8,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import DBAPIError, IntegrityError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import DomainError, InvalidInput
@@ -60,6 +60,13 @@ async def _http(request: Request, exc: Exception) -> JSONResponse:
     return response
 
 
+async def _integrity(request: Request, exc: Exception) -> JSONResponse:
+    log.warning("constraint violated by %s %s: %s", request.method, request.url.path, exc)
+    return problem(
+        409, "Conflict", "the request conflicts with stored data (a constraint of the database)", request
+    )
+
+
 async def _database(request: Request, exc: Exception) -> JSONResponse:
     log.warning("database refused %s %s: %s", request.method, request.url.path, exc)
     return problem(422, "Invalid input", "the database could not store a value of this request", request)
@@ -74,6 +81,7 @@ def install(app: FastAPI) -> None:
     app.add_exception_handler(DomainError, _domain)
     app.add_exception_handler(RequestValidationError, _validation)
     app.add_exception_handler(StarletteHTTPException, _http)
+    app.add_exception_handler(IntegrityError, _integrity)
     app.add_exception_handler(DBAPIError, _database)
     app.add_exception_handler(Exception, _unexpected)
 

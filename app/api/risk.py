@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, File, Query, UploadFile, status
+from fastapi import APIRouter, File, Query, Response, UploadFile, status
 
 from app.api.deps import IdFilter, IdPath, PageDep, Planner, SessionDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.schemas.common import storable
 from app.schemas.risk import (
+    AssessmentRun,
+    AssessRequest,
     RiskAssessmentPublic,
     RiskAssessmentsPublic,
     RiskImport,
@@ -19,7 +22,9 @@ from app.schemas.risk import (
     RiskRecordCreate,
     RiskRecordPublic,
     RiskRecordsPublic,
+    TrainRequest,
 )
+from app.services import risk as risk_service
 from app.services import risk_records as service
 
 router = APIRouter(tags=["risk"])
@@ -99,3 +104,25 @@ def list_models(session: SessionDep, _key: Viewer, page: PageDep) -> RiskModelsP
 @router.get("/risk-models/{model_id}", response_model=RiskModelPublic, responses=READ_ERRORS)
 def get_model(session: SessionDep, _key: Viewer, model_id: IdPath) -> RiskModelPublic:
     return RiskModelPublic.model_validate(service.get_model(session, model_id))
+
+
+@router.post("/risk-models", response_model=RiskModelPublic, status_code=201, responses=WRITE_ERRORS)
+def train_model(
+    session: SessionDep, _key: Planner, body: TrainRequest, response: Response
+) -> RiskModelPublic:
+    """Train the naive Bayes model on the decision table (of one line, or all) with cross-validated
+    metrics; the same data and settings give the same version, answered with 200 instead of 201."""
+    model, new = risk_service.train_model(session, body)
+    if not new:
+        response.status_code = 200
+    return RiskModelPublic.model_validate(model)
+
+
+@router.post(
+    "/lines/{line_id}/risk-assessments", response_model=AssessmentRun, status_code=201, responses=WRITE_ERRORS
+)
+def assess_line(session: SessionDep, _key: Planner, line_id: IdPath, body: AssessRequest) -> AssessmentRun:
+    """Score each tower of the line from its latest record with a stored model (default: the newest);
+    plans then take these scores as risk."""
+    done = risk_service.assess_line(session, line_id, body.model_id)
+    return AssessmentRun(line_id=line_id, **asdict(done))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import date, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field
+from pydantic import BeforeValidator, Field, field_validator
 
 from app.schemas.common import Id, Input, Output, Page
 
@@ -28,6 +28,8 @@ def _state(value: Any) -> Any:
 
 Hazard = Annotated[Literal["I", "II", "III", "IV"], BeforeValidator(_hazard)]
 State = Annotated[Literal["abnormal", "normal"], BeforeValidator(_state)]
+Thresholds = Annotated[list[Annotated[float, Field(ge=0, le=1e6)]], Field(max_length=50)]
+CONTINUOUS = ("abnormal_freq_per_year", "slope_deg", "residential_km", "river_km", "footing_tilt_permille")
 Distance = Annotated[float, Field(ge=0, le=100_000)]
 
 
@@ -101,3 +103,37 @@ class RiskModelSummary(Output):
 
 class RiskModelsPublic(Page[RiskModelSummary]):
     pass
+
+
+class TrainRequest(Input):
+    """Train on the stored decision table (records with a state), of one line or of all lines."""
+
+    line_id: Id | None = None
+    n_bins: Annotated[int, Field(ge=1, le=20)] = 4
+    thresholds: dict[str, Thresholds] | None = None
+    alpha: Annotated[float, Field(gt=0, le=1000)] = 1.0
+    folds: Annotated[int, Field(ge=2, le=50)] = 5
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+
+    @field_validator("thresholds")
+    @classmethod
+    def _continuous_factors_only(cls, value: dict[str, list[float]] | None) -> dict[str, list[float]] | None:
+        unknown = sorted(set(value or {}) - set(CONTINUOUS))
+        if unknown:
+            raise ValueError(f"{', '.join(unknown)}: not a continuous factor ({', '.join(CONTINUOUS)})")
+        return value
+
+
+class AssessRequest(Input):
+    """Which stored model scores the line (default: the newest)."""
+
+    model_id: Id | None = None
+
+
+class AssessmentRun(Output):
+    """What an assessment did: the model used, how many towers were scored, which had no record."""
+
+    line_id: int
+    model_version: str
+    assessed: int
+    unassessed_towers: list[int]

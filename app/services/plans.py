@@ -46,22 +46,27 @@ def plan_hangars(session: Session, line_id: int, hangar_ids: Sequence[int] | Non
     return [found[i] for i in hangar_ids]
 
 
-def build_instance(
-    session: Session,
-    line: Line,
-    profile: UavProfile,
-    hangars: Sequence[Hangar],
-    start: Hangar,
-) -> tuple[dict[str, Any], int]:
-    """The planner instance for a line, and how many of its towers have no risk assessment yet."""
+def tower_nodes(session: Session, line: Line, profile: UavProfile) -> tuple[list[dict[str, Any]], int]:
+    """The line's towers as planner instance items (WGS84, risk, inspection time), and how many of
+    them have no risk assessment yet."""
     towers = line_service.line_towers(session, line.id)
     if not towers:
         raise InvalidInput(f"line {line.id} has no towers to plan", "line_id")
     risk = line_service.latest_risk(session, [t.id for t in towers])
-    tower_ids = {str(t.number) for t in towers}
-    clash = sorted(h.name for h in hangars if h.name in tower_ids)
-    if clash:
-        raise InvalidInput(f"hangar name(s) {', '.join(clash)} equal tower numbers on the line", "hangar_ids")
+    nodes = [
+        {
+            "id": str(t.number),
+            "lat": t.lat,
+            "lon": t.lon,
+            "risk": max(MIN_RISK, risk[t.id].p_high) if t.id in risk else UNASSESSED_RISK,
+            "inspect_s": t.inspect_s if t.inspect_s is not None else profile.inspect_s,
+        }
+        for t in towers
+    ]
+    return nodes, len(towers) - len(risk)
+
+
+def uav_of(profile: UavProfile) -> dict[str, Any]:
     uav: dict[str, Any] = {
         "cruise_speed_mps": profile.cruise_speed_mps,
         "endurance_s": profile.endurance_s,
@@ -71,23 +76,30 @@ def build_instance(
     }
     if profile.max_towers_per_sortie is not None:
         uav["max_towers_per_sortie"] = profile.max_towers_per_sortie
+    return uav
+
+
+def build_instance(
+    session: Session,
+    line: Line,
+    profile: UavProfile,
+    hangars: Sequence[Hangar],
+    start: Hangar,
+) -> tuple[dict[str, Any], int]:
+    """The planner instance for a line, and how many of its towers have no risk assessment yet."""
+    towers, unassessed = tower_nodes(session, line, profile)
+    tower_ids = {t["id"] for t in towers}
+    clash = sorted(h.name for h in hangars if h.name in tower_ids)
+    if clash:
+        raise InvalidInput(f"hangar name(s) {', '.join(clash)} equal tower numbers on the line", "hangar_ids")
     instance = {
         "name": line.name,
         "crs": "wgs84",
-        "towers": [
-            {
-                "id": str(t.number),
-                "lat": t.lat,
-                "lon": t.lon,
-                "risk": max(MIN_RISK, risk[t.id].p_high) if t.id in risk else UNASSESSED_RISK,
-                "inspect_s": t.inspect_s if t.inspect_s is not None else profile.inspect_s,
-            }
-            for t in towers
-        ],
+        "towers": towers,
         "hangars": [
             {"id": h.name, "lat": h.lat, "lon": h.lon, "max_departures": h.battery_sets} for h in hangars
         ],
-        "uav": uav,
+        "uav": uav_of(profile),
         "start_hangar": start.name,
     }
     try:
@@ -96,7 +108,7 @@ def build_instance(
         raise InvalidInput(
             f"the line's data cannot be planned: {'; '.join(exc.problems[:5])}", "line_id", exc.problems
         ) from None
-    return instance, len(towers) - len(risk)
+    return instance, unassessed
 
 
 def check_solver(name: str) -> None:

@@ -51,7 +51,8 @@ def delete_record(session: Session, record_id: int) -> None:
 
 
 def import_records(session: Session, line_id: int, raw: bytes) -> int:
-    """A CSV decision table for a line: a `tower` column (the tower's number on the line), the factor
+    """A CSV decision table for a line: a `tower` (or `tower_id`, as `planner.risk.io` writes it) column,
+    the tower's number on the line; the factor
     columns, `state`, and `observed_on` (default: today, UTC). All rows are checked, then written in one
     transaction."""
     line_service.get_line(session, line_id)
@@ -61,10 +62,9 @@ def import_records(session: Session, line_id: int, raw: bytes) -> int:
         raise InvalidInput(f"file: not UTF-8 text ({exc.reason} at byte {exc.start})", "file") from None
     reader = csv.DictReader(io.StringIO(text))
     header = [h.strip() for h in reader.fieldnames or []]
-    if "tower" not in header:
-        raise InvalidInput(
-            f"file: CSV header lacks tower (the tower number on the line), got {header}", "file"
-        )
+    column = next((c for c in ("tower", "tower_id") if c in header), None)
+    if column is None:
+        raise InvalidInput(f"file: CSV header lacks tower (its number on the line), got {header}", "file")
     towers = {t.number: t.id for t in line_service.line_towers(session, line_id)}
     today = datetime.now(UTC).date().isoformat()
     problems: list[str] = []
@@ -74,7 +74,7 @@ def import_records(session: Session, line_id: int, raw: bytes) -> int:
             problems.append(f"line {k}: more values than header columns or too many rows")
             break
         fields = {key.strip(): (v or "").strip() for key, v in row.items()}
-        number = fields.pop("tower")
+        number = fields.pop(column)
         tower_id = towers.get(int(number)) if number.isdigit() else None
         if tower_id is None:
             problems.append(f"line {k}: tower: line {line_id} has no tower number {number!r}")

@@ -1,0 +1,38 @@
+"""Hangar siting for a line: the request and the compared layouts."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import Field
+
+from app.schemas.common import Id, Input, Output
+
+K = Annotated[int, Field(ge=1, le=200)]
+
+
+class SitingRequest(Input):
+    """Site hangars for a line with one UAV profile: k-means layouts for each k (paper section II),
+    plus the fewest hangars that serve every tower (`fewest`); each layout is planned to compare them.
+    With `apply`, the chosen layout (`choose_k`, default: the fewest hangars serving every tower)
+    becomes hangars of the line with `battery_sets` each."""
+
+    uav_profile_id: Id
+    k: Annotated[list[K], Field(min_length=0, max_length=20, default_factory=lambda: [2, 3, 4, 5, 6])]
+    fewest: bool = True
+    time_limit_s: Annotated[float, Field(gt=0, le=60)] = 3.0
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    max_departures: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    apply: bool = False
+    choose_k: K | None = None
+    battery_sets: Annotated[int, Field(ge=1, le=1000)] = 4
+
+
+class SitingResult(Output):
+    """Each layout as `planner.siting` reports it, its hangars also in WGS84; the chosen one; the
+    hangars created when applied."""
+
+    line_id: int
+    layouts: list[dict[str, Any]]
+    chosen: int | None
+    created_hangar_ids: list[int]

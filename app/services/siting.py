@@ -1,0 +1,89 @@
+"""Hangar siting for a line (`planner.siting`): k-means layouts and the fewest hangars that serve every
+tower, each planned with the planner, and optionally the chosen layout stored as the line's hangars.
+
+planner.siting pulls in scikit-learn and HiGHS, so it is imported when siting runs."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.errors import Conflict, InvalidInput
+from app.models import Hangar, Line, UavProfile
+from app.schemas.siting import SitingRequest
+from app.services import crud
+from app.services.plans import tower_nodes, uav_of
+from planner import InstanceError, Weights
+from planner.geo import to_wgs84
+
+
+def site_line(
+    session: Session, line_id: int, data: SitingRequest
+) -> tuple[list[dict[str, Any]], int | None, list[int]]:
+    """The compared layouts, the index of the chosen one, and the ids of the hangars created."""
+    from planner.siting import SitingError, choose, compare, plan_layout, sites_needed
+    from planner.siting.compare import solver_planner
+    from planner.siting.io import parse_siting
+
+    line = crud.get_or_404(session, Line, line_id, "line")
+    profile = session.get(UavProfile, data.uav_profile_id)
+    if profile is None:
+        raise InvalidInput(
+            f"uav_profile_id: UAV profile {data.uav_profile_id} does not exist", "uav_profile_id"
+        )
+    if not data.k and not data.fewest:
+        raise InvalidInput("k: give hangar counts to compare, or set fewest", "k")
+    towers, _ = tower_nodes(session, line, profile)
+    hangars = [{"id": "seed", "lat": towers[0]["lat"], "lon": towers[0]["lon"]}]
+    if data.max_departures is not None:
+        hangars[0]["max_departures"] = data.max_departures
+    spec = {"name": line.name, "crs": "wgs84", "towers": towers, "hangars": hangars, "uav": uav_of(profile)}
+    try:
+        problem = parse_siting(spec)
+        planner = solver_planner(Weights(), time_limit_s=data.time_limit_s, seed=data.seed)
+        results = compare(problem, sorted(set(data.k)), planner, seed=data.seed) if data.k else []
+        if data.fewest:
+            results.append(plan_layout(problem, sites_needed(problem), planner))
+    except (SitingError, InstanceError, ValueError) as exc:
+        raise InvalidInput(f"siting: {exc}", "body") from None
+    assert problem.origin_lat_lon is not None
+    layouts = []
+    for r in results:
+        d = r.to_dict()
+        if len(r.layout.hangars_xy):
+            geo = to_wgs84(np.asarray(r.layout.hangars_xy, float), problem.origin_lat_lon)
+            for h, (lat, lon) in zip(d["hangars"], geo, strict=True):
+                h["lat"], h["lon"] = float(lat), float(lon)
+        layouts.append(d)
+    if data.choose_k is not None:
+        picks = [j for j, r in enumerate(results) if r.layout.k == data.choose_k]
+        if not picks:
+            raise InvalidInput(f"choose_k: no layout with k = {data.choose_k} was compared", "choose_k")
+        chosen: int | None = picks[0]
+    else:
+        best = choose(results)
+        chosen = None if best is None else results.index(best)
+    created: list[int] = []
+    if data.apply:
+        if chosen is None:
+            raise InvalidInput("apply: no layout serves every tower; name one with choose_k", "apply")
+        names = [f"{line.name[:180]} site {j}" for j in range(1, len(layouts[chosen]["hangars"]) + 1)]
+        taken = session.scalars(select(Hangar.name).where(Hangar.name.in_(names))).all()
+        if taken:
+            raise Conflict(f"hangars {', '.join(taken)} exist: delete them to site line {line.id} again")
+        for name, h in zip(names, layouts[chosen]["hangars"], strict=True):
+            hangar = Hangar(
+                name=name,
+                line_id=line.id,
+                lat=h["lat"],
+                lon=h["lon"],
+                battery_sets=data.battery_sets,
+            )
+            session.add(hangar)
+            session.flush()
+            created.append(hangar.id)
+        crud.commit(session, f"the sited hangars of line {line.id} could not be stored")
+    return layouts, chosen, created
