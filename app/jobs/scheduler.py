@@ -1,4 +1,5 @@
-"""Nightly planning: for each enabled schedule whose cron slot has come, claim the slot and plan.
+"""Nightly planning: for each enabled schedule whose cron slot has come, claim the slot, refresh the
+line's risk and plan it.
 
 Claiming is an INSERT into schedule_runs under UNIQUE (schedule_id, slot_time): of several replicas
 sharing one database exactly one wins; the others skip. Only the newest slot is run (a service that
@@ -21,6 +22,7 @@ from app.jobs.queue import JobQueue
 from app.models import Schedule, ScheduleRun
 from app.schemas.plan import PlanCreate
 from app.services import plans as plan_service
+from app.services import risk as risk_service
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +55,14 @@ def claim(session: Session, schedule_id: int, slot: datetime, replica: str) -> S
 def run_schedule(
     session: Session, schedule: Schedule, run: ScheduleRun, queue: JobQueue, replica: str
 ) -> None:
-    """Plan the schedule's line for a claimed slot and link the plan to the run (or record why not)."""
+    """Refresh the line's risk (assess it with the newest model, if any), plan it for the claimed slot,
+    and link the plan to the run; what failed is recorded on the run."""
+    notes = []
+    try:
+        risk_service.refresh_line(session, schedule.line_id)
+    except DomainError as exc:
+        session.rollback()
+        notes.append(f"risk not refreshed: {exc.detail}")
     request = PlanCreate(
         line_id=schedule.line_id,
         uav_profile_id=schedule.uav_profile_id,
@@ -69,7 +78,8 @@ def run_schedule(
         run.plan_id = plan.id
     except DomainError as exc:
         session.rollback()
-        run.error = exc.detail[:2000]
+        notes.append(exc.detail)
+    run.error = "; ".join(notes)[:2000] or None
     session.add(run)
     session.commit()
 

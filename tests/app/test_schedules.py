@@ -154,3 +154,30 @@ def test_schedule_validation(api: Api) -> None:
     assert missing.json()["errors"][0]["field"] == "line_id"
     solver = api.post("/schedules", "planner", json=base | {"solver": "magic"})
     assert solver.status_code == 422 and solver.json()["errors"][0]["field"] == "solver"
+
+
+@BOTH
+def test_a_run_refreshes_risk_before_planning(api: Api, db_url: str) -> None:
+    """With a trained model stored, a scheduled run assesses the line first and plans with the scores."""
+    from tests.app.test_risk_and_siting import decision_table
+
+    made = small_line(api, towers=4)
+    files = {"file": ("t.csv", decision_table(4), "text/csv")}
+    assert (
+        api.post(f"/lines/{made['line_id']}/risk-records/import", "planner", files=files).status_code == 201
+    )
+    assert api.post("/risk-models", "planner", json={"folds": 3}).status_code == 201
+    created = datetime.fromisoformat(_schedule(api, made)["created_at"])
+    sessions = db.session_factory(db.make_engine(db_url))
+    queue = InProcessJobQueue(sessions, "replica-a", solve=sortie_per_tower)
+    (run_id,) = run_due(sessions, queue, _tomorrow_at(created, 2, 1), "replica-a")
+    queue.shutdown()
+    assessed = api.get("/risk-assessments", params={"line_id": made["line_id"]}).json()
+    assert assessed["count"] == 4
+    with sessions() as session:
+        run = session.get(ScheduleRun, run_id)
+        assert run is not None and run.error is None and run.plan_id is not None
+        plan = session.get(Plan, run.plan_id)
+        assert plan is not None
+        risks = sorted(t["risk"] for t in plan.instance["towers"])
+    assert risks == sorted(a["p_high"] for a in assessed["data"])
