@@ -7,6 +7,7 @@ as it has battery sets; inspection time is the tower's override or the UAV profi
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,7 +16,7 @@ from sqlalchemy.orm import Session, defer
 
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
-from app.models import Hangar, Line, Plan, PlanSortie, UavProfile
+from app.models import Hangar, Line, Plan, PlanSortie, Tower, UavProfile
 from app.models.base import utcnow
 from app.schemas.plan import PlanCreate, RouteEvaluate
 from app.services import crud
@@ -118,6 +119,16 @@ def check_solver(name: str) -> None:
         )
 
 
+def nearest_to_first_tower(session: Session, line_id: int, hangars: Sequence[Hangar]) -> Hangar:
+    """The default start: the hangar nearest the line's first tower, where an inspection along the line
+    begins (by the equirectangular approximation, plenty to pick the nearest)."""
+    first = session.scalar(select(Tower).where(Tower.line_id == line_id).order_by(Tower.number).limit(1))
+    if first is None:
+        return hangars[0]
+    scale = math.cos(math.radians(first.lat))
+    return min(hangars, key=lambda h: (h.lat - first.lat) ** 2 + ((h.lon - first.lon) * scale) ** 2)
+
+
 def line_instance(
     session: Session,
     line_id: int,
@@ -126,7 +137,8 @@ def line_instance(
     start: int | str | None,
 ) -> tuple[dict[str, Any], Hangar, int]:
     """The planner instance of a line with one UAV profile; `start` is a hangar id or name (default:
-    the first hangar). Returns the instance, the start hangar and the number of unassessed towers."""
+    the hangar nearest the line's first tower). Returns the instance, the start hangar and the number of
+    unassessed towers."""
     line = session.get(Line, line_id)
     if line is None:
         raise InvalidInput(f"line_id: line {line_id} does not exist", "line_id")
@@ -134,7 +146,7 @@ def line_instance(
     if profile is None:
         raise InvalidInput(f"uav_profile_id: UAV profile {uav_profile_id} does not exist", "uav_profile_id")
     hangars = plan_hangars(session, line.id, hangar_ids)
-    chosen = hangars[0]
+    chosen = nearest_to_first_tower(session, line.id, hangars)
     if start is not None:
         matches = [h for h in hangars if start in (h.id, h.name)]
         if not matches:

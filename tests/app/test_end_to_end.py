@@ -1,5 +1,5 @@
-"""End to end through HTTP with keys of the right roles: import the real line, place hangars, plan it
-with the real planner, poll to done, fetch the plan's GeoJSON."""
+"""End to end through HTTP with keys of the right roles: import the real line and risk records, train,
+assess, site hangars, plan with the real planner, poll to done, fetch the plan's GeoJSON."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from fastapi.testclient import TestClient
 
 from app.main import create_app
 from tests.app.conftest import BOTH, LINE_CSV, Api, make_keys, service_settings
+from tests.app.test_risk_and_siting import decision_table
 
 pytestmark = BOTH
 OSM = "© OpenStreetMap contributors"
@@ -23,20 +24,33 @@ def real_api(db_url: str) -> Iterator[Api]:
 
 
 def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
-    """The 499-tower line is imported (dispatcher), planned (planner) and read back (viewer)."""
+    """The 499-tower line is imported and its hangars sited (dispatcher/planner), a synthetic decision
+    table imported, a model trained and the line assessed (planner), planned with the real planner,
+    and read back as GeoJSON (viewer); a viewer may do none of the writes."""
     api = real_api
     line = api.post("/lines", "dispatcher", json={"name": "Santivañez–Palca", "attribution": OSM}).json()
     with LINE_CSV.open("rb") as f:
-        imported = api.post(
-            f"/lines/{line['id']}/towers/import", "dispatcher", files={"file": (LINE_CSV.name, f)}
-        )
+        files = {"file": (LINE_CSV.name, f)}
+        imported = api.post(f"/lines/{line['id']}/towers/import", "dispatcher", files=files)
     assert imported.json()["imported"] == 499
-    towers = api.get("/towers", params={"line_id": line["id"], "limit": 1000}).json()["data"]
-    for k, tower in enumerate(towers[::8]):
-        body = {"name": f"H{k}", "line_id": line["id"], "lat": tower["lat"] + 0.001, "lon": tower["lon"]}
-        assert api.post("/hangars", "dispatcher", json=body | {"battery_sets": 40}).status_code == 201
     paper_uav = {"name": "paper UAV", "cruise_speed_mps": 20, "endurance_s": 2280, "reserve_fraction": 0.2}
     profile = api.post("/uav-profiles", "dispatcher", json=paper_uav).json()
+
+    table = {"file": ("table.csv", decision_table(499, n=600, abnormal=250), "text/csv")}
+    assert api.post(f"/lines/{line['id']}/risk-records/import", "viewer", files=table).status_code == 403
+    assert api.post(f"/lines/{line['id']}/risk-records/import", "planner", files=table).status_code == 201
+    assert api.post("/risk-models", "planner", json={"line_id": line["id"]}).status_code == 201
+    assessed = api.post(f"/lines/{line['id']}/risk-assessments", "planner", json={}).json()
+    assert assessed["assessed"] == 499 and assessed["unassessed_towers"] == []
+
+    # k-means with 10 hangars serves every tower of this line (bench/README.md, "Hangar siting").
+    siting = {"uav_profile_id": profile["id"], "k": [10], "fewest": False, "time_limit_s": 1}
+    sited = api.post(
+        f"/lines/{line['id']}/siting", "planner", json=siting | {"apply": True, "battery_sets": 60}
+    )
+    assert sited.status_code == 200, sited.text
+    assert len(sited.json()["created_hangar_ids"]) == 10
+
     body = {"line_id": line["id"], "uav_profile_id": profile["id"], "time_limit_s": 3, "alpha": 1, "beta": 0}
     assert api.post("/plans", "viewer", json=body).status_code == 403
     accepted = api.post("/plans", "planner", json=body)
@@ -47,7 +61,7 @@ def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
         time.sleep(0.2)
         plan = api.get(accepted.json()["url"]).json()
     assert plan["status"] == "done", plan["status_reason"]
-    assert plan["result"]["feasible"] and plan["metrics"]["unassessed_towers"] == 499
+    assert plan["result"]["feasible"] and plan["metrics"]["unassessed_towers"] == 0
     visited = [n for s in plan["result"]["sorties"] for n in s["towers"]]
     assert sorted(visited, key=int) == [str(k) for k in range(499)]
     doc = api.get(f"/plans/{plan['id']}/geojson").json()
@@ -55,3 +69,9 @@ def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
     sorties = [f for f in doc["features"] if f["properties"]["kind"] == "sortie"]
     assert len(sorties) == len(plan["result"]["sorties"])
     assert sum(len(f["geometry"]["coordinates"]) - 2 for f in sorties) == 499
+    line_doc = api.get(f"/lines/{line['id']}/geojson").json()
+    assert all(
+        f["properties"]["p_high"] is not None
+        for f in line_doc["features"]
+        if f["properties"]["kind"] == "tower"
+    )
