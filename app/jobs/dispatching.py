@@ -102,8 +102,15 @@ class InProcessDispatchRunner:
         return ids
 
     def shutdown(self) -> None:
-        """Stop following flights (their state stays stored, so the next start resumes them)."""
-        for future in list(self._futures.values()):
-            future.cancel()
+        """Stop following flights (their state stays stored, so the next start resumes them): the
+        dispatch tasks are cancelled and awaited, so their vehicle links are closed, then the loop ends."""
+
+        async def cancel_all() -> None:
+            tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+            for task in tasks:
+                task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+
+        asyncio.run_coroutine_threadsafe(cancel_all(), self._loop).result(timeout=60)
         self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(10)

@@ -103,3 +103,36 @@ def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
     failed = api.post("/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id})
     assert failed.status_code == 422 and "only a done plan can be flown" in failed.json()["detail"]
     assert api.get("/dispatches").json()["count"] == 0
+
+
+def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockAutopilot) -> None:
+    """The service stops while a dispatch flies; the next start resumes it from its stored state, and it
+    ends done without flying a finished sortie again."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from tests.app.conftest import make_keys, service_settings
+    from tests.app.solvers import sortie_per_tower
+
+    keys = make_keys(db_url)
+    with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
+        api = Api(client, keys)
+        _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+        dispatch_id = api.post(
+            "/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id}
+        ).json()["id"]
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            state = api.get(f"/dispatches/{dispatch_id}").json()["state"]
+            if state is not None and state["steps"][0] == "done":
+                break
+            time.sleep(0.02)
+    with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
+        api = Api(client, keys)
+        interrupted = api.get(f"/dispatches/{dispatch_id}").json()
+        assert interrupted["state"]["steps"][0] == "done"
+        dispatch = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+        events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    assert dispatch["status"] == "done", dispatch["error"]
+    assert "dispatch resumed" in [e["kind"] for e in events]
+    assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
