@@ -31,23 +31,23 @@ def create_app(
     *,
     solve: SolveFn = planner_solve,
     clock: Clock = system_clock,
-    queue: JobQueue | None = None,
 ) -> FastAPI:
-    """Build the service; the schema is checked and jobs are recovered when it starts (lifespan)."""
+    """Build the service. Each start (lifespan) checks the schema, makes the job queue, the dispatch
+    runner and the scheduler, and recovers what a previous run left; each stop ends them."""
     settings = settings or Settings()
     engine = make_engine(settings.database_url)
     sessions = session_factory(engine)
-    jobs = queue or InProcessJobQueue(
-        sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
-    )
-
-    runner = InProcessDispatchRunner(
-        sessions, settings.replica_name, settings.hangar_swap_s, settings.vehicle_connect_timeout_s
-    )
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         check_schema(engine)
+        jobs: JobQueue = InProcessJobQueue(
+            sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
+        )
+        runner = InProcessDispatchRunner(
+            sessions, settings.replica_name, settings.hangar_swap_s, settings.vehicle_connect_timeout_s
+        )
+        app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()
         runner.recover_on_start()
         scheduler = Scheduler(sessions, jobs, settings.replica_name, settings.scheduler_tick_s, clock)
@@ -65,8 +65,6 @@ def create_app(
     app.state.settings = settings
     app.state.engine = engine
     app.state.sessions = sessions
-    app.state.queue = jobs
-    app.state.dispatch_runner = runner
     install(app)
     app.include_router(router)
     app.add_middleware(AuditLog, sessions=sessions)
