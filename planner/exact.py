@@ -25,7 +25,9 @@ towers t, u and hangars h, with s the start hangar:
   ``w(S, S) <= |S| - 1``. The cuts are separated greedily on the LP relaxation before branching.
 
 The objective is ``a * distance_m + b * ratio_sum`` with ``(a, b)`` from `Scale.coefficients`, the same
-as the evaluator's; the returned route is scored by `evaluate`, which stays the judge.
+as the evaluator's, scaled so that the costliest step costs 1000: HiGHS's absolute tolerances (about
+1e-6) would otherwise take routes that differ in the seventh digit for equals. The returned route is
+scored by `evaluate`, which stays the judge.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ MAX_HANGARS = 8
 _ON = 0.5  # a binary above this is taken as 1
 _VIOLATION = 1e-4  # a cut must be violated by this much to be added
 _CUT_ROUNDS = 50
+_COST_SCALE = 1e3  # the largest step cost in the program, so that HiGHS's 1e-6 tolerances are fine
 
 
 class InfeasibleError(ValueError):
@@ -205,6 +208,8 @@ class _Formulation:
     f: dict[int, int] = field(default_factory=dict)
     g: dict[tuple[int, int], int] = field(default_factory=dict)
 
+    unit: float = 1.0  # program cost per unit of objective
+
     def build(self) -> None:
         inst, uav, prog = self.inst, self.inst.uav, self.prog
         n, m, v = inst.num_towers, inst.num_hangars, uav.cruise_speed_mps
@@ -326,6 +331,10 @@ class _Formulation:
         # and the capacity cut for all towers: enough sorties
         lo_cut, hi_cut, cut = self.capacity_cut(list(range(n)), _Segments.of(inst))
         prog.row(lo_cut, cut, hi_cut)
+
+        largest = max(prog.cost)
+        self.unit = _COST_SCALE / largest if largest > 0 else 1.0
+        prog.cost = [c * self.unit for c in prog.cost]
 
     def successors(self) -> dict[tuple[int, int], list[int]]:
         """Columns of w[t,u]: the straight step and every step via a hangar."""
@@ -453,6 +462,9 @@ def solve_exact(
         if not added:
             break
         cuts += added
+    # drop the LP point: HiGHS would take it as a MIP start, and 1.16 then misreports the objective
+    # (it loses presolve's objective offset when it repairs such a start)
+    h.clearSolver()
     model.prog.make_integral(h)
     for option, value in (
         ("time_limit", max(time_limit_s - (time.perf_counter() - began), 1e-3)),
@@ -477,8 +489,8 @@ def solve_exact(
     return ExactResult(
         route=tuple(route),
         objective=evaluation.objective,
-        mip_objective=float(info.objective_function_value),
-        bound=float(info.mip_dual_bound),
+        mip_objective=float(info.objective_function_value) / model.unit,
+        bound=float(info.mip_dual_bound) / model.unit,
         mip_gap=float(info.mip_gap),
         proven_optimal=status == highspy.HighsModelStatus.kOptimal,
         runtime_s=time.perf_counter() - began,
