@@ -45,6 +45,9 @@ from planner.evaluate import Evaluation, evaluate
 from planner.model import Instance
 from planner.objective import Scale, Weights
 
+# The program grows as towers^2 x hangars. Measured on 2 cores: paper20 is proven in 5-15 s, random
+# 9-tower instances in well under a second on average; a 25-tower variant of paper20 still had a 2.3 %
+# gap after 240 s, so beyond 25 towers an exact answer is out of reach.
 MAX_TOWERS = 25
 MAX_HANGARS = 8
 _ON = 0.5  # a binary above this is taken as 1
@@ -288,10 +291,26 @@ class _Formulation:
                 _add(terms, c, -coef)
             prog.row(uav.takeoff_s + insp[u], terms, math.inf)
             prog.row(-math.inf, {e[u]: 1.0, **landing[u]}, usable)
+        step = {(t, u): d[t, u] / v + insp[u] for (t, u) in self.x}
         for (t, u), c in self.x.items():
-            step = d[t, u] / v + insp[u]
-            big = hi[t] + step - lo[u]
-            prog.row(step - big, {e[u]: 1.0, e[t]: -1.0, c: -big}, math.inf)
+            big = hi[t] + step[t, u] - lo[u]
+            row = {e[u]: 1.0, e[t]: -1.0, c: -big}
+            if (u, t) in self.x:  # lifted: flying u -> t pins e_t = e_u + step(u, t)
+                row[self.x[u, t]] = -(big - step[t, u] - step[u, t])
+            prog.row(step[t, u] - big, row, math.inf)
+        # lifted bounds: a predecessor raises e_u above its own earliest finish, a successor caps e_t
+        for u in range(n):
+            row = {e[u]: 1.0}
+            for t in range(n):
+                if (t, u) in self.x and lo[t] + step[t, u] > lo[u]:
+                    row[self.x[t, u]] = -(lo[t] + step[t, u] - lo[u])
+            prog.row(lo[u], row, math.inf)
+        for t in range(n):
+            row = {e[t]: 1.0}
+            for u in range(n):
+                if (t, u) in self.x and hi[u] - step[t, u] < hi[t]:
+                    row[self.x[t, u]] = hi[t] - (hi[u] - step[t, u])
+            prog.row(-math.inf, row, hi[t])
 
         # one chain: lifted MTZ on the order successor, first at position 1, last at position n
         succ = self.successors()
