@@ -79,6 +79,9 @@ class ExactResult:
     evaluation: Evaluation = field(repr=False)
 
 
+Row = tuple[float, float, dict[int, float]]  # lower, upper, {column: coefficient}
+
+
 @dataclass
 class _Program:
     """Columns and rows collected in Python, handed to HiGHS in a few bulk calls."""
@@ -87,11 +90,7 @@ class _Program:
     lower: list[float] = field(default_factory=list)
     upper: list[float] = field(default_factory=list)
     integer: list[int] = field(default_factory=list)
-    row_lower: list[float] = field(default_factory=list)
-    row_upper: list[float] = field(default_factory=list)
-    starts: list[int] = field(default_factory=list)
-    indices: list[int] = field(default_factory=list)
-    values: list[float] = field(default_factory=list)
+    rows: list[Row] = field(default_factory=list)
 
     def binary(self, cost: float) -> int:
         self.integer.append(len(self.cost))
@@ -104,13 +103,7 @@ class _Program:
         return len(self.cost) - 1
 
     def row(self, lower: float, terms: dict[int, float], upper: float) -> None:
-        self.row_lower.append(float(lower))
-        self.row_upper.append(float(upper))
-        self.starts.append(len(self.indices))
-        for col, coef in terms.items():
-            if coef != 0.0:
-                self.indices.append(col)
-                self.values.append(float(coef))
+        self.rows.append((float(lower), float(upper), terms))
 
     def pass_relaxation(self, h: _Highs) -> None:
         """Give HiGHS all columns (continuous for now) and rows."""
@@ -125,42 +118,35 @@ class _Program:
             np.zeros(0, dtype=np.int32),
             np.zeros(0),
         )
-        add_rows(h, zip(self.row_lower, self.row_upper, self._row_terms(), strict=True))
+        _add_rows(h, self.rows)
 
     def make_integral(self, h: _Highs) -> None:
         kinds = np.full(len(self.integer), int(highspy.HighsVarType.kInteger), dtype=np.uint8)
         h.changeColsIntegrality(len(self.integer), np.array(self.integer, dtype=np.int32), kinds)
 
-    def _row_terms(self) -> Iterable[dict[int, float]]:
-        ends = [*self.starts[1:], len(self.indices)]
-        for a, b in zip(self.starts, ends, strict=True):
-            yield dict(zip(self.indices[a:b], self.values[a:b], strict=True))
 
-
-def add_rows(h: _Highs, rows: Iterable[tuple[float, float, dict[int, float]]]) -> int:
-    """Append rows (lower, upper, {column: coefficient}) to HiGHS in one call; returns how many."""
-    lower: list[float] = []
-    upper: list[float] = []
+def _add_rows(h: _Highs, rows: list[Row]) -> int:
+    """Append `rows` to HiGHS in one call, leaving out zero coefficients; returns how many."""
     starts: list[int] = []
     indices: list[int] = []
     values: list[float] = []
-    for lo, hi, terms in rows:
-        lower.append(lo)
-        upper.append(hi)
+    for _, _, terms in rows:
         starts.append(len(indices))
-        indices += terms.keys()
-        values += terms.values()
-    if lower:
+        for col, coef in terms.items():
+            if coef != 0.0:
+                indices.append(col)
+                values.append(float(coef))
+    if rows:
         h.addRows(
-            len(lower),
-            np.array(lower),
-            np.array(upper),
+            len(rows),
+            np.array([r[0] for r in rows]),
+            np.array([r[1] for r in rows]),
             len(indices),
             np.array(starts, dtype=np.int32),
             np.array(indices, dtype=np.int32),
             np.array(values),
         )
-    return len(lower)
+    return len(rows)
 
 
 def _add(terms: dict[int, float], col: int, coef: float) -> None:
@@ -210,8 +196,7 @@ class _Formulation:
     q: dict[tuple[int, int, int], int] = field(default_factory=dict)
     f: dict[int, int] = field(default_factory=dict)
     g: dict[tuple[int, int], int] = field(default_factory=dict)
-
-    unit: float = 1.0  # program cost per unit of objective
+    unit: float = 1.0  # program cost per unit of objective, set by `build`
 
     def build(self) -> None:
         inst, uav, prog = self.inst, self.inst.uav, self.prog
@@ -344,7 +329,7 @@ class _Formulation:
         # total energy fits the batteries: sorties * (usable - fixed) >= flying + inspecting
         per_sortie = usable - uav.fixed_s
         terms = {c: -coef for c, coef in flight.items()}
-        for (_, _, _), c in self.q.items():
+        for c in self.q.values():
             _add(terms, c, per_sortie)
         prog.row(float(insp.sum()) - per_sortie, terms, math.inf)
         # and the capacity cut for all towers: enough sorties
@@ -364,13 +349,13 @@ class _Formulation:
             succ.setdefault((t, u), []).append(c)
         return succ
 
-    def capacity_cut(self, towers: list[int], segments: _Segments) -> tuple[float, float, dict[int, float]]:
+    def capacity_cut(self, towers: list[int], segments: _Segments) -> Row:
         """x(S, S) <= |S| - k(S) as a row (lower, upper, terms)."""
         inside = set(towers)
         terms = {c: 1.0 for (t, u), c in self.x.items() if t in inside and u in inside}
         return -math.inf, float(len(towers) - segments.needed(towers)), terms
 
-    def subtour_cut(self, towers: list[int]) -> tuple[float, float, dict[int, float]]:
+    def subtour_cut(self, towers: list[int]) -> Row:
         """w(S, S) <= |S| - 1 as a row (lower, upper, terms)."""
         inside = set(towers)
         terms = {c: 1.0 for (t, u), c in self.x.items() if t in inside and u in inside}
@@ -420,7 +405,7 @@ def _greedy_sets(weight: np.ndarray, largest: int) -> Iterable[tuple[list[int], 
 
 def _separate(
     model: _Formulation, values: np.ndarray, segments: _Segments, seen: set[tuple[str, frozenset[int]]]
-) -> list[tuple[float, float, dict[int, float]]]:
+) -> list[Row]:
     """Violated capacity and subtour cuts for the LP point `values` (not already in `seen`)."""
     n = model.inst.num_towers
     x = np.zeros((n, n))
@@ -461,6 +446,8 @@ def solve_exact(
         )
     if not time_limit_s > 0:
         raise ValueError(f"time_limit_s must be > 0, got {time_limit_s}")
+    if not 0 <= rel_gap < 1:
+        raise ValueError(f"rel_gap must be in [0, 1), got {rel_gap}")
     began = time.perf_counter()
     model = _Formulation(inst, weights)
     model.build()
@@ -477,7 +464,7 @@ def solve_exact(
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             break
-        added = add_rows(h, _separate(model, np.asarray(h.getSolution().col_value), segments, seen))
+        added = _add_rows(h, _separate(model, np.asarray(h.getSolution().col_value), segments, seen))
         if not added:
             break
         cuts += added

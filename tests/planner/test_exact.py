@@ -202,6 +202,30 @@ def test_impossible_limits_are_reported() -> None:
         solve_exact(parse_instance(data))
 
 
+def test_same_instance_same_route() -> None:
+    """Two solves of one instance return the same route: the solver is deterministic."""
+    data = tiny_dict()
+    data["towers"] += [
+        {"id": "d", "x": 150.0, "y": 120.0, "risk": 0.3, "inspect_s": 60},
+        {"id": "e", "x": 260.0, "y": -90.0, "risk": 0.8, "inspect_s": 60},
+    ]
+    data["uav"]["endurance_s"] = 400.0
+    inst = parse_instance(data)
+    first, second = solve_exact(inst, Weights(0.5, 0.5)), solve_exact(inst, Weights(0.5, 0.5))
+    assert first.route == second.route and first.objective == second.objective
+
+
+def test_time_limit_gives_an_unproven_route_or_a_clear_error(paper20: Instance) -> None:
+    """Stopped long before it can prove paper20, the solver returns a feasible unproven route or says
+    it found none within the limit."""
+    try:
+        result = solve_exact(paper20, Weights(1, 0), time_limit_s=0.05)
+    except TimeoutError as exc:
+        assert "no route found for 'paper20' within 0.05 s" in str(exc)
+        return
+    assert result.evaluation.feasible and not result.proven_optimal and result.mip_gap > 0
+
+
 def test_latency_and_large_instances_are_refused(paper20: Instance) -> None:
     """The latency term and instances beyond the size bound raise ValueError naming the reason."""
     with pytest.raises(ValueError, match=r"'ratio' only.*latency"):
@@ -214,3 +238,5 @@ def test_latency_and_large_instances_are_refused(paper20: Instance) -> None:
         solve_exact(parse_instance(data))
     with pytest.raises(ValueError, match="time_limit_s must be > 0"):
         solve_exact(paper20, time_limit_s=0)
+    with pytest.raises(ValueError, match=r"rel_gap must be in \[0, 1\)"):
+        solve_exact(paper20, rel_gap=-1)
