@@ -62,7 +62,8 @@ class InfeasibleError(ValueError):
 
 @dataclass(frozen=True)
 class ExactResult:
-    """The best route found; `proven_optimal` when HiGHS closed the gap within the time limit.
+    """The best route found; `proven_optimal` when HiGHS closed the gap within the time limit and the
+    evaluator finds the route feasible.
 
     `objective` is the evaluator's score of `route`, `mip_objective` the program's value of it and
     `bound` the proven lower bound on every route's objective.
@@ -498,7 +499,9 @@ def solve_exact(
         mip_objective=float(info.objective_function_value) / model.unit,
         bound=float(info.mip_dual_bound) / model.unit,
         mip_gap=float(info.mip_gap),
-        proven_optimal=status == highspy.HighsModelStatus.kOptimal,
+        # the evaluator judges: a route HiGHS accepted within its tolerances but the evaluator does not
+        # is returned for inspection, never as a proven optimum
+        proven_optimal=status == highspy.HighsModelStatus.kOptimal and evaluation.feasible,
         runtime_s=time.perf_counter() - began,
         cuts=cuts,
         evaluation=evaluation,

@@ -192,6 +192,16 @@ def test_sortie_size_cap_is_respected() -> None:
     assert [len(s.towers) for s in result.evaluation.sorties] == [1, 1, 1]
 
 
+@pytest.mark.parametrize(("usable_s", "sorties"), [(220.0, 1), (219.9999, 2)])
+def test_battery_boundary_matches_the_evaluator(usable_s: float, sorties: int) -> None:
+    """One sortie over the tiny line needs exactly 220 s: allowed with 220 s usable, not with 0.1 ms less."""
+    data = tiny_dict()
+    data["uav"]["endurance_s"] = usable_s / 0.8
+    result = solve_exact(parse_instance(data))
+    assert result.evaluation.feasible and result.proven_optimal
+    assert len(result.evaluation.sorties) == sorties
+
+
 def test_impossible_limits_are_reported() -> None:
     """Three one-tower sorties but only two departures in all: a clear InfeasibleError."""
     data = tiny_dict()
