@@ -221,8 +221,17 @@ class _Search:
     def run(self) -> Individual:
         d = self.data
         self.populate(max(2, min(2 * self.p.min_pop, 4 + 40000 // max(d.n, 1))))
+        for _ in range(1000 * d.n):
+            if self.best is not None or self.monitor.done():
+                break
+            ind = self.educate(self.rng.permutation(d.n).astype(np.int64))
+            if ind is not None:
+                self.add(ind)
         if self.best is None:
-            raise RuntimeError("no start order could be split into feasible sorties")
+            raise RuntimeError(
+                "no tower order could be split into feasible sorties: the hangar chain from the start "
+                "hangar cannot reach every tower within the battery and departure limits"
+            )
         fit = self.fitness()
         last_gain = 0
         while not self.monitor.done():

@@ -7,13 +7,23 @@ from typing import Any
 
 import numpy as np
 
-from planner.evaluate import Evaluation, evaluate_nodes
+from planner.evaluate import Evaluation, evaluate_nodes, to_nodes
+from planner.exact import solve_exact
 from planner.hgs import HGS
 from planner.model import Instance
 from planner.objective import Weights
 from planner.search import Monitor, ProgressCallback, SearchResult, Solver, Stop
 
-SOLVERS: dict[str, Solver] = {"hgs": HGS()}
+
+def _exact(instance: Instance, weights: Weights, monitor: Monitor, rng: np.random.Generator) -> SearchResult:
+    """The MILP (small instances only) behind the `Solver` interface; its time limit is the stop's."""
+    result = solve_exact(instance, weights, time_limit_s=monitor.stop.time_limit_s or 60.0)
+    monitor.record(result.objective)
+    monitor.step()
+    return SearchResult(route=to_nodes(instance, result.route), history=monitor.history, iterations=1)
+
+
+SOLVERS: dict[str, Solver] = {"hgs": HGS(), "exact": _exact}
 
 
 @dataclass(frozen=True)
