@@ -6,6 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from planner import Instance, Weights, evaluate
+from planner.exact import InfeasibleError, solve_exact
 from planner.search import Stop
 from planner.solve import solve
 from tests.planner.strategies import instances, weights
@@ -17,8 +18,10 @@ def test_every_plan_passes_the_evaluator(inst: Instance, w: Weights) -> None:
     """Whatever the instance, the returned route is feasible and its reported scores are the evaluator's."""
     try:
         result = solve(inst, w, Stop(time_limit_s=None, max_iterations=15), seed=1)
-    except RuntimeError as exc:  # no order can be flown from the start hangar at all
-        assert "no start order" in str(exc)
+    except RuntimeError as exc:  # no order could be flown: the MILP must agree that none can
+        assert "no tower order could be split" in str(exc)
+        with pytest.raises(InfeasibleError):
+            solve_exact(inst, Weights(), time_limit_s=60)
         return
     ev = evaluate(inst, list(result.evaluation.route), w)
     assert ev.feasible, ev.violations
