@@ -129,12 +129,14 @@ class _Search:
         """Split, then alternate local search and split until neither improves."""
         d = self.data
         route = split(d, order)
+        self.monitor.evaluated()
         if not route.feasible:
             return None
         cost = route.cost + d.coef_ratio * ratio_sum(order, d.risk)
         for _ in range(20):
-            new_order, _starts = local_search(d, order, route.starts, route.hangars, self.nb, self.rng)
+            new_order, _starts, moves = local_search(d, order, route.starts, route.hangars, self.nb, self.rng)
             new_route = split(d, new_order)
+            self.monitor.evaluated(moves + 1)
             new_cost = new_route.cost + d.coef_ratio * ratio_sum(new_order, d.risk)
             if not new_cost < cost - 1e-12:
                 if d.n > self.p.block_moves_up_to:
@@ -163,6 +165,7 @@ class _Search:
         for cand in candidates:
             new_order = np.concatenate(cand)
             new_route = split(d, new_order)
+            self.monitor.evaluated()
             new_cost = new_route.cost + d.coef_ratio * ratio_sum(new_order, d.risk)
             if new_cost < cost - 1e-12:
                 return new_order, new_route, new_cost

@@ -242,7 +242,8 @@ def local_search_kernel(
     cl,
     max_passes,
 ):
-    """Improve (order, st) in place by first-improvement moves; returns the number applied."""
+    """Improve (order, st) in place by first-improvement moves; returns the number applied and the
+    number of moves evaluated."""
     ks = st.shape[0] - 1
     pos = np.empty(n, np.int64)
     sid = np.empty(n, np.int64)
@@ -276,6 +277,7 @@ def local_search_kernel(
         tstart,
     )
     applied = 0
+    evaluated = 0
     g = neighbours.shape[1]
     eps = -1e-10
     for _ in range(max_passes):
@@ -321,6 +323,7 @@ def local_search_kernel(
                                     by if a < b else bx,
                                 )
                                 lx, ly = (la, lb) if a < b else (lb, la)
+                            evaluated += 1
                             dlt = _delta(
                                 x,
                                 y,
@@ -369,6 +372,7 @@ def local_search_kernel(
                         else:
                             bx[pu - st[b]] = t
                             by[pt - st[a]] = u
+                    evaluated += 1
                     dlt = _delta(
                         x,
                         y,
@@ -409,6 +413,7 @@ def local_search_kernel(
                         lx = _copy_range(order, st[a], st[a + 1], bx)
                         for k in range(hi - lo + 1):
                             bx[lo - st[a] + k] = order[hi - k]
+                        evaluated += 1
                         dlt = _delta(
                             a,
                             -1,
@@ -468,7 +473,7 @@ def local_search_kernel(
                     improved = True
         if not improved:
             break
-    return applied
+    return applied, evaluated
 
 
 def local_search(
@@ -479,12 +484,13 @@ def local_search(
     neighbours: np.ndarray,
     rng: np.random.Generator,
     max_passes: int = 50,
-) -> tuple[np.ndarray, np.ndarray]:
-    """A locally optimal (order, starts) for the given sortie hangars; inputs are not modified."""
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """A locally optimal (order, starts) for the given sortie hangars, and the number of moves evaluated;
+    inputs are not modified."""
     order = np.array(order, dtype=np.int64)
     starts = np.array(starts, dtype=np.int64)
     visit = rng.permutation(data.n).astype(np.int64)
-    local_search_kernel(
+    _applied, evaluated = local_search_kernel(
         order,
         starts,
         np.asarray(hangars, np.int64),
@@ -504,7 +510,7 @@ def local_search(
         data.coef_latency,
         max_passes,
     )
-    return order, starts
+    return order, starts, int(evaluated)
 
 
 def tower_neighbours(data: KernelData, size: int = 15) -> np.ndarray:

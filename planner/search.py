@@ -18,18 +18,21 @@ ProgressCallback = Callable[[float, float], bool]
 
 @dataclass(frozen=True)
 class Stop:
-    """Stop on whichever comes first: wall time, iterations, or iterations without improvement."""
+    """Stop on whichever comes first: wall time, iterations, iterations without improvement, or
+    objective evaluations (a budget that makes solvers comparable independently of the machine)."""
 
     time_limit_s: float | None = 10.0
     max_iterations: int | None = None
     max_stagnation: int | None = None
+    max_evaluations: int | None = None
 
     def __post_init__(self) -> None:
-        if self.time_limit_s is None and self.max_iterations is None and self.max_stagnation is None:
-            raise ValueError("a stopping criterion needs a time limit, iterations or stagnation")
+        criteria = (self.time_limit_s, self.max_iterations, self.max_stagnation, self.max_evaluations)
+        if all(c is None for c in criteria):
+            raise ValueError("a stopping criterion needs a time limit, iterations, stagnation or evaluations")
         if self.time_limit_s is not None and not self.time_limit_s > 0:
             raise ValueError("time_limit_s must be > 0")
-        for name in ("max_iterations", "max_stagnation"):
+        for name in ("max_iterations", "max_stagnation", "max_evaluations"):
             value = getattr(self, name)
             if value is not None and value < 1:
                 raise ValueError(f"{name} must be >= 1")
@@ -37,13 +40,15 @@ class Stop:
 
 @dataclass
 class Monitor:
-    """Tracks one run against its `Stop`: elapsed time, iterations, the best value and its history."""
+    """Tracks one run against its `Stop`: elapsed time, iterations, evaluations, the best value and its
+    history. An evaluation is one scored candidate: a decoded tower order or a local-search move."""
 
     stop: Stop
     on_progress: ProgressCallback | None = None
     started: float = field(default_factory=time.perf_counter)
     iteration: int = 0
     since_improvement: int = 0
+    evaluations: int = 0
     best: float = float("inf")
     cancelled: bool = False
     history: list[tuple[float, int, float]] = field(default_factory=list)
@@ -59,6 +64,10 @@ class Monitor:
             self.history.append((self.elapsed(), self.iteration, value))
             return True
         return False
+
+    def evaluated(self, count: int = 1) -> None:
+        """Count `count` objective evaluations against the budget."""
+        self.evaluations += count
 
     def step(self) -> None:
         """End one iteration and report progress."""
@@ -76,6 +85,8 @@ class Monitor:
             parts.append(self.iteration / s.max_iterations)
         if s.max_stagnation is not None:
             parts.append(self.since_improvement / s.max_stagnation)
+        if s.max_evaluations is not None:
+            parts.append(self.evaluations / s.max_evaluations)
         return min(1.0, max(parts))
 
     def done(self) -> bool:
@@ -85,6 +96,7 @@ class Monitor:
             or (s.time_limit_s is not None and self.elapsed() >= s.time_limit_s)
             or (s.max_iterations is not None and self.iteration >= s.max_iterations)
             or (s.max_stagnation is not None and self.since_improvement >= s.max_stagnation)
+            or (s.max_evaluations is not None and self.evaluations >= s.max_evaluations)
         )
 
 

@@ -7,13 +7,14 @@ from typing import Any
 
 import numpy as np
 
+from planner.baselines import BASELINES
 from planner.evaluate import Evaluation, evaluate_nodes
 from planner.hgs import HGS
 from planner.model import Instance
 from planner.objective import Weights
 from planner.search import Monitor, ProgressCallback, SearchResult, Solver, Stop
 
-SOLVERS: dict[str, Solver] = {"hgs": HGS()}
+SOLVERS: dict[str, Solver] = {"hgs": HGS(), **BASELINES}
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from app.cli import plan
+from app.cli import compare, plan
 
 cli = typer.Typer(
     help="towerpatrol: inspection planning and flight for power-line towers from hangars.",
@@ -18,7 +18,7 @@ def _root() -> None:
     """Plan, evaluate, site hangars, score risk, serve the API and fly missions."""
 
 
-for module in (plan,):
+for module in (plan, compare):
     module.register(cli)
 
 
