@@ -10,9 +10,12 @@ the objective of the nearest-neighbour order (the book's rule).
 
 Parameters: the paper (section V) gives population 100 and 500 iterations. It also lists "crossover
 probability 0.8, generation gap 0.9 and mutation probability 0.2" for the ACO: those are genetic-algorithm
-settings with no meaning in an ant colony, so they are not used. alpha = 1, beta = 2, rho = 0.5 and Q = 1
-are the book's settings for the Ant System. For the improved heuristic the start hangar counts as P_i = 1
-(a constant factor on one row, which leaves the first choice's probabilities unchanged).
+settings with no meaning in an ant colony, so they are not used. alpha = 1, beta = 2 and Q = 1 are the
+book's settings for the Ant System; rho = 0.1 rather than its 0.5, because on paper20 at 100 000
+evaluations (weights 0.2/0.8, 0.5/0.5, 0.8/0.2, two seeds) 0.1 beat 0.5 for all four variants, and beta = 2
+beat beta = 5 (rho = 0.02 was a little better again, but is outside the usual Ant System range). For the
+improved heuristic the start hangar counts as P_i = 1 (a constant factor on one row, which leaves the
+first choice's probabilities unchanged).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ class ACOParams:
     iterations: int | None = 500
     alpha: float = 1.0
     beta: float = 2.0
-    rho: float = 0.5
+    rho: float = 0.1
     q: float = 1.0
 
     def __post_init__(self) -> None:

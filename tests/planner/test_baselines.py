@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planner import Instance, Weights, evaluate
+from planner import hgs as hgs_module
 from planner.baselines import (
     BASELINES,
     PENALTY,
@@ -26,8 +27,10 @@ from planner.baselines.compare import DEFAULT_SOLVERS, compare, run_once
 from planner.baselines.ga import _breed
 from planner.baselines.pso import orders_of
 from planner.evaluate import evaluate_nodes
+from planner.kernel import KernelData
 from planner.search import Monitor, Stop
 from planner.solve import SOLVERS, solve
+from planner.split import SplitResult
 from tests.planner.strategies import instances, weights
 
 PAPER_BUDGET = 100_000  # evaluations: the paper's GA and PSO (population 100 x 1000 iterations)
@@ -216,14 +219,26 @@ def test_compare_summarises_runs(paper20: Instance) -> None:
 
 
 @pytest.mark.parametrize("alpha", [round(0.1 * k, 1) for k in range(11)])
-def test_ours_at_least_as_good_at_equal_evaluations(paper20: Instance, alpha: float) -> None:
-    """At every (alpha, beta) of Table 5, our solver's objective is at most every baseline's when each
-    baseline gets at least as many evaluations as ours used (the paper's budget of 100 000), seed 0."""
+def test_ours_at_least_as_good_on_fewer_decodes(
+    paper20: Instance, alpha: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At every (alpha, beta) of Table 5, our solver after 100 iterations (seed 0) is at least as good as
+    every baseline given the paper's budget of 100 000 decoded orders, although ours decoded fewer orders
+    (split calls; its local-search moves are not decodes)."""
     w = Weights(alpha, round(1 - alpha, 1))
-    ours = run_once(paper20, w, "hgs", Stop(time_limit_s=None, max_evaluations=PAPER_BUDGET), seed=0)
-    assert ours.evaluation.feasible
-    budget = Stop(time_limit_s=None, max_evaluations=ours.evaluations)
+    decodes = 0
+    original = hgs_module.split
+
+    def counted(data: KernelData, order: np.ndarray) -> SplitResult:
+        nonlocal decodes
+        decodes += 1
+        return original(data, order)
+
+    monkeypatch.setattr(hgs_module, "split", counted)
+    ours = run_once(paper20, w, "hgs", Stop(time_limit_s=None, max_iterations=100), seed=0)
+    assert ours.evaluation.feasible and 0 < decodes < PAPER_BUDGET
+    budget = Stop(time_limit_s=None, max_evaluations=PAPER_BUDGET)
     for name in DEFAULT_SOLVERS[1:]:
         theirs = run_once(paper20, w, name, budget, seed=0)
-        assert theirs.evaluations == ours.evaluations
+        assert theirs.evaluations == PAPER_BUDGET
         assert ours.evaluation.objective <= theirs.evaluation.objective + 1e-12, (name, theirs.evaluation)
