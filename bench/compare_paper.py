@@ -3,8 +3,9 @@ paper's Table 5, several seeds each; prints Markdown for bench/README.md.
 
 Every algorithm runs for the same time per run (the baselines without the paper's iteration caps, so that
 they use all of it), after a warm-up that loads the compiled kernels. The paper's printed Table 5 route is
-scored with our evaluator at the same weights for reference. Usage:
-    python bench/compare_paper.py [--time-limit 2] [--seeds 3]
+scored with our evaluator at the same weights for reference. With --evaluations N every run stops after N
+objective evaluations instead (a decoded order, or one of our local-search moves). Usage:
+    python bench/compare_paper.py [--time-limit 2 | --evaluations N] [--seeds 3]
 """
 
 from __future__ import annotations
@@ -58,18 +59,24 @@ def main() -> None:
     raw = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=raw)
     parser.add_argument("--time-limit", type=float, default=2.0, help="seconds per run (default 2)")
+    parser.add_argument("--evaluations", type=int, help="stop each run after N evaluations, not on time")
     parser.add_argument("--seeds", type=int, default=3, help="runs per algorithm and weight (default 3)")
     args = parser.parse_args()
     inst = read_instance(PAPER20)
     rows = paper_tables()["table5_routes"]
     assert isinstance(rows, list)
-    stop = Stop(time_limit_s=args.time_limit)
+    if args.evaluations:
+        stop = Stop(time_limit_s=None, max_evaluations=args.evaluations)
+        budget, flag = f"{args.evaluations:,} evaluations", f"--evaluations {args.evaluations}"
+    else:
+        stop = Stop(time_limit_s=args.time_limit)
+        budget, flag = f"{args.time_limit:g} s", f"--time-limit {args.time_limit:g}"
     seeds = range(args.seeds)
     names = list(DEFAULT_SOLVERS)
-    print(f"Command: `python bench/compare_paper.py --time-limit {args.time_limit:g} --seeds {args.seeds}`  ")
+    print(f"Command: `python bench/compare_paper.py {flag} --seeds {args.seeds}`  ")
     print(f"Machine: {machine()}  ")
     print(f"Date: {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC\n")
-    print(f"Objective f (lower is better): mean over seeds (best–worst); {args.time_limit:g} s per run.\n")
+    print(f"Objective f (lower is better): mean over seeds (best–worst); {budget} per run.\n")
     print("| alpha | beta | paper's route | " + " | ".join(names) + " |")
     print("|---" * (3 + len(names)) + "|")
     wins = []
@@ -100,7 +107,7 @@ def main() -> None:
     for w, best, mean, worst, rival in wins:
         yes = {True: "yes", False: "**no**"}
         print(f"| {w.alpha:g} | {w.beta:g} | {yes[best]} | {yes[mean]} | {yes[worst]} | {rival} |")
-    print("\nObjective evaluations per run (mean over all weights and seeds):\n")
+    print("\nEvaluations per run (mean over weights and seeds; ours counts its local-search moves):\n")
     print("| " + " | ".join(names) + " |")
     print("|---" * len(names) + "|")
     print("| " + " | ".join(f"{statistics.fmean(runs[n]):,.0f}" for n in names) + " |")

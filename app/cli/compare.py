@@ -49,7 +49,8 @@ def table(summaries: list[Summary], full_route: bool) -> list[str]:
 
 
 def plot(summaries: list[Summary], path: Path, title: str) -> None:
-    """Convergence curves like the paper's Fig. 5: best feasible objective against time, every run."""
+    """Convergence curves like the paper's Fig. 5: best feasible objective against time, every run; one
+    colour per algorithm, dashed when it decodes the paper's way, solid through our split."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,15 +58,19 @@ def plot(summaries: list[Summary], path: Path, title: str) -> None:
 
     fig, ax = plt.subplots(figsize=(9, 5.5))
     colours = plt.get_cmap("tab10")
-    for k, s in enumerate(summaries):
+    families = sorted({s.solver.partition("+")[0] for s in summaries})
+    for s in summaries:
+        family, plus, _ = s.solver.partition("+")
+        colour = colours(families.index(family) % 10)
+        dashes = "-" if plus or family == "hgs" else "--"
         for i, run in enumerate(s.runs):
             points = [(t, f) for t, _, f in run.history if f < PENALTY]
             if not points:
                 continue
             times = [t for t, _ in points] + [run.runtime_s]
             values = [f for _, f in points] + [points[-1][1]]
-            ax.step(times, values, where="post", color=colours(k % 10), alpha=0.8, lw=1.2,
-                    label=s.solver if i == 0 else None)  # fmt: skip
+            label = s.solver if i == 0 else None
+            ax.step(times, values, dashes, where="post", color=colour, alpha=0.8, lw=1.4, label=label)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("best objective f")
     ax.set_title(title)
@@ -84,8 +89,9 @@ def compare_cmd(
     time_limit: Annotated[float, typer.Option("--time-limit", help="seconds per run of each solver")] = 1.0,
     runs: Annotated[int, typer.Option("--runs", help="runs per solver, seeds 0..K-1")] = 1,
     solvers: Annotated[
-        str, typer.Option("--solvers", help=f"comma-separated, default all: {','.join(DEFAULT_SOLVERS)}")
-    ] = ",".join(DEFAULT_SOLVERS),
+        str | None,
+        typer.Option("--solvers", help=f"comma-separated, from {', '.join(DEFAULT_SOLVERS)} [default: all]"),
+    ] = None,
     paper_iterations: Annotated[
         bool,
         typer.Option("--paper-iterations", help="stop the baselines at the paper's iteration counts too"),
@@ -98,7 +104,7 @@ def compare_cmd(
     """Our solver against the paper's algorithms (each decoded the paper's way and through our split)."""
     inst = load(instance)
     weights = weights_of(alpha, beta, risk_term)
-    names = [n.strip() for n in solvers.split(",") if n.strip()]
+    names = list(DEFAULT_SOLVERS) if solvers is None else [n.strip() for n in solvers.split(",") if n.strip()]
     if runs < 1:
         raise fail("--runs must be >= 1")
     if not names:
