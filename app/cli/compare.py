@@ -71,7 +71,8 @@ def plot(summaries: list[Summary], path: Path, title: str) -> None:
             values = [f for _, f in points] + [points[-1][1]]
             label = s.solver if i == 0 else None
             ax.step(times, values, dashes, where="post", color=colour, alpha=0.8, lw=1.4, label=label)
-    ax.set_xlabel("time (s)")
+    ax.set_xscale("log")
+    ax.set_xlabel("time (s, log scale)")
     ax.set_ylabel("best objective f")
     ax.set_title(title)
     ax.grid(alpha=0.3)
