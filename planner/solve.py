@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.baselines import BASELINES
 from planner.evaluate import Evaluation, evaluate_nodes, to_nodes
 from planner.exact import solve_exact
 from planner.hgs import HGS
@@ -23,7 +24,7 @@ def _exact(instance: Instance, weights: Weights, monitor: Monitor, rng: np.rando
     return SearchResult(route=to_nodes(instance, result.route), history=monitor.history, iterations=1)
 
 
-SOLVERS: dict[str, Solver] = {"hgs": HGS(), "exact": _exact}
+SOLVERS: dict[str, Solver] = {"hgs": HGS(), "exact": _exact, **BASELINES}
 
 
 @dataclass(frozen=True)
