@@ -5,6 +5,7 @@ Model building (and our numba JIT load) is done before each clock starts; each s
 inside its solve call (PyVRP's neighbourhoods and initial search, OR-Tools' first solution, our
 initial population) counts. Needs the `peers` extra. Usage:
     python bench/peers.py [--instances paper20 line200 ...] [--budgets 1 10 60] [--seeds 1] [--json FILE]
+    python bench/peers.py --render FILE   # the table of a finished run
 """
 
 from __future__ import annotations
@@ -91,22 +92,54 @@ def cell(instance: Instance, budget: float, seed: int) -> dict[str, Any]:
     return row
 
 
-def fmt_ratio(value: float | None) -> str:
-    return "no route" if value is None else f"{value:.4f}"
+def fmt(value: float | None, digits: int) -> str:
+    return "no route" if value is None else f"{value:.{digits}f}"
 
 
-def fmt_m(value: float | None) -> str:
-    return "no route" if value is None else f"{value:.1f}"
+def verdict(row: dict[str, Any]) -> str:
+    """Who is shortest: ours, a peer, or a tie (within a millimetre over the whole route)."""
+    dists = {k: row[f"{k}_m"] for k in ("ours", "pyvrp", "ortools") if row[f"{k}_m"] is not None}
+    best = min(dists.values())
+    winners = [LABELS[k] for k, v in dists.items() if v <= best + 1e-3]
+    return winners[0] if len(winners) == 1 else "tie: " + ", ".join(winners)
+
+
+LABELS = {"ours": "ours", "pyvrp": "PyVRP", "ortools": "OR-Tools"}
+HEADER = (
+    "| instance | budget s | seed | ours m | PyVRP m | OR-Tools m | ours/PyVRP | ours/OR-Tools | shortest "
+    "| wall s ours / PyVRP / OR-Tools |\n|---|---|---|---|---|---|---|---|---|---|"
+)
 
 
 def markdown_row(r: dict[str, Any]) -> str:
-    ratios = [x for x in (r["ours_over_pyvrp"], r["ours_over_ortools"]) if x is not None]
-    verdict = "ours" if all(x <= 1.0 + 1e-9 for x in ratios) else "a peer"
+    walls = " / ".join(f"{r[f'{k}_wall_s']:.1f}" for k in ("ours", "pyvrp", "ortools"))
     return (
-        f"| {r['instance']} | {r['budget_s']:g} | {r['seed']} | {fmt_m(r['ours_m'])} | "
-        f"{fmt_m(r['pyvrp_m'])} | {fmt_m(r['ortools_m'])} | {fmt_ratio(r['ours_over_pyvrp'])} | "
-        f"{fmt_ratio(r['ours_over_ortools'])} | {verdict} |"
+        f"| {r['instance']} | {r['budget_s']:g} | {r['seed']} | {fmt(r['ours_m'], 1)} | "
+        f"{fmt(r['pyvrp_m'], 1)} | {fmt(r['ortools_m'], 1)} | {fmt(r['ours_over_pyvrp'], 4)} | "
+        f"{fmt(r['ours_over_ortools'], 4)} | {verdict(r)} | {walls} |"
     )
+
+
+def render(path: Path) -> None:
+    """Print the cells of a finished run from its JSON lines, then the worst ratio per instance and budget."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    print(HEADER)
+    for row in rows:
+        print(markdown_row(row))
+    print("\n| instance | towers | budget s | seeds | worst ours/PyVRP | worst ours/OR-Tools |")
+    print("|---|---|---|---|---|---|")
+    groups: dict[tuple[str, float], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["instance"], row["budget_s"]), []).append(row)
+    for (name, budget), cells in groups.items():
+        worst = [
+            max((c[f"ours_over_{p}"] for c in cells if c[f"ours_over_{p}"] is not None), default=None)
+            for p in ("pyvrp", "ortools")
+        ]
+        print(
+            f"| {name} | {cells[0]['towers']} | {budget:g} | {len(cells)} | {fmt(worst[0], 4)} | "
+            f"{fmt(worst[1], 4)} |"
+        )
 
 
 def main() -> None:
@@ -116,13 +149,14 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--cap", type=int, default=4, help="max towers per sortie (default 4)")
     parser.add_argument("--json", type=Path, help="also write every cell as one JSON line here")
+    parser.add_argument("--render", type=Path, help="only print the table of the JSON lines in this file")
     args = parser.parse_args()
+    if args.render:
+        render(args.render)
+        return
     out = args.json.open("w") if args.json else None
     print(f"# {platform.machine()}, Python {platform.python_version()}, cap {args.cap} towers per sortie")
-    print(
-        "| instance | budget s | seed | ours m | PyVRP m | OR-Tools m | ours/PyVRP | ours/OR-Tools | better |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|", flush=True)
+    print(HEADER, flush=True)
     for name in args.instances:
         instance = comparable(name, args.cap)
         solve(instance, DISTANCE, Stop(time_limit_s=None, max_iterations=1))  # numba JIT load, untimed

@@ -64,13 +64,16 @@ def problem(instance: Instance) -> ProblemData:
     return ProblemData(locations, clients, depots, [vehicle], [full], [np.zeros_like(full)])
 
 
-def pyvrp_route(instance: Instance, budget_s: float, seed: int, data: ProblemData | None = None) -> list[str]:
-    """PyVRP's best route within `budget_s` seconds of wall time, as route ids for our evaluator."""
+def pyvrp_route(
+    instance: Instance, budget_s: float, seed: int, data: ProblemData | None = None
+) -> list[str] | None:
+    """PyVRP's best route within `budget_s` seconds of wall time, as route ids for our evaluator; None
+    when its best solution by then still breaks the cap (PyVRP searches through infeasible ones)."""
     data = data if data is not None else problem(instance)
     params = SolveParams(penalty=PenaltyParams(max_penalty=2.0 * float(centimetres(instance).max())))
     result = solve(data, stop=WallClock(budget_s), seed=seed, collect_stats=False, params=params)
     if not result.best.is_feasible():
-        raise RuntimeError(f"PyVRP found no feasible route for '{instance.name}' in {budget_s} s")
+        return None
     n, m = instance.num_towers, instance.num_hangars
     (route,) = result.best.routes()
     nodes: list[int] = []
