@@ -21,7 +21,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.peers_instance import comparable
+from bench.peers_instance import PeerRoute, comparable
 from bench.peers_ortools import Model as OrToolsModel
 from bench.peers_pyvrp import problem, pyvrp_route
 from planner import Instance, Weights, evaluate
@@ -34,11 +34,11 @@ BUDGETS = (1.0, 10.0, 60.0)
 DISTANCE = Weights(alpha=1.0, beta=0.0)
 
 
-def scored(instance: Instance, solver: str, route: list[str] | None) -> Evaluation | None:
+def scored(instance: Instance, solver: str, found: PeerRoute | list[str] | None) -> Evaluation | None:
     """Our evaluator's verdict on a solver's route; an infeasible route is a bug, not a result."""
-    if route is None:
+    if found is None:
         return None
-    ev = evaluate(instance, route, DISTANCE)
+    ev = evaluate(instance, found.route if isinstance(found, PeerRoute) else found, DISTANCE)
     if not ev.feasible:
         raise AssertionError(f"{solver} route on {instance.name} is infeasible: {'; '.join(ev.violations)}")
     return ev

@@ -8,6 +8,7 @@ hangar, objective = distance. Peers need integer arc costs: metres are scaled to
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,14 @@ from planner import Instance, parse_instance
 
 LOOSE_ENDURANCE_S = 1.0e7  # about 115 days in the air: no sortie of these instances comes near it
 CM_PER_M = 100
+
+
+@dataclass(frozen=True)
+class PeerRoute:
+    """A peer's best route as route ids, and its length in the peer's own integer centimetres."""
+
+    route: list[str]
+    cost_cm: int
 
 
 def comparable(name: str, max_towers: int) -> Instance:

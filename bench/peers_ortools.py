@@ -12,11 +12,12 @@ with those arcs PATH_CHEAPEST_ARC finds no first solution at all. The search is 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-from bench.peers_instance import cap_of, centimetres, landing_cm, route_ids
+from bench.peers_instance import PeerRoute, cap_of, centimetres, landing_cm, route_ids
 from planner import Instance
 
 
@@ -25,6 +26,15 @@ def reload_copies(instance: Instance) -> int:
     plus one, and never more than that number of sorties."""
     sorties = math.ceil(instance.num_towers / cap_of(instance))
     return min(sorties, 2 * math.ceil(sorties / instance.num_hangars) + 1)
+
+
+def search_parameters(budget_s: float) -> Any:
+    """PATH_CHEAPEST_ARC, then guided local search until `budget_s` seconds have passed."""
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    params.time_limit.FromMilliseconds(max(1, round(budget_s * 1000)))
+    return params
 
 
 class Model:
@@ -71,13 +81,13 @@ class Model:
             index = self.manager.NodeToIndex(node)
             self.routing.NextVar(index).RemoveValues([r for r in reloads if r != index])
 
-    def route(self, budget_s: float) -> list[str] | None:
-        """The best route found within `budget_s` seconds, as route ids; None if none was found."""
-        params = pywrapcp.DefaultRoutingSearchParameters()
-        params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
-        params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
-        params.time_limit.FromMilliseconds(max(1, round(budget_s * 1000)))
-        solution = self.routing.SolveWithParameters(params)
+    def route(self, budget_s: float) -> PeerRoute | None:
+        """The best route found within `budget_s` seconds; None if none was found."""
+        params = search_parameters(budget_s)
+        return self.extract(self.routing.SolveWithParameters(params))
+
+    def extract(self, solution: pywrapcp.Assignment | None) -> PeerRoute | None:
+        """A solution of this model as our route; None for no solution."""
         if solution is None:
             return None
         visited: list[int] = []
@@ -85,9 +95,9 @@ class Model:
         while not self.routing.IsEnd(index):
             visited.append(int(self.nodes[self.manager.IndexToNode(index)]))
             index = solution.Value(self.routing.NextVar(index))
-        return route_ids(self.instance, visited, ends_open=True)
+        return PeerRoute(route_ids(self.instance, visited, ends_open=True), int(solution.ObjectiveValue()))
 
 
-def ortools_route(instance: Instance, budget_s: float) -> list[str] | None:
+def ortools_route(instance: Instance, budget_s: float) -> PeerRoute | None:
     """OR-Tools' best route for `instance` within `budget_s` seconds (model building not counted)."""
     return Model(instance).route(budget_s)

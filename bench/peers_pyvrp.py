@@ -15,9 +15,19 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pyvrp import Client, Depot, Location, PenaltyParams, ProblemData, SolveParams, VehicleType, solve
+from pyvrp import (
+    Client,
+    Depot,
+    Location,
+    PenaltyParams,
+    ProblemData,
+    Solution,
+    SolveParams,
+    VehicleType,
+    solve,
+)
 
-from bench.peers_instance import cap_of, centimetres, landing_cm, route_ids
+from bench.peers_instance import PeerRoute, cap_of, centimetres, landing_cm, route_ids
 from planner import Instance
 
 
@@ -64,18 +74,17 @@ def problem(instance: Instance) -> ProblemData:
     return ProblemData(locations, clients, depots, [vehicle], [full], [np.zeros_like(full)])
 
 
-def pyvrp_route(
-    instance: Instance, budget_s: float, seed: int, data: ProblemData | None = None
-) -> list[str] | None:
-    """PyVRP's best route within `budget_s` seconds of wall time, as route ids for our evaluator; None
-    when its best solution by then still breaks the cap (PyVRP searches through infeasible ones)."""
-    data = data if data is not None else problem(instance)
-    params = SolveParams(penalty=PenaltyParams(max_penalty=2.0 * float(centimetres(instance).max())))
-    result = solve(data, stop=WallClock(budget_s), seed=seed, collect_stats=False, params=params)
-    if not result.best.is_feasible():
+def params(instance: Instance) -> SolveParams:
+    """PyVRP's defaults but for the load-penalty cap (see the module docstring)."""
+    return SolveParams(penalty=PenaltyParams(max_penalty=2.0 * float(centimetres(instance).max())))
+
+
+def extract(instance: Instance, solution: Solution) -> PeerRoute | None:
+    """A PyVRP solution of `problem(instance)` as our route; None if it breaks the cap."""
+    if not solution.is_feasible():
         return None
     n, m = instance.num_towers, instance.num_hangars
-    (route,) = result.best.routes()
+    (route,) = solution.routes()
     nodes: list[int] = []
     for activity in route.schedule():
         if activity.is_depot():
@@ -83,4 +92,14 @@ def pyvrp_route(
                 nodes.append(n + activity.idx)
         else:
             nodes.append(activity.idx)
-    return route_ids(instance, nodes, ends_open=True)
+    return PeerRoute(route_ids(instance, nodes, ends_open=True), int(solution.distance()))
+
+
+def pyvrp_route(
+    instance: Instance, budget_s: float, seed: int, data: ProblemData | None = None
+) -> PeerRoute | None:
+    """PyVRP's best route within `budget_s` seconds of wall time, for our evaluator; None when its best
+    solution by then still breaks the cap (PyVRP searches through infeasible ones)."""
+    data = data if data is not None else problem(instance)
+    result = solve(data, stop=WallClock(budget_s), seed=seed, collect_stats=False, params=params(instance))
+    return extract(instance, result.best)

@@ -1,5 +1,6 @@
 """The peer adapters (bench/peers_*.py): the comparable variant, and PyVRP's and OR-Tools' routes as
-our evaluator sees them: feasible, and optimal on instances small enough to solve by enumeration."""
+our evaluator sees them: feasible, as long as the peer itself says, and (OR-Tools) optimal on instances
+small enough to solve by enumeration."""
 
 from __future__ import annotations
 
@@ -9,10 +10,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bench.peers_instance import comparable, route_ids
+from bench.peers_instance import PeerRoute, comparable, route_ids
 from planner import Instance, Weights, evaluate, parse_instance
 from planner.kernel import KernelData
 from planner.model import UNLIMITED_DEPARTURES
@@ -26,7 +27,7 @@ needs_peers = pytest.mark.skipif(
 )
 
 
-def peer_route(peer: str, instance: Instance, budget_s: float) -> list[str] | None:
+def peer_route(peer: str, instance: Instance, budget_s: float) -> PeerRoute | None:
     if peer == "pyvrp":
         from bench.peers_pyvrp import pyvrp_route
 
@@ -84,35 +85,55 @@ def test_open_end_lands_at_the_nearest_hangar_and_repeats_merge() -> None:
 def test_peer_route_on_paper20_is_feasible(peer: str) -> None:
     """Each peer's paper20 route passes our evaluator: every tower once, at most 4 per sortie."""
     inst = comparable("paper20", 4)
-    route = peer_route(peer, inst, 0.5)
-    assert route is not None
-    ev = evaluate(inst, route)
+    found = peer_route(peer, inst, 0.5)
+    assert found is not None
+    ev = evaluate(inst, found.route)
     assert ev.feasible, ev.violations
-    assert route[0] == "I"
+    assert found.route[0] == "I"
     assert max(len(s.towers) for s in ev.sorties) <= 4
 
 
 points = st.tuples(st.integers(0, 2000).map(float), st.integers(0, 2000).map(float))
 
 
-@needs_peers
-@pytest.mark.parametrize("peer", ["pyvrp", "ortools"])
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(
-    towers=st.lists(points, min_size=2, max_size=5, unique=True),
-    hangars=st.lists(points, min_size=1, max_size=3, unique=True),
-    cap=st.integers(1, 3),
-)
-def test_peer_finds_the_optimum_of_small_instances(
-    peer: str, towers: list[Point], hangars: list[Point], cap: int
-) -> None:
-    """On up to 5 towers each peer's re-scored route is the enumerated optimum, up to centimetre rounding."""
+small = {
+    "towers": st.lists(points, min_size=2, max_size=5, unique=True),
+    "hangars": st.lists(points, min_size=1, max_size=3, unique=True),
+    "cap": st.integers(1, 3),
+}
+
+
+def small_case(towers: list[Point], hangars: list[Point], cap: int) -> Instance:
     if set(towers) & set(hangars):
         hangars = [(x + 0.5, y) for x, y in hangars]
-    inst = small_instance(towers, hangars, cap)
-    route = peer_route(peer, inst, 0.3)
-    assert route is not None
-    ev = evaluate(inst, route)
+    return small_instance(towers, hangars, cap)
+
+
+@needs_peers
+@pytest.mark.parametrize("peer", ["pyvrp", "ortools"])
+@settings(max_examples=4, deadline=None)
+@given(**small)
+def test_peer_length_is_our_length(peer: str, towers: list[Point], hangars: list[Point], cap: int) -> None:
+    """Each peer's own length of its route (cm) is our evaluator's, up to rounding: same problem."""
+    inst = small_case(towers, hangars, cap)
+    found = peer_route(peer, inst, 0.2)
+    assert found is not None
+    ev = evaluate(inst, found.route)
     assert ev.feasible, ev.violations
-    arcs = len(route) - 1
-    assert ev.distance_m <= optimum_m(inst) + 0.01 * arcs
+    assert abs(ev.distance_m * 100 - found.cost_cm) <= 0.5 * len(found.route)
+
+
+@needs_peers
+@settings(max_examples=4, deadline=None)
+@given(**small)
+def test_ortools_finds_the_optimum_of_small_instances(
+    towers: list[Point], hangars: list[Point], cap: int
+) -> None:
+    """On up to 5 towers OR-Tools' re-scored route is the enumerated optimum, up to centimetre rounding
+    (PyVRP is not held to this: it misses the optimum of some 2-tower, cap-1 instances, see README)."""
+    inst = small_case(towers, hangars, cap)
+    found = peer_route("ortools", inst, 0.3)
+    assert found is not None
+    ev = evaluate(inst, found.route)
+    assert ev.feasible, ev.violations
+    assert ev.distance_m <= optimum_m(inst) + 0.01 * (len(found.route) - 1)
