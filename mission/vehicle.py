@@ -10,6 +10,7 @@ times. Every failure is a `VehicleError` naming the step that failed and MAVSDK'
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import math
 import time
@@ -46,8 +47,12 @@ _LEVELS = {
 }
 
 
+@functools.cache
 def _route_mavsdk_logs() -> None:
-    """Send MAVSDK's own log lines to the `mavsdk` Python logger instead of stdout."""
+    """Send MAVSDK's own log lines to the `mavsdk` Python logger instead of stdout.
+
+    Once per process: subscribing again replaces (and frees) the ctypes callback that native threads
+    of other live connections may be calling at that moment, which crashes the interpreter."""
 
     def handler(level: LogLevel, message: str, file: str | None, line: int) -> bool:
         _mavsdk_log.log(_LEVELS.get(level, logging.INFO), "%s", message)
