@@ -3,6 +3,7 @@
 from fastapi import APIRouter
 
 from app.api import (
+    dashboard,
     dispatches,
     hangars,
     health,
@@ -31,5 +32,6 @@ for module in (
     schedules,
     dispatches,
     keys,
+    dashboard,
 ):
     router.include_router(module.router)

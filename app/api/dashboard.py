@@ -1,0 +1,147 @@
+"""The dispatch dashboard: its page and assets (served here, so it works offline), and the few reads it
+needs beyond the resource routers: who the key is, a live stream of a dispatch, and mission files."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import AsyncIterator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from anyio import to_thread
+from fastapi import APIRouter, Query, Request
+from fastapi import Path as PathParam
+from fastapi.responses import FileResponse, Response, StreamingResponse
+from pydantic import BaseModel
+from sqlalchemy import select
+
+from app.api.deps import IdPath, SessionDep, Viewer
+from app.api.problems import READ_ERRORS
+from app.errors import NotFound
+from app.models import DispatchEvent
+from app.schemas.dispatch import DispatchEventPublic, DispatchPublic
+from app.services import dispatches as dispatch_service
+from app.services import plans as plan_service
+from mission.build import MissionOptions, build_plan
+from mission.export import to_qgc_plan, to_wpl
+
+router = APIRouter(tags=["dashboard"])
+
+ASSETS = Path(__file__).resolve().parents[1] / "dashboard"
+MEDIA = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".svg": "image/svg+xml"}
+FILES = {p.name: p for p in ASSETS.iterdir() if p.suffix in MEDIA}
+FINISHED = ("done", "failed", "aborted")
+POLL_S = 0.25
+KEEPALIVE_S = 15.0
+
+
+class Me(BaseModel):
+    """The key a request was made with: its name and role (the dashboard shows what the role allows)."""
+
+    id: int
+    name: str
+    role: str
+
+
+@router.get("/", include_in_schema=False)
+def index() -> FileResponse:
+    return FileResponse(FILES["index.html"], media_type=MEDIA[".html"], headers={"Cache-Control": "no-cache"})
+
+
+@router.get("/dashboard/{name}", include_in_schema=False)
+def asset(name: str) -> FileResponse:
+    """One of the dashboard's own files (a fixed set: nothing else on disk can be named)."""
+    path = FILES.get(name)
+    if path is None:
+        raise NotFound(f"dashboard asset '{name}' does not exist")
+    return FileResponse(path, media_type=MEDIA[path.suffix], headers={"Cache-Control": "no-cache"})
+
+
+@router.get("/me", response_model=Me, responses=READ_ERRORS)
+def me(key: Viewer) -> Me:
+    """The name and role of the API key sent."""
+    return Me(id=key.id, name=key.name, role=key.role)
+
+
+def _sse(event: str, data: Any) -> bytes:
+    return f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n".encode()
+
+
+def _read(request: Request, dispatch_id: int, after: int) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The dispatch and its events with id > `after`, in one short session."""
+    with request.app.state.sessions() as session:
+        dispatch = dispatch_service.get_dispatch(session, dispatch_id)
+        rows = session.scalars(
+            select(DispatchEvent)
+            .where(DispatchEvent.dispatch_id == dispatch_id, DispatchEvent.id > after)
+            .order_by(DispatchEvent.id)
+        ).all()
+        return (
+            DispatchPublic.model_validate(dispatch).model_dump(mode="json"),
+            [DispatchEventPublic.model_validate(r).model_dump(mode="json") for r in rows],
+        )
+
+
+@router.get(
+    "/dispatches/{dispatch_id}/stream",
+    responses=READ_ERRORS | {200: {"content": {"text/event-stream": {}}}},
+    tags=["dispatches"],
+)
+def stream_dispatch(
+    request: Request, session: SessionDep, _key: Viewer, dispatch_id: IdPath
+) -> StreamingResponse:
+    """Server-sent events of a dispatch: `event` for each of its events (all of them from the first),
+    `dispatch` whenever its status or state changes; the stream ends once it is done, failed or aborted."""
+    dispatch_service.get_dispatch(session, dispatch_id)
+
+    async def events() -> AsyncIterator[bytes]:
+        last_event, last_dispatch, idle = 0, None, 0.0
+        while not await request.is_disconnected():
+            dispatch, new = await to_thread.run_sync(_read, request, dispatch_id, last_event)
+            for e in new:
+                last_event = e["id"]
+                yield _sse("event", e)
+            seen = (dispatch["status"], dispatch["state"], dispatch["error"])
+            if seen != last_dispatch:
+                last_dispatch, idle = seen, 0.0
+                yield _sse("dispatch", dispatch)
+            if dispatch["status"] in FINISHED:
+                return
+            if idle >= KEEPALIVE_S:
+                idle = 0.0
+                yield b": keep-alive\n\n"
+            await asyncio.sleep(POLL_S)
+            idle += POLL_S
+
+    return StreamingResponse(
+        events(),
+        media_type="text/event-stream",
+        headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+    )
+
+
+@router.get("/plans/{plan_id}/missions/{sortie}", responses=READ_ERRORS, tags=["plans"])
+def mission_file(
+    session: SessionDep,
+    _key: Viewer,
+    plan_id: IdPath,
+    sortie: Annotated[int, PathParam(ge=1, le=100_000)],
+    format: Annotated[
+        Literal["plan", "wpl"], Query(description="plan (QGroundControl) or wpl (WPL 110)")
+    ] = "plan",
+) -> Response:
+    """One sortie of a done plan as the mission file a dispatch would upload: QGroundControl `.plan` or
+    WPL 110 `.waypoints`."""
+    plan = plan_service.get_plan(session, plan_id)
+    flyable = dispatch_service.mission_plan(session, plan)
+    missions = build_plan(flyable, MissionOptions())
+    if sortie > len(missions):
+        raise NotFound(f"plan {plan_id} has {len(missions)} sorties, not {sortie}")
+    mission = missions[sortie - 1]
+    if format == "plan":
+        body = json.dumps(to_qgc_plan(mission, flyable.uav.cruise_speed_mps), indent=1)
+        name, media = f"plan-{plan_id}-sortie-{sortie}.plan", "application/json"
+    else:
+        body, name, media = to_wpl(mission), f"plan-{plan_id}-sortie-{sortie}.waypoints", "text/plain"
+    return Response(body, media_type=media, headers={"Content-Disposition": f'attachment; filename="{name}"'})

@@ -1,0 +1,233 @@
+"""The dashboard in a real headless Chromium against the real service (uvicorn subprocess) and the mock
+autopilot: sign in, pick a line of real towers, set the weighting, plan, see the route drawn, upload and
+start it, and follow the flight to done. Step screenshots go to artifacts/, the last to docs/dashboard.png."""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from app import db
+from mission.mock.autopilot import MockAutopilot
+from mission.plan import UavProfile
+from tests.app.conftest import LINE_CSV, REPO, make_keys
+from tests.app.test_restart import Service
+from tests.app.test_risk_and_siting import decision_table
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+ARTIFACTS = REPO / "artifacts" / "dashboard"
+SCREENSHOT = REPO / "docs" / "dashboard.png"
+OSM = "© OpenStreetMap contributors"
+TOWERS = 16
+UAV = {"cruise_speed_mps": 15.0, "endurance_s": 900.0, "reserve_fraction": 0.2}
+WAIT_MS = 60_000
+
+sync_api = pytest.importorskip("playwright.sync_api")
+
+
+def chromium() -> Path:
+    """Debian's chromium; missing it fails under CI and skips (with the reason) elsewhere."""
+    if not CHROMIUM.exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{CHROMIUM} is missing: CI needs Debian's chromium (see .ci/run)")
+        pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium)")
+    return CHROMIUM
+
+
+@dataclass
+class Demo:
+    """The running service, its keys, the demo line and the vehicle standing at its first hangar."""
+
+    url: str
+    keys: dict[str, str]
+    line_id: int
+    vehicle_id: int
+    mock: MockAutopilot
+
+    def api(self, role: str = "viewer") -> httpx.Client:
+        return httpx.Client(base_url=self.url, headers={"X-API-Key": self.keys[role]}, timeout=30)
+
+
+def first_towers(n: int) -> list[dict[str, str]]:
+    with LINE_CSV.open(encoding="utf-8") as f:
+        return list(csv.DictReader(f))[:n]
+
+
+def load_demo_data(client: httpx.Client, planner: httpx.Client) -> tuple[int, int, dict[str, Any]]:
+    """The first towers of the real Santivañez–Palca line, scored by a model trained on a synthetic
+    decision table, with a hangar at each end and a UAV profile; returns line, profile and first hangar."""
+    line = {"name": "Santivañez–Palca 230 kV", "voltage_kv": 230, "source": "OpenStreetMap", "attribution": OSM}
+    line_id = client.post("/lines", json=line).raise_for_status().json()["id"]
+    rows = first_towers(TOWERS)
+    body = "seq,lat,lon\n" + "".join(f"{r['seq']},{r['lat']},{r['lon']}\n" for r in rows)
+    files = {"file": ("towers.csv", body, "text/csv")}
+    client.post(f"/lines/{line_id}/towers/import", files=files).raise_for_status()
+    table = {"file": ("table.csv", decision_table(TOWERS, n=80, abnormal=30), "text/csv")}
+    planner.post(f"/lines/{line_id}/risk-records/import", files=table).raise_for_status()
+    planner.post("/risk-models", json={"line_id": line_id}).raise_for_status()
+    planner.post(f"/lines/{line_id}/risk-assessments", json={}).raise_for_status()
+    hangars = []
+    for name, row, sets in (("Alpha", rows[0], 6), ("Bravo", rows[-1], 8)):
+        h = {"name": name, "line_id": line_id, "lat": float(row["lat"]) + 0.0012, "lon": float(row["lon"])}
+        hangars.append(client.post("/hangars", json=h | {"battery_sets": sets}).raise_for_status().json())
+    # take-off and landing time, so the planner leaves room for the climb and descent the missions fly
+    profile = {"name": "quad 15 m/s", **UAV, "inspect_s": 60, "takeoff_s": 40, "landing_s": 40}
+    profile_id = client.post("/uav-profiles", json=profile).raise_for_status().json()["id"]
+    return line_id, profile_id, hangars[0]
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
+    url = f"sqlite:///{tmp_path_factory.mktemp('dashboard') / 'towerpatrol.db'}"
+    db.upgrade(url)
+    keys = make_keys(url)
+    service = Service(url)
+    service.start()
+    try:
+        with (
+            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["dispatcher"]}, timeout=30) as client,
+            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["planner"]}, timeout=30) as planner,
+        ):
+            line_id, profile_id, home = load_demo_data(client, planner)
+            mock = MockAutopilot(
+                "udpin://127.0.0.1:0",
+                (home["lat"], home["lon"], 0.0),
+                UavProfile(UAV["cruise_speed_mps"], UAV["endurance_s"], UAV["reserve_fraction"]),
+                speedup=400,
+                swap_s=30,
+            )
+            mock.start()
+            vehicle = {
+                "name": "quad 1",
+                "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
+                "uav_profile_id": profile_id,
+            }
+            vehicle_id = client.post("/vehicles", json=vehicle).raise_for_status().json()["id"]
+        try:
+            yield Demo(service.url, keys, line_id, vehicle_id, mock)
+        finally:
+            mock.stop()
+    finally:
+        service.stop()
+
+
+@pytest.fixture
+def browser() -> Iterator[Any]:
+    path = chromium()
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(path), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def sign_in(browser: Any, demo: Demo, role: str) -> Any:
+    page = browser.new_page(viewport={"width": 1600, "height": 960})
+    page.goto(demo.url + "/")
+    page.fill("#key-input", demo.keys[role])
+    page.click("#login-btn")
+    page.wait_for_selector("#console", state="visible")
+    page.click(f'.line-item[data-id="{demo.line_id}"]')
+    page.wait_for_function(f"document.querySelectorAll('#towers circle').length === {TOWERS}")
+    return page
+
+
+def shot(page: Any, name: str) -> None:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+
+
+def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> None:
+    """A dispatcher plans with the slider's weights, sees each sortie drawn and tabled, confirms the upload
+    in the dialog naming vehicle and plan, and the page follows the flight until it says done."""
+    page = sign_in(browser, demo, "dispatcher")
+    assert page.inner_text("#role") == "dispatcher"
+    assert page.inner_text("#attribution") == OSM
+    assert page.locator("#hangars text").all_text_contents() == ["Alpha · 6 sets", "Bravo · 8 sets"]
+    risk_classes = {page.locator("#towers circle").nth(k).get_attribute("class") for k in range(TOWERS)}
+    assert "tower risk-none" not in risk_classes  # every tower was assessed, so coloured by its risk
+    page.eval_on_selector("#weight", "e => { e.value = 80; e.dispatchEvent(new Event('input')); }")
+    assert page.inner_text("#weight-out") == "α 0.20 · β 0.80"
+    page.fill("#time-limit", "2")
+    shot(page, "1-line")
+
+    page.click("#plan-btn")
+    page.wait_for_selector("#route .sortie", timeout=WAIT_MS)
+    page.wait_for_function("document.querySelector('#plan-title').textContent.startsWith('Plan #')")
+    with demo.api() as api:
+        plans = api.get("/plans", params={"line_id": demo.line_id}).json()["data"]
+        assert len(plans) == 1
+        plan = api.get(f"/plans/{plans[0]['id']}").json()
+    assert (plan["alpha"], plan["beta"], plan["time_limit_s"]) == (0.2, 0.8, 2.0)
+    sorties = plan["result"]["sorties"]
+    assert page.locator("#route .sortie").count() == len(sorties) >= 2
+    assert page.locator("#sorties tbody tr").count() == len(sorties)
+    assert page.locator("#sorties tbody tr td").nth(2).inner_text() == " · ".join(sorties[0]["towers"])
+    assert page.locator("#route path[marker-mid]").count() > 0  # direction arrows
+    shot(page, "2-planned")
+
+    page.click("#upload-btn")
+    dialog = page.locator("#confirm")
+    dialog.wait_for(state="visible")
+    text = page.inner_text("#confirm-text")
+    assert f"plan #{plan['id']}" in text and "quad 1" in text
+    shot(page, "3-confirm")
+    page.click("#confirm-ok")
+    page.wait_for_function(
+        "['done', 'failed', 'aborted'].includes(document.querySelector('#dispatch-status').textContent)",
+        timeout=WAIT_MS,
+    )
+    assert page.inner_text("#dispatch-status") == "done", page.inner_text("#dispatch-error")
+    assert page.inner_text("#dispatch-sortie") == f"all {len(sorties)} done"
+    kinds = page.locator("#events .kind").all_inner_texts()
+    assert kinds[0] == "dispatch done"
+    assert kinds.count("tower inspected") == TOWERS
+    assert page.locator("#vehicle").count() == 1
+    assert page.inner_text("#dispatch-position") == f"hangar {sorties[-1]['to']}"
+    assert len(demo.mock.log.missions) == len(sorties)
+    shot(page, "4-done")
+    SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SCREENSHOT))
+
+    with demo.api() as api:
+        qgc = api.get(f"/plans/{plan['id']}/missions/1", params={"format": "plan"})
+        wpl = api.get(f"/plans/{plan['id']}/missions/1", params={"format": "wpl"})
+    assert qgc.json()["fileType"] == "Plan" and qgc.json()["mission"]["items"]
+    assert wpl.text.startswith("QGC WPL 110\n")
+    assert "plan-" in wpl.headers["content-disposition"]
+
+
+def test_a_viewer_sees_the_map_but_may_not_plan_or_upload(browser: Any, demo: Demo) -> None:
+    """A viewer key signs in and sees the line, but Plan is disabled and Upload is not offered."""
+    page = sign_in(browser, demo, "viewer")
+    assert page.inner_text("#role") == "viewer"
+    assert page.is_disabled("#plan-btn")
+    assert not page.is_visible("#upload-btn")
+    assert not page.is_visible("#schedule-form")
+
+
+def test_a_bad_key_is_refused_with_the_reason(browser: Any, demo: Demo) -> None:
+    """An unknown key stays on the sign-in form and shows the service's reason."""
+    page = browser.new_page()
+    page.goto(demo.url + "/")
+    page.fill("#key-input", "tp_not-a-key")
+    page.click("#login-btn")
+    page.wait_for_function("document.querySelector('#login-error').textContent !== ''")
+    assert "unknown or revoked" in page.inner_text("#login-error")
+    assert not page.is_visible("#console")
