@@ -3,8 +3,8 @@
 
 const NS = "http://www.w3.org/2000/svg";
 const R = 6371008.8;
-export const SORTIE_COLOURS = ["#1f6feb", "#d9480f", "#2f9e44", "#9c36b5", "#e8590c", "#0c8599",
-  "#c2255c", "#5c940d", "#364fc7", "#a61e4d"];
+export const SORTIE_COLOURS = ["#1f6feb", "#e8590c", "#2f9e44", "#9c36b5", "#0c8599", "#c2255c",
+  "#7950f2", "#b08900", "#495057", "#66a80f"];
 
 export function riskClass(p) {
   if (p === null || p === undefined) return "risk-none";
@@ -52,8 +52,8 @@ export class LineMap {
     const xy = pts.map((p) => this.project(p.lat, p.lon));
     const xs = xy.map((p) => p[0]), ys = xy.map((p) => p[1]);
     const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
-    const pad = Math.max(x1 - x0, y1 - y0, 200) * 0.08;
-    this.view = { x: x0 - pad, y: y0 - pad, w: x1 - x0 + 2 * pad, h: y1 - y0 + 2 * pad };
+    const pad = Math.max(x1 - x0, y1 - y0, 200) * 0.06;  // and more on the right, for the labels
+    this.view = { x: x0 - pad, y: y0 - pad, w: x1 - x0 + 3.5 * pad, h: y1 - y0 + 2 * pad };
     this.render();
   }
 
@@ -127,7 +127,7 @@ export class LineMap {
     }
     if (this.vehicle) {
       const [x, y] = this.project(this.vehicle.lat, this.vehicle.lon);
-      const g = el("g", { id: "vehicle", transform: `translate(${x} ${y}) scale(${mpp})` }, svg);
+      const g = el("g", { id: "uav-marker", transform: `translate(${x} ${y}) scale(${mpp})` }, svg);
       el("circle", { r: 13, class: "uav-halo" }, g);
       el("path", { d: "M0 -8 L7 7 L0 3 L-7 7 Z", class: "uav" }, g);
     }

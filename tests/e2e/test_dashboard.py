@@ -13,6 +13,7 @@ from typing import Any
 
 import httpx
 import pytest
+from playwright import sync_api
 
 from app import db
 from mission.mock.autopilot import MockAutopilot
@@ -38,8 +39,6 @@ OSM = "© OpenStreetMap contributors"
 TOWERS = 16
 UAV = {"cruise_speed_mps": 15.0, "endurance_s": 900.0, "reserve_fraction": 0.2}
 WAIT_MS = 60_000
-
-sync_api = pytest.importorskip("playwright.sync_api")
 
 
 def chromium() -> Path:
@@ -73,7 +72,12 @@ def first_towers(n: int) -> list[dict[str, str]]:
 def load_demo_data(client: httpx.Client, planner: httpx.Client) -> tuple[int, int, dict[str, Any]]:
     """The first towers of the real Santivañez–Palca line, scored by a model trained on a synthetic
     decision table, with a hangar at each end and a UAV profile; returns line, profile and first hangar."""
-    line = {"name": "Santivañez–Palca 230 kV", "voltage_kv": 230, "source": "OpenStreetMap", "attribution": OSM}
+    line = {
+        "name": "Santivañez–Palca 230 kV",
+        "voltage_kv": 230,
+        "source": "OpenStreetMap",
+        "attribution": OSM,
+    }
     line_id = client.post("/lines", json=line).raise_for_status().json()["id"]
     rows = first_towers(TOWERS)
     body = "seq,lat,lon\n" + "".join(f"{r['seq']},{r['lat']},{r['lon']}\n" for r in rows)
@@ -102,7 +106,9 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
     service.start()
     try:
         with (
-            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["dispatcher"]}, timeout=30) as client,
+            httpx.Client(
+                base_url=service.url, headers={"X-API-Key": keys["dispatcher"]}, timeout=30
+            ) as client,
             httpx.Client(base_url=service.url, headers={"X-API-Key": keys["planner"]}, timeout=30) as planner,
         ):
             line_id, profile_id, home = load_demo_data(client, planner)
@@ -148,6 +154,19 @@ def sign_in(browser: Any, demo: Demo, role: str) -> Any:
     return page
 
 
+def plan_with(page: Any, slider: int) -> None:
+    """Set the weighting slider, press Plan and wait until the new plan is shown."""
+    before = page.inner_text("#plan-title")
+    page.eval_on_selector("#weight", f"e => {{ e.value = {slider}; e.dispatchEvent(new Event('input')); }}")
+    page.click("#plan-btn")
+    page.wait_for_function(
+        "t => { const h = document.querySelector('#plan-title').textContent;"
+        " return h.startsWith('Plan #') && h !== t; }",
+        arg=before,
+        timeout=WAIT_MS,
+    )
+
+
 def shot(page: Any, name: str) -> None:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
@@ -162,25 +181,36 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert page.locator("#hangars text").all_text_contents() == ["Alpha · 6 sets", "Bravo · 8 sets"]
     risk_classes = {page.locator("#towers circle").nth(k).get_attribute("class") for k in range(TOWERS)}
     assert "tower risk-none" not in risk_classes  # every tower was assessed, so coloured by its risk
-    page.eval_on_selector("#weight", "e => { e.value = 80; e.dispatchEvent(new Event('input')); }")
-    assert page.inner_text("#weight-out") == "α 0.20 · β 0.80"
     page.fill("#time-limit", "2")
     shot(page, "1-line")
 
-    page.click("#plan-btn")
-    page.wait_for_selector("#route .sortie", timeout=WAIT_MS)
-    page.wait_for_function("document.querySelector('#plan-title').textContent.startsWith('Plan #')")
+    plan_with(page, 0)  # shortest
+    assert page.inner_text("#weight-out") == "α 1.00 · β 0.00"
+    assert "no previous plan" in page.inner_text("#compare")
+    plan_with(page, 80)  # mostly riskiest first
+    assert page.inner_text("#weight-out") == "α 0.20 · β 0.80"
     with demo.api() as api:
-        plans = api.get("/plans", params={"line_id": demo.line_id}).json()["data"]
-        assert len(plans) == 1
-        plan = api.get(f"/plans/{plans[0]['id']}").json()
+        first, plan = sorted(
+            api.get("/plans", params={"line_id": demo.line_id}).json()["data"], key=lambda p: p["id"]
+        )
+        plan = api.get(f"/plans/{plan['id']}").json()
+    assert (first["alpha"], first["beta"]) == (1.0, 0.0)
     assert (plan["alpha"], plan["beta"], plan["time_limit_s"]) == (0.2, 0.8, 2.0)
+    assert f"vs. previous plan #{first['id']}" in page.inner_text("#compare")
     sorties = plan["result"]["sorties"]
     assert page.locator("#route .sortie").count() == len(sorties) >= 2
     assert page.locator("#sorties tbody tr").count() == len(sorties)
     assert page.locator("#sorties tbody tr td").nth(2).inner_text() == " · ".join(sorties[0]["towers"])
     assert page.locator("#route path[marker-mid]").count() > 0  # direction arrows
     shot(page, "2-planned")
+
+    page.fill("#cron", "30 1 * * *")
+    page.click("#schedule-btn")
+    page.wait_for_selector("#schedules code")
+    assert page.locator("#schedules code").all_inner_texts() == ["30 1 * * *"]
+    with demo.api() as api:
+        (schedule,) = api.get("/schedules", params={"line_id": demo.line_id}).json()["data"]
+    assert (schedule["cron"], schedule["alpha"], schedule["beta"]) == ("30 1 * * *", 0.2, 0.8)
 
     page.click("#upload-btn")
     dialog = page.locator("#confirm")
@@ -198,7 +228,7 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     kinds = page.locator("#events .kind").all_inner_texts()
     assert kinds[0] == "dispatch done"
     assert kinds.count("tower inspected") == TOWERS
-    assert page.locator("#vehicle").count() == 1
+    assert page.locator("#uav-marker").count() == 1
     assert page.inner_text("#dispatch-position") == f"hangar {sorties[-1]['to']}"
     assert len(demo.mock.log.missions) == len(sorties)
     shot(page, "4-done")
