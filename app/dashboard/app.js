@@ -147,6 +147,10 @@ async function selectLine(id) {
   if (latest) await showPlan(await api(`/plans/${latest.id}`)); else clearPlan();
   await loadSchedules();
   updateButtons();
+  if (latest) {
+    const flown = (await api(`/dispatches?plan_id=${latest.id}&limit=1`)).data[0];
+    if (flown) follow(flown.id);  // the plan's newest dispatch: replayed, and followed if still flying
+  }
 }
 
 function clearPlan() {
@@ -319,6 +323,9 @@ async function follow(dispatchId) {
   updateButtons();
   $("events").replaceChildren();
   $("dispatch-error").textContent = "";
+  for (const id of ["dispatch-sortie", "dispatch-battery", "dispatch-position"]) $(id).textContent = "–";
+  $("battery-bar").style.width = "0";
+  map.setVehicle(null);
   $("dispatch-id").textContent = `#${dispatchId}`;
   setStatus("pending");
   try {
@@ -374,6 +381,7 @@ function onStream(kind, data) {
   if (typeof data.detail.battery === "number") {
     $("dispatch-battery").textContent = pct(data.detail.battery);
     $("battery-bar").style.width = pct(data.detail.battery).replace(" ", "");
+    $("battery-bar").className = data.detail.battery < 0.3 ? "low" : data.detail.battery < 0.5 ? "mid" : "";
   }
   const where = positionOf(data);
   if (where) {
