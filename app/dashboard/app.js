@@ -218,8 +218,6 @@ async function showPlan(plan) {
     else state.nodes[f.properties.id] = { lon: f.geometry.coordinates[0], lat: f.geometry.coordinates[1] };
   }
   map.setSorties(sorties);
-  $("plan-title").textContent = `Plan #${plan.id} · ${result.sorties.length} sorties · ${km(result.distance_m)}`
-    + ` · α ${plan.alpha} β ${plan.beta}` + (result.feasible ? "" : " · NOT FEASIBLE");
   const profile = state.profiles.find((p) => p.id === plan.uav_profile_id);
   const tbody = $("sorties").tBodies[0];
   tbody.replaceChildren(...result.sorties.map((s, k) => {
@@ -245,6 +243,9 @@ async function showPlan(plan) {
     }
   });
   await showComparison(plan);
+  // the title last: once it names the plan, everything of the plan is shown
+  $("plan-title").textContent = `Plan #${plan.id} · ${result.sorties.length} sorties · ${km(result.distance_m)}`
+    + ` · α ${plan.alpha} β ${plan.beta}` + (result.feasible ? "" : " · NOT FEASIBLE");
   updateButtons();
 }
 

@@ -40,6 +40,8 @@ TOWERS = 16
 UAV = {"cruise_speed_mps": 15.0, "endurance_s": 900.0, "reserve_fraction": 0.2}
 WAIT_MS = 60_000
 
+pytestmark = pytest.mark.slow
+
 
 def chromium() -> Path:
     """Debian's chromium; missing it fails under CI and skips (with the reason) elsewhere."""
