@@ -49,7 +49,7 @@ def test_uploads_at_20_percent_loss_each_way_never_report_falsely(paper_plan: Mi
                 for k in range(TRIES // PAIRS):
                     items = missions[k % 2]  # alternate, so a stale mission never passes for the new one
                     try:
-                        await v.upload(items, attempts=3)
+                        await v.upload(items, attempts=5)
                         ok = True
                     except VehicleError:
                         ok = False
