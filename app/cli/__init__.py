@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from app.cli import apikey, compare, db, mission, plan, risk, serve, siting
+from app.cli import apikey, compare, db, demo, mission, plan, risk, run, serve, siting, worker
 
 cli = typer.Typer(
     help="towerpatrol: inspection planning and flight for power-line towers from hangars.",
@@ -18,7 +18,7 @@ def _root() -> None:
     """Plan, evaluate, site hangars, score risk, serve the API and fly missions."""
 
 
-for module in (plan, compare, risk, siting, mission, db, serve, apikey):
+for module in (plan, compare, risk, siting, mission, db, serve, apikey, demo, run, worker):
     module.register(cli)
 
 

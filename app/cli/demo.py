@@ -1,0 +1,49 @@
+"""`towerpatrol demo load`: the demo datasets (paper20 on the map, the real OSM line with SYNTHETIC risk,
+the paper's UAV, vehicle sim-1), each loaded once."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from app import db
+from app.errors import DomainError, SchemaOutdated
+from app.services.demo import DEFAULT_VEHICLE_URL, DemoDataMissing, DemoReport, load_demo
+from app.settings import Settings
+
+group = typer.Typer(help="Demo data: paper20 placed on a real map and the real 499-tower line.")
+
+
+def load_into(url: str, vehicle_url: str) -> DemoReport:
+    """Load the demo into a migrated database; a clear error and exit status 2 when it cannot."""
+    engine = db.make_engine(url)
+    try:
+        db.check_schema(engine)
+        return load_demo(engine, vehicle_url=vehicle_url)
+    except (SchemaOutdated, DemoDataMissing) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    except DomainError as exc:
+        typer.echo(f"error: {exc.detail}", err=True)
+        raise typer.Exit(2) from None
+    finally:
+        engine.dispose()
+
+
+@group.command("load")
+def load(
+    vehicle_url: Annotated[
+        str, typer.Option("--vehicle-url", help="connection URL of the demo vehicle sim-1")
+    ] = DEFAULT_VEHICLE_URL,
+) -> None:
+    """Load the demo datasets that are not in the database yet (run `db upgrade` first)."""
+    report = load_into(Settings().database_url, vehicle_url)
+    for name in report.created:
+        typer.echo(f"loaded {name}")
+    for name in report.skipped:
+        typer.echo(f"exists {name}")
+
+
+def register(cli: typer.Typer) -> None:
+    cli.add_typer(group, name="demo")

@@ -1,0 +1,167 @@
+"""`towerpatrol run` (what `make run` calls): migrate the database, load the demo, start a mock vehicle at
+its hangar and the service, print the dashboard URL and a dispatcher key; Ctrl-C stops both."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+from types import FrameType
+from typing import Annotated
+
+import httpx
+import typer
+
+from app import db
+from app.cli.demo import load_into
+from app.services import access
+from app.services.demo import SimVehicle, point_vehicle
+from app.settings import Settings
+
+KEY_NAME = "towerpatrol run"
+STARTUP_TIMEOUT_S = 60.0
+
+
+def free_port(kind: socket.SocketKind) -> int:
+    """A port the system says is free on 127.0.0.1 now (TCP or UDP)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+def _child(*args: str) -> subprocess.Popen[bytes]:
+    """`towerpatrol ARGS` in its own session, so a terminal's Ctrl-C reaches it once, through us."""
+    return subprocess.Popen([sys.executable, "-m", "app.cli", *args], start_new_session=True)
+
+
+Children = dict[str, subprocess.Popen[bytes]]
+
+
+def _dead(children: Children) -> str | None:
+    """What the first child that ended was and how it ended, or None while all run."""
+    for name, child in children.items():
+        if child.poll() is not None:
+            return f"`towerpatrol {name}` exited with status {child.returncode}"
+    return None
+
+
+def _stop(children: Children, timeout_s: float = 20.0) -> None:
+    """SIGINT each child, wait for it, and kill what has not ended by the deadline."""
+    for child in children.values():
+        if child.poll() is None:
+            child.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout_s
+    for child in children.values():
+        try:
+            child.wait(max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+def _wait_healthy(url: str, children: Children) -> None:
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while time.monotonic() < deadline:
+        dead = _dead(children)
+        if dead:
+            raise RuntimeError(dead)
+        try:
+            if httpx.get(f"{url}health", timeout=2).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    raise RuntimeError(f"the service did not answer {url}health within {STARTUP_TIMEOUT_S:g} s")
+
+
+def _prepare(url: str, vehicle_url: str) -> tuple[SimVehicle, str]:
+    """Migrate, load the demo, point sim-1 at the mock, and make a dispatcher key."""
+    db.upgrade(url)
+    report = load_into(url, vehicle_url)
+    for name in report.created:
+        typer.echo(f"loaded demo data: {name}", err=True)
+    engine = db.make_engine(url)
+    try:
+        with db.session_factory(engine)() as session:
+            sim = point_vehicle(session, vehicle_url)
+            _, secret = access.create_key(session, KEY_NAME, "dispatcher")
+    finally:
+        engine.dispose()
+    return sim, secret
+
+
+def _raise_interrupt(_signum: int, _frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def run(
+    host: Annotated[str, typer.Option(help="address the service listens on", envvar="TOWERPATROL_HOST")] = (
+        "127.0.0.1"
+    ),
+    port: Annotated[
+        int, typer.Option(help="service port (0: a free one)", min=0, max=65535, envvar="TOWERPATROL_PORT")
+    ] = 8000,
+    speedup: Annotated[
+        float,
+        typer.Option(
+            help="the mock vehicle flies this many times faster than life", envvar="TOWERPATROL_SPEEDUP"
+        ),
+    ] = 20.0,
+) -> None:
+    """Bring up the demo: database migrated, demo data, mock vehicle sim-1 at hangar I, the service."""
+    url = Settings().database_url
+    if port == 0:
+        port = free_port(socket.SOCK_STREAM)
+    mock_port = free_port(socket.SOCK_DGRAM)
+    try:
+        sim, secret = _prepare(url, f"udpout://127.0.0.1:{mock_port}")
+    except (RuntimeError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    lat, lon, alt = sim.home
+    children = {
+        "mock-autopilot": _child(
+            "mock-autopilot",
+            "--listen",
+            f"udpin://127.0.0.1:{mock_port}",
+            "--home",
+            f"{lat},{lon},{alt}",
+            "--speedup",
+            f"{speedup:g}",
+            "--cruise-speed-mps",
+            f"{sim.cruise_speed_mps:g}",
+            "--endurance-s",
+            f"{sim.endurance_s:g}",
+        ),
+        "serve": _child("serve", "--host", host, "--port", str(port)),
+    }
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"
+    try:
+        _wait_healthy(base, children)
+        typer.echo(f"dashboard: {base}")
+        typer.echo(f"dispatcher key: {secret}")
+        typer.echo(
+            f"vehicle sim-1: mock autopilot on udp 127.0.0.1:{mock_port}, {speedup:g}x faster than life"
+        )
+        typer.echo("Ctrl-C stops the service and the mock vehicle.", err=True)
+        sys.stdout.flush()
+        while (dead := _dead(children)) is None:
+            time.sleep(0.5)
+        typer.echo(f"error: {dead}", err=True)
+        raise typer.Exit(1)
+    except RuntimeError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+    except KeyboardInterrupt:
+        typer.echo("stopping", err=True)
+    finally:
+        _stop(children)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def register(cli: typer.Typer) -> None:
+    cli.command("run")(run)

@@ -1,0 +1,59 @@
+"""`towerpatrol worker`: the nightly scheduler and its planning jobs without HTTP, for a deployment whose
+API replicas run with TOWERPATROL_SCHEDULER_ENABLED=false (docker/compose.yaml)."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+from types import FrameType
+
+import typer
+
+from app import db
+from app.errors import SchemaOutdated
+from app.jobs.inprocess import InProcessJobQueue
+from app.jobs.scheduler import Scheduler
+from app.settings import Settings
+
+
+def worker() -> None:
+    """Run the schedules (and the plans they make) until SIGINT or SIGTERM."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    settings = Settings()
+    engine = db.make_engine(settings.database_url)
+    try:
+        db.check_schema(engine)
+    except SchemaOutdated as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    sessions = db.session_factory(engine)
+    queue = InProcessJobQueue(
+        sessions,
+        settings.replica_name,
+        settings.job_workers,
+        progress_interval_s=settings.progress_interval_s,
+    )
+    stop = threading.Event()
+
+    def on_signal(_signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    queue.recover_on_start()
+    scheduler = Scheduler(sessions, queue, settings.replica_name, settings.scheduler_tick_s)
+    scheduler.start()
+    typer.echo(
+        f"worker {settings.replica_name}: schedules checked every {settings.scheduler_tick_s:g} s", err=True
+    )
+    try:
+        stop.wait()
+    finally:
+        scheduler.stop()
+        queue.shutdown()
+        engine.dispose()
+
+
+def register(cli: typer.Typer) -> None:
+    cli.command("worker")(worker)

@@ -1,0 +1,238 @@
+"""Demo data for `make run`: the paper's 20 towers placed on a real map, the real 499-tower
+Santivañez–Palca line with sited hangars and SYNTHETIC risk, the paper's UAV and one simulated vehicle.
+
+Each dataset is written in one transaction through the ordinary service functions (`OneTransaction` turns
+their commits into flushes) and is skipped when it exists already, so loading twice changes nothing."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.errors import DomainError
+from app.models import Hangar, Line, RiskAssessment, UavProfile, Vehicle
+from app.schemas.fleet import UavProfileCreate, VehicleCreate, VehicleUpdate
+from app.schemas.line import LineCreate
+from app.schemas.risk import TrainRequest
+from app.schemas.siting import SitingRequest
+from app.services import fleet, lines, risk, risk_records, siting, tower_import
+from mission.plan import place_instance
+from planner import read_instance
+from planner.geo import to_wgs84
+
+REPO = Path(__file__).resolve().parents[2]
+SHARED_ENV = "TOWERPATROL_SHARED_DIR"
+OSM = "© OpenStreetMap contributors, ODbL"
+PAPER20 = REPO / "planner" / "instances" / "paper20.json"
+PAPER20_LINE = "paper20 (demo)"
+REAL_LINE = "Santivañez–Palca 230 kV"
+UAV_NAME = "paper UAV"
+VEHICLE_NAME = "sim-1"
+PAPER_RISK_VERSION = "paper20 P_i (the paper's values, not a model)"
+DEFAULT_VEHICLE_URL = "udpout://127.0.0.1:14600"
+# k-means with 10 hangars serves every tower of the real line (bench/README.md, "Hangar siting").
+REAL_LINE_HANGARS = 10
+REAL_LINE_BATTERY_SETS = 60
+
+
+class DemoDataMissing(RuntimeError):
+    """The shared data directory (real line geometry) cannot be found."""
+
+
+def shared_dir() -> Path:
+    """`$TOWERPATROL_SHARED_DIR`, else the first `shared/` with a `data/lines` beside the repository or
+    one of its parents (CI puts shared/ beside the clone)."""
+    env = os.environ.get(SHARED_ENV)
+    candidates = [Path(env)] if env else [p / "shared" for p in REPO.parents]
+    for path in candidates:
+        if (path / "data" / "lines" / "santivanez_palca_230kv.csv").is_file():
+            return path
+    where = f"{SHARED_ENV}={env}" if env else f"a shared/ directory beside {REPO} (or set {SHARED_ENV})"
+    raise DemoDataMissing(
+        f"demo data not found: expected data/lines/santivanez_palca_230kv.csv and linares_stations.csv "
+        f"under {where}"
+    )
+
+
+class OneTransaction(Session):
+    """A session whose `commit` only flushes, so that service functions (each of which commits) compose
+    into one transaction; `finish` commits it and any error rolls all of it back."""
+
+    def commit(self) -> None:
+        self.flush()
+
+    def finish(self) -> None:
+        super().commit()
+
+
+@dataclass
+class DemoReport:
+    """What a load did: the datasets created and those that existed already."""
+
+    created: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+
+def _first_station(shared: Path) -> tuple[float, float]:
+    """Base station B1 of the Linares data set (MIT), where the paper's hangar I is put."""
+    rows = (shared / "data" / "lines" / "linares_stations.csv").read_text(encoding="utf-8").splitlines()
+    _name, lat, lon = rows[1].split(",")
+    return float(lat), float(lon)
+
+
+def _paper_profile(session: Session) -> UavProfile:
+    inst = read_instance(PAPER20)
+    return fleet.create_profile(
+        session,
+        UavProfileCreate(
+            name=UAV_NAME,
+            cruise_speed_mps=inst.uav.cruise_speed_mps,
+            endurance_s=inst.uav.endurance_s,
+            reserve_fraction=inst.uav.reserve_fraction,
+            inspect_s=float(inst.inspect_s[0]),
+        ),
+    )
+
+
+def _paper20(session: Session, shared: Path) -> None:
+    """The paper's 20 towers and hangars I–III, hangar I on Linares station B1; risk the paper's P_i."""
+    inst = place_instance(read_instance(PAPER20), _first_station(shared), anchor="I")
+    data = {
+        "name": PAPER20_LINE,
+        "source": "the paper's 20-tower example (local metres) placed with hangar I at Linares base "
+        "station B1; risk: the paper's P_i, not observed",
+        "attribution": "placement: grvc-robotics-lab/multiUAV_planner stations (MIT)",
+    }
+    line = lines.create_line(session, LineCreate.model_validate(data))
+    assert inst.origin_lat_lon is not None
+    latlon = to_wgs84(np.asarray(inst.xy, float), inst.origin_lat_lon)
+    n = inst.num_towers
+    csv = "number,lat,lon,inspect_s\n" + "".join(
+        f"{tid},{latlon[i, 0]},{latlon[i, 1]},{inst.inspect_s[i]}\n" for i, tid in enumerate(inst.tower_ids)
+    )
+    lines.add_towers(session, line.id, tower_import.parse_towers(csv.encode(), "csv", line.id, 0))
+    for j, hid in enumerate(inst.hangar_ids):
+        lat, lon = latlon[n + j]
+        sets = int(inst.max_departures[j])
+        session.add(Hangar(name=hid, line_id=line.id, lat=float(lat), lon=float(lon), battery_sets=sets))
+    towers = {t.number: t.id for t in lines.line_towers(session, line.id)}
+    session.add_all(
+        RiskAssessment(tower_id=towers[int(tid)], p_high=float(p), model_version=PAPER_RISK_VERSION)
+        for tid, p in zip(inst.tower_ids, inst.risk, strict=True)
+    )
+
+
+def _synthetic_table(numbers: list[int]) -> bytes:
+    """One SYNTHETIC decision record per tower (planner.risk.synthetic, the paper's abnormal share)."""
+    from planner.risk.io import format_table
+    from planner.risk.synthetic import PAPER_ABNORMAL, PAPER_RECORDS, synthetic_records
+
+    n = len(numbers)
+    rows = format_table(synthetic_records(n, round(n * PAPER_ABNORMAL / PAPER_RECORDS), seed=1)).splitlines()
+    header = rows[0].split(",")
+    out = ["tower," + ",".join(header[1:])]
+    out += [
+        f"{number}," + ",".join(row.split(",")[1:]) for number, row in zip(numbers, rows[1:], strict=True)
+    ]
+    return ("\n".join(out) + "\n").encode()
+
+
+def _real_line(session: Session, shared: Path) -> None:
+    """The OSM line's 499 towers, SYNTHETIC risk records, a model trained on them and the towers
+    assessed with it, and hangars sited by k-means."""
+    path = shared / "data" / "lines" / "santivanez_palca_230kv.csv"
+    data = {
+        "name": REAL_LINE,
+        "voltage_kv": 230,
+        "source": "OpenStreetMap way 758630749 (Bolivia); risk records SYNTHETIC (planner/risk/synthetic.py)",
+        "attribution": OSM,
+    }
+    line = lines.create_line(session, LineCreate.model_validate(data))
+    towers = tower_import.parse_towers(path.read_bytes(), "csv", line.id, 0)
+    lines.add_towers(session, line.id, towers)
+    risk_records.import_records(session, line.id, _synthetic_table([t.number for t in towers]))
+    model, _ = risk.train_model(session, TrainRequest(line_id=line.id))
+    risk.assess_line(session, line.id, model.id)
+    profile = session.scalars(select(UavProfile).where(UavProfile.name == UAV_NAME)).one()
+    request = SitingRequest(
+        uav_profile_id=profile.id,
+        k=[REAL_LINE_HANGARS],
+        fewest=False,
+        time_limit_s=1.0,
+        apply=True,
+        battery_sets=REAL_LINE_BATTERY_SETS,
+    )
+    siting.site_line(session, line.id, request)
+
+
+def _vehicle(session: Session, url: str) -> None:
+    """The simulated vehicle, at home in the paper20 line's hangar I."""
+    profile = session.scalars(select(UavProfile).where(UavProfile.name == UAV_NAME)).one()
+    home = session.scalars(select(Hangar).where(Hangar.name == "I")).one()
+    fleet.create_vehicle(
+        session,
+        VehicleCreate(
+            name=VEHICLE_NAME, connection_url=url, uav_profile_id=profile.id, home_hangar_id=home.id
+        ),
+    )
+
+
+def _exists(session: Session, model: type[Line] | type[UavProfile] | type[Vehicle], name: str) -> bool:
+    return session.scalar(select(model.id).where(model.name == name)) is not None
+
+
+def load_demo(bind: Any, shared: Path | None = None, vehicle_url: str = DEFAULT_VEHICLE_URL) -> DemoReport:
+    """Load every demo dataset that is not there yet, each in its own transaction."""
+    shared = shared or shared_dir()
+    report = DemoReport()
+    steps: list[tuple[str, type[Line] | type[UavProfile] | type[Vehicle], Callable[[Session], Any]]] = [
+        (UAV_NAME, UavProfile, _paper_profile),
+        (PAPER20_LINE, Line, lambda s: _paper20(s, shared)),
+        (REAL_LINE, Line, lambda s: _real_line(s, shared)),
+        (VEHICLE_NAME, Vehicle, lambda s: _vehicle(s, vehicle_url)),
+    ]
+    for name, model, make in steps:
+        with OneTransaction(bind, expire_on_commit=False) as session:
+            if _exists(session, model, name):
+                report.skipped.append(name)
+                continue
+            try:
+                make(session)
+                session.finish()
+            except DomainError as exc:
+                session.rollback()
+                raise DomainError(f"demo data '{name}' could not be loaded: {exc.detail}") from exc
+            report.created.append(name)
+    return report
+
+
+@dataclass(frozen=True)
+class SimVehicle:
+    """Where the mock autopilot of the demo vehicle must stand and what it flies like."""
+
+    url: str
+    home: tuple[float, float, float]
+    cruise_speed_mps: float
+    endurance_s: float
+
+
+def point_vehicle(session: Session, url: str) -> SimVehicle:
+    """Point the demo vehicle at `url` (where `towerpatrol run` starts its mock) and say where it stands."""
+    vehicle = session.scalars(select(Vehicle).where(Vehicle.name == VEHICLE_NAME)).one_or_none()
+    if vehicle is None:
+        raise DemoDataMissing(f"vehicle {VEHICLE_NAME} does not exist: run `towerpatrol demo load`")
+    fleet.update_vehicle(session, vehicle.id, VehicleUpdate(connection_url=url))
+    profile = fleet.get_profile(session, vehicle.uav_profile_id)
+    hangar = session.get(Hangar, vehicle.home_hangar_id) if vehicle.home_hangar_id else None
+    if hangar is None:
+        raise DemoDataMissing(f"vehicle {VEHICLE_NAME} has no home hangar: give it one")
+    return SimVehicle(
+        url, (hangar.lat, hangar.lon, hangar.elevation_m), profile.cruise_speed_mps, profile.endurance_s
+    )
