@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/towerpatrol plan planner/instances/paper20.json
+	$(VENV)/bin/towerpatrol run
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -109,7 +109,7 @@ def run(
         typer.Option(
             help="the mock vehicle flies this many times faster than life", envvar="TOWERPATROL_SPEEDUP"
         ),
-    ] = 20.0,
+    ] = 60.0,
 ) -> None:
     """Bring up the demo: database migrated, demo data, mock vehicle sim-1 at hangar I, the service."""
     url = Settings().database_url

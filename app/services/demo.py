@@ -7,6 +7,7 @@ their commits into flushes) and is skipped when it exists already, so loading tw
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,15 +15,17 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 
 from app.errors import DomainError
-from app.models import Hangar, Line, RiskAssessment, UavProfile, Vehicle
+from app.jobs.inprocess import InProcessJobQueue
+from app.models import Hangar, Line, Plan, RiskAssessment, UavProfile, Vehicle
 from app.schemas.fleet import UavProfileCreate, VehicleCreate, VehicleUpdate
 from app.schemas.line import LineCreate
+from app.schemas.plan import PlanCreate
 from app.schemas.risk import TrainRequest
 from app.schemas.siting import SitingRequest
-from app.services import fleet, lines, risk, risk_records, siting, tower_import
+from app.services import fleet, lines, plans, risk, risk_records, siting, tower_import
 from mission.plan import place_instance
 from planner import read_instance
 from planner.geo import to_wgs84
@@ -35,6 +38,7 @@ PAPER20_LINE = "paper20 (demo)"
 REAL_LINE = "Santivañez–Palca 230 kV"
 UAV_NAME = "paper UAV"
 VEHICLE_NAME = "sim-1"
+PAPER20_PLAN = "paper20 plan from hangar I"
 PAPER_RISK_VERSION = "paper20 P_i (the paper's values, not a model)"
 DEFAULT_VEHICLE_URL = "udpout://127.0.0.1:14600"
 # k-means with 10 hangars serves every tower of the real line (bench/README.md, "Hangar siting").
@@ -184,23 +188,57 @@ def _vehicle(session: Session, url: str) -> None:
     )
 
 
-def _exists(session: Session, model: type[Line] | type[UavProfile] | type[Vehicle], name: str) -> bool:
-    return session.scalar(select(model.id).where(model.name == name)) is not None
+def _paper20_plan(bind: Any) -> None:
+    """A done plan of paper20 from hangar I, where sim-1 stands, so that it can be dispatched at once
+    (a plan's default start is the hangar nearest the first tower, III here)."""
+    sessions = sessionmaker(bind, expire_on_commit=False)
+    queue = InProcessJobQueue(sessions, "demo load", progress_interval_s=1.0)
+    try:
+        with sessions() as session:
+            line_id = session.scalars(select(Line.id).where(Line.name == PAPER20_LINE)).one()
+            profile_id = session.scalars(select(UavProfile.id).where(UavProfile.name == UAV_NAME)).one()
+            start_id = session.scalars(select(Hangar.id).where(Hangar.name == "I")).one()
+            request = PlanCreate(
+                line_id=line_id, uav_profile_id=profile_id, start_hangar_id=start_id, time_limit_s=2.0
+            )
+            plan_id = plans.create_plan(session, request, queue, "demo load").id
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            with sessions() as session:
+                plan = session.get(Plan, plan_id)
+                if plan is not None and plan.status in plans.FINISHED:
+                    break
+            time.sleep(0.1)
+    finally:
+        queue.shutdown()
+    if plan is None or plan.status != "done":
+        raise DomainError(f"the demo plan of {PAPER20_LINE} did not finish: {plan and plan.status_reason}")
+
+
+def _paper20_plan_exists(session: Session) -> bool:
+    start = select(Hangar.id).where(Hangar.name == "I").scalar_subquery()
+    stmt = select(Plan.id).where(Plan.start_hangar_id == start, Plan.status == "done")
+    return session.scalar(stmt.limit(1)) is not None
 
 
 def load_demo(bind: Any, shared: Path | None = None, vehicle_url: str = DEFAULT_VEHICLE_URL) -> DemoReport:
     """Load every demo dataset that is not there yet, each in its own transaction."""
     shared = shared or shared_dir()
     report = DemoReport()
-    steps: list[tuple[str, type[Line] | type[UavProfile] | type[Vehicle], Callable[[Session], Any]]] = [
-        (UAV_NAME, UavProfile, _paper_profile),
-        (PAPER20_LINE, Line, lambda s: _paper20(s, shared)),
-        (REAL_LINE, Line, lambda s: _real_line(s, shared)),
-        (VEHICLE_NAME, Vehicle, lambda s: _vehicle(s, vehicle_url)),
+
+    def named(model: type[Line] | type[UavProfile] | type[Vehicle], name: str) -> Callable[[Session], bool]:
+        return lambda s: s.scalar(select(model.id).where(model.name == name)) is not None
+
+    steps: list[tuple[str, Callable[[Session], bool], Callable[[Session], Any]]] = [
+        (UAV_NAME, named(UavProfile, UAV_NAME), _paper_profile),
+        (PAPER20_LINE, named(Line, PAPER20_LINE), lambda s: _paper20(s, shared)),
+        (REAL_LINE, named(Line, REAL_LINE), lambda s: _real_line(s, shared)),
+        (VEHICLE_NAME, named(Vehicle, VEHICLE_NAME), lambda s: _vehicle(s, vehicle_url)),
+        (PAPER20_PLAN, _paper20_plan_exists, lambda _s: _paper20_plan(bind)),
     ]
-    for name, model, make in steps:
+    for name, exists, make in steps:
         with OneTransaction(bind, expire_on_commit=False) as session:
-            if _exists(session, model, name):
+            if exists(session):
                 report.skipped.append(name)
                 continue
             try:
