@@ -122,6 +122,10 @@ def run(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     lat, lon, alt = sim.home
+    # Handlers, not SIG_IGN (which a shell's background job inherits), so that the children start with
+    # the default dispositions and a SIGINT forwarded to them stops them.
+    signal.signal(signal.SIGINT, _raise_interrupt)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     children = {
         "mock-autopilot": _child(
             "mock-autopilot",
@@ -138,7 +142,6 @@ def run(
         ),
         "serve": _child("serve", "--host", host, "--port", str(port)),
     }
-    signal.signal(signal.SIGTERM, _raise_interrupt)
     base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"
     try:
         _wait_healthy(base, children)
@@ -160,6 +163,7 @@ def run(
         typer.echo("stopping", err=True)
     finally:
         _stop(children)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
