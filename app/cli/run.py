@@ -8,10 +8,11 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.request
 from types import FrameType
 from typing import Annotated
 
-import httpx
 import typer
 
 from app import db
@@ -69,9 +70,10 @@ def _wait_healthy(url: str, children: Children) -> None:
         if dead:
             raise RuntimeError(dead)
         try:
-            if httpx.get(f"{url}health", timeout=2).status_code == 200:
-                return
-        except httpx.HTTPError:
+            with urllib.request.urlopen(f"{url}health", timeout=2) as response:
+                if response.status == 200:
+                    return
+        except (urllib.error.URLError, OSError):
             pass
         time.sleep(0.2)
     raise RuntimeError(f"the service did not answer {url}health within {STARTUP_TIMEOUT_S:g} s")
