@@ -84,8 +84,8 @@ def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
             if "dispatcher key" in printed:
                 break
         url, secret = printed["dashboard"], printed["dispatcher key"]
-        # The dashboard at `/` comes with the dash branch; until it is merged the API docs stand in.
-        assert httpx.get(f"{url}docs", timeout=10).status_code == 200
+        page = httpx.get(url, timeout=10)
+        assert page.status_code == 200 and "towerpatrol" in page.text.lower()
         listed = httpx.get(f"{url}lines", headers={"X-API-Key": secret}, timeout=10).json()["data"]
         assert sorted((x["name"], x["tower_count"]) for x in listed) == sorted(
             [(PAPER20_LINE, 20), (REAL_LINE, 499)]
