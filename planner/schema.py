@@ -182,21 +182,26 @@ def read_instance(path: str | Path) -> Instance:
     return parse_instance(data)
 
 
-def instance_to_dict(instance: Instance) -> dict[str, Any]:
-    """The JSON contract form of an instance (local coordinates), e.g. to write a sited instance."""
-    n = instance.num_towers
-    uav = instance.uav
-    uav_out: dict[str, Any] = {
+def uav_to_dict(uav: UAV) -> dict[str, Any]:
+    """The contract's `uav` object, leaving out optional fields at their defaults."""
+    out: dict[str, Any] = {
         "cruise_speed_mps": uav.cruise_speed_mps,
         "endurance_s": uav.endurance_s,
         "reserve_fraction": uav.reserve_fraction,
     }
     if uav.takeoff_s:
-        uav_out["takeoff_s"] = uav.takeoff_s
+        out["takeoff_s"] = uav.takeoff_s
     if uav.landing_s:
-        uav_out["landing_s"] = uav.landing_s
+        out["landing_s"] = uav.landing_s
     if uav.max_towers_per_sortie is not None:
-        uav_out["max_towers_per_sortie"] = uav.max_towers_per_sortie
+        out["max_towers_per_sortie"] = uav.max_towers_per_sortie
+    return out
+
+
+def instance_to_dict(instance: Instance) -> dict[str, Any]:
+    """The JSON contract form of an instance (local coordinates), e.g. to write a sited instance."""
+    n = instance.num_towers
+    uav_out = uav_to_dict(instance.uav)
     hangars = []
     for j, hid in enumerate(instance.hangar_ids):
         h: dict[str, Any] = {"id": hid, "x": float(instance.xy[n + j, 0]), "y": float(instance.xy[n + j, 1])}

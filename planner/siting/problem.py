@@ -10,7 +10,7 @@ import numpy as np
 
 from planner.geo import centroid, to_local, to_wgs84
 from planner.model import UAV, Instance
-from planner.schema import parse_instance
+from planner.schema import parse_instance, uav_to_dict
 
 
 class SitingError(ValueError):
@@ -59,18 +59,7 @@ class SitingProblem:
             raise SitingError("no tower left to plan")
         start = int(np.argmin(np.linalg.norm(hxy - self.xy[keep[0]], axis=1)))
         hangar_ids = [f"H{j + 1}" for j in range(len(hxy))]
-        u = self.uav
-        uav: dict[str, Any] = {
-            "cruise_speed_mps": u.cruise_speed_mps,
-            "endurance_s": u.endurance_s,
-            "reserve_fraction": u.reserve_fraction,
-        }
-        if u.takeoff_s:
-            uav["takeoff_s"] = u.takeoff_s
-        if u.landing_s:
-            uav["landing_s"] = u.landing_s
-        if u.max_towers_per_sortie is not None:
-            uav["max_towers_per_sortie"] = u.max_towers_per_sortie
+        uav = uav_to_dict(self.uav)
         towers_out = []
         hangars_out: list[dict[str, Any]] = []
         if self.lat_lon is None:
