@@ -14,9 +14,10 @@ import functools
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import astuple, dataclass, fields
 from types import TracebackType
+from typing import Any, TypeVar
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError, System
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
@@ -28,6 +29,7 @@ from mission.geodesy import distance_m
 from mission.items import RawItem, same_mission
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 _mavsdk_log = logging.getLogger("mavsdk")
 _REFUSALS = frozenset(
     {
@@ -130,6 +132,16 @@ class Vehicle:
         self.mission = MissionRawAsync(system)
         self.action = ActionAsync(system)
         self.telemetry = TelemetryAsync(system)
+        self._calls: set[asyncio.Future[Any]] = set()
+
+    async def _native(self, call: Awaitable[T]) -> T:
+        """Await a MAVSDK call shielded from cancellation and remembered until it returns. The call runs
+        in an executor thread that a cancelled task does not stop; `close` waits for it, because
+        destroying a plugin while one of its calls still runs crashes the process."""
+        future = asyncio.ensure_future(call)
+        self._calls.add(future)
+        future.add_done_callback(self._calls.discard)
+        return await asyncio.shield(future)
 
     @classmethod
     async def connect(cls, url: str, timeout_s: float = 15.0) -> Vehicle:
@@ -150,8 +162,18 @@ class Vehicle:
         return vehicle
 
     async def _first_telemetry(self, timeout_s: float) -> None:
-        """Wait until position and landed state have been reported, so that snapshots mean something."""
+        """Wait until arming (from a heartbeat heard by the new telemetry plugin: until then MAVSDK says
+        disarmed), position, battery and landed state have been reported, so that snapshots mean
+        something."""
         deadline = time.monotonic() + timeout_s
+        armed = self.telemetry.subscribe_armed()
+        try:
+            await asyncio.wait_for(anext(armed), timeout_s)
+        except TimeoutError:
+            await self.close()
+            raise VehicleError("connect", f"the autopilot sent no heartbeat in {timeout_s:.0f} s") from None
+        finally:
+            await armed.aclose()
         while True:
             s = await self.snapshot()
             known = not math.isnan(s.latitude_deg) and not math.isnan(s.battery_fraction)
@@ -165,6 +187,8 @@ class Vehicle:
             await asyncio.sleep(0.05)
 
     async def close(self) -> None:
+        """Wait for MAVSDK calls still running (of a cancelled task), then release the plugins and link."""
+        await asyncio.gather(*self._calls, return_exceptions=True)
         for plugin in (self.mission, self.action, self.telemetry):
             plugin.destroy()
         self._sdk.destroy()
@@ -182,7 +206,7 @@ class Vehicle:
     async def download(self) -> list[RawItem]:
         """The mission stored on the vehicle."""
         try:
-            return from_mavsdk(await self.mission.download_mission())
+            return from_mavsdk(await self._native(self.mission.download_mission()))
         except MissionRawError as exc:
             if exc.result == MissionRawResult.NO_MISSION_AVAILABLE:
                 return []
@@ -197,7 +221,7 @@ class Vehicle:
         notes: list[str] = []
         for attempt in range(1, attempts + 1):
             try:
-                await self.mission.upload_mission(to_mavsdk(items))
+                await self._native(self.mission.upload_mission(to_mavsdk(items)))
                 return UploadReport(attempt, False)
             except MissionRawError as exc:
                 if exc.result in _REFUSALS:
@@ -227,26 +251,26 @@ class Vehicle:
     async def snapshot(self) -> Snapshot:
         """The latest telemetry (MAVSDK keeps the last value of each stream)."""
         t = self.telemetry
-        pos = await t.position()
-        battery = await t.battery()
-        landed = await t.landed_state()
-        progress = await self.mission.mission_progress()
+        pos = await self._native(t.position())
+        battery = await self._native(t.battery())
+        landed = await self._native(t.landed_state())
+        progress = await self._native(self.mission.mission_progress())
         return Snapshot(
             pos.latitude_deg,
             pos.longitude_deg,
             pos.absolute_altitude_m,
             battery.remaining_percent / 100,  # MAVSDK 4 reports percent; NaN until the first report
             LandedState(landed).name,
-            await t.armed(),
+            await self._native(t.armed()),
             progress.current,
             progress.total,
-            await self.system.is_connected(),
+            await self._native(self.system.is_connected()),
         )
 
     async def home(self) -> tuple[float, float, float]:
         """The vehicle's home position (lat, lon, altitude AMSL), waiting for the first report."""
         for _ in range(100):
-            h = await self.telemetry.home()
+            h = await self._native(self.telemetry.home())
             if not math.isnan(h.latitude_deg) and not (h.latitude_deg == 0 and h.longitude_deg == 0):
                 return h.latitude_deg, h.longitude_deg, h.absolute_altitude_m
             await asyncio.sleep(0.1)
@@ -255,11 +279,11 @@ class Vehicle:
     async def arm_and_start(self) -> None:
         """Arm, then start the uploaded mission (DO_SET_MODE to PX4's AUTO.MISSION)."""
         try:
-            await self.action.arm()
+            await self._native(self.action.arm())
         except ActionError as exc:
             raise VehicleError("arm", "the vehicle did not arm", exc.result.name) from None
         try:
-            await self.mission.start_mission()
+            await self._native(self.mission.start_mission())
         except MissionRawError as exc:
             raise VehicleError(
                 "start mission", "the vehicle did not start the mission", exc.result.name
@@ -268,8 +292,8 @@ class Vehicle:
     async def restart_mission(self) -> None:
         """Make the uploaded mission current from item 0 and fly it (used to divert in flight)."""
         try:
-            await self.mission.set_current_mission_item(0)
-            await self.mission.start_mission()
+            await self._native(self.mission.set_current_mission_item(0))
+            await self._native(self.mission.start_mission())
         except MissionRawError as exc:
             raise VehicleError(
                 "start mission", "the vehicle did not take the new mission", exc.result.name

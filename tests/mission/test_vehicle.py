@@ -176,3 +176,36 @@ def test_the_mock_can_also_call_the_ground_station_like_px4_sitl(paper_plan: Mis
     finally:
         mock.stop()
     assert (lat, lon) == pytest.approx(home[:2], abs=1e-6) and alt == pytest.approx(home[2], abs=0.01)
+
+
+def test_closing_after_a_cancelled_upload_waits_for_mavsdk_instead_of_crashing(
+    paper_plan: MissionPlan,
+) -> None:
+    """A task cancelled mid-upload (the service stopping) leaves MAVSDK's upload running in its thread;
+    closing the vehicle then must wait for it, not free the plugin under it (a segfault). With every
+    message from the vehicle 100 ms late an upload of 8 items takes about a second, so each of three
+    cancels lands mid-upload; then a new link uploads normally."""
+    mock = start_mock(home_of(paper_plan), paper_plan, Faults(delay_s=0.1))
+    items = build_plan(paper_plan)[0].raw()[:8]
+
+    async def cancel_mid_upload() -> bool:
+        vehicle = await Vehicle.connect(url_of(mock))
+        upload = asyncio.create_task(vehicle.upload(items, attempts=1))
+        await asyncio.sleep(0.3)
+        upload.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await upload
+        await vehicle.close()
+        return True
+
+    async def upload_again() -> None:
+        async with await Vehicle.connect(url_of(mock)) as v:
+            await v.upload(items)
+
+    try:
+        for _ in range(3):
+            assert asyncio.run(cancel_mid_upload())
+        asyncio.run(upload_again())
+    finally:
+        mock.stop()
+    assert same_mission(stored(mock), items)
