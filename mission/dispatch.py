@@ -188,19 +188,9 @@ class Dispatcher:
         ].cumulative_s
 
     async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
-        s = await vehicle.snapshot()
-        step = state.steps[k]
-        if step in (Step.STARTED, Step.AIRBORNE) and (s.in_air or s.armed):
-            if not same_mission(await vehicle.download(), mission.raw()):
-                raise VehicleError("resume", "the armed vehicle holds another mission than this sortie's")
-            if s.in_air:
-                self._set(state, k, Step.AIRBORNE, resumed=True)
-            else:
-                self._event("resumed on the ground, armed", k, step=str(step))
-        elif step == Step.AIRBORNE:
-            self._check_at(s, mission.sortie.to_hangar, "resume")
-            self._set(state, k, Step.LANDED, resumed=True)
-        elif step in (Step.PENDING, Step.UPLOADED, Step.STARTED):
+        if state.steps[k] in (Step.UPLOADED, Step.STARTED, Step.AIRBORNE):
+            await self._reconcile(vehicle, state, k, mission)
+        if state.steps[k] in (Step.PENDING, Step.UPLOADED):
             if self._abort.is_set():
                 return
             await self._preflight(vehicle, k, mission)
@@ -214,6 +204,43 @@ class Dispatcher:
             if k + 1 < len(self.missions):
                 await self.hangar.swap_battery(mission.sortie.to_hangar.id)
             self._set(state, k, Step.DONE, hangar=mission.sortie.to_hangar.id)
+
+    async def _reconcile(
+        self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission
+    ) -> None:
+        """After a restart, set a sortie that was cut after its upload to what the vehicle shows: flying
+        it (AIRBORNE, or STARTED when armed on the ground), landed after flying it while nobody watched
+        (LANDED), or not yet started (UPLOADED: it is flown from the pre-flight check on). The process
+        may have died between starting the mission and saving that, so UPLOADED is checked like STARTED."""
+        s = await vehicle.snapshot()
+        if s.in_air or s.armed:
+            if not same_mission(await vehicle.download(), mission.raw()):
+                raise VehicleError("resume", "the armed vehicle holds another mission than this sortie's")
+            if s.in_air:
+                self._set(state, k, Step.AIRBORNE, resumed=True)
+            else:
+                self._set(state, k, Step.STARTED, resumed=True, on_ground_armed=True)
+        elif state.steps[k] == Step.AIRBORNE or await self._flown_unwatched(vehicle, s, mission):
+            self._check_at(s, mission.sortie.to_hangar, "resume")
+            self._set(state, k, Step.LANDED, resumed=True)
+        else:
+            state.steps[k] = Step.UPLOADED
+
+    async def _flown_unwatched(self, vehicle: Vehicle, s: Snapshot, mission: SortieMission) -> bool:
+        """Whether the landed, disarmed vehicle flew this sortie while no dispatcher watched: it holds the
+        sortie's mission and its progress has moved on, or it stands at the arrival hangar, away from the
+        departure one. (PX4 may reset the progress after landing, so a round trip to the departure
+        hangar that was flown unwatched counts as not flown and is flown again.)"""
+        if not same_mission(await vehicle.download(), mission.raw()):
+            return False
+        sortie = mission.sortie
+        moved = (
+            s.distance_to_m(sortie.from_hangar.lat_deg, sortie.from_hangar.lon_deg) > self.arrival_tolerance_m
+        )
+        arrived = (
+            s.distance_to_m(sortie.to_hangar.lat_deg, sortie.to_hangar.lon_deg) <= self.arrival_tolerance_m
+        )
+        return s.mission_current > 0 or (moved and arrived)
 
     def _check_at(self, s: Snapshot, hangar: GeoHangar, step: str) -> None:
         d = s.distance_to_m(hangar.lat_deg, hangar.lon_deg)

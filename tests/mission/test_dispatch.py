@@ -267,3 +267,78 @@ def test_a_sortie_that_landed_during_the_outage_is_not_flown_again(
     landed = [e for e in store.events if e.kind == "landed"]
     assert len(landed) == 1 and landed[0].detail == {"resumed": True}
     assert len(mock.log.missions) == 1
+
+
+class Killed(Exception):
+    """The dispatching process died (raised by `DiesBeforeSavingStarted`)."""
+
+
+class DiesBeforeSavingStarted(InMemoryStore):
+    """A store whose process dies just after the vehicle was told to start sortie `sortie`, before
+    that step is saved: the stored state still says UPLOADED while the vehicle takes off."""
+
+    def __init__(self, sortie: int):
+        super().__init__()
+        self.sortie = sortie
+
+    def save(self, state: DispatchState) -> None:
+        if state.steps[self.sortie - 1] == Step.STARTED and self.state is not None:
+            if self.state.steps[self.sortie - 1] == Step.UPLOADED:
+                raise Killed
+        super().save(state)
+
+
+def _die_before_saving_started(plan: MissionPlan, url: str, sortie: int) -> DiesBeforeSavingStarted:
+    store = DiesBeforeSavingStarted(sortie)
+    with pytest.raises(Killed):
+        asyncio.run(dispatcher(plan, url, store).run())
+    assert store.load().steps[sortie - 1] == Step.UPLOADED  # type: ignore[union-attr]
+    return store
+
+
+def test_a_sortie_started_but_not_saved_as_started_is_followed_not_flown_again(
+    flight: tuple[Endpoint, MissionPlan],
+) -> None:
+    """Killed between starting sortie 2 and saving that: the resumed dispatch finds the vehicle taking
+    off with sortie 2's mission, follows it, and flies every sortie once."""
+    endpoint, plan = flight
+    store = _die_before_saving_started(plan, endpoint.url, 2)
+    resumed = InMemoryStore()
+    resumed.state, resumed.events = store.state, store.events
+    state = asyncio.run(dispatcher(plan, endpoint.url, resumed).run())
+    assert state.status == Status.DONE, state.error
+    assert [e.sortie for e in resumed.events if e.kind == "uploaded"] == [1, 2, 3, 4, 5]
+    assert [e.sortie for e in resumed.events if e.kind == "landed"] == [1, 2, 3, 4, 5]
+    if endpoint.mock is not None:
+        assert len(endpoint.mock.log.missions) == len(plan.sorties)
+
+
+def test_a_sortie_flown_while_the_dispatcher_was_dead_after_starting_it_is_not_flown_again(
+    flight: tuple[Endpoint, MissionPlan],
+) -> None:
+    """Killed between starting sortie 1 and saving that, restarted after the vehicle landed at the
+    arrival hangar: sortie 1 is recorded landed from what the vehicle shows, not re-uploaded."""
+    endpoint, plan = flight
+    if endpoint.mock is None:
+        pytest.skip("needs the mock's flight log to see the landing happen during the outage")
+    mock = endpoint.mock
+    store = _die_before_saving_started(plan, endpoint.url, 1)
+    for _ in range(400):
+        if mock.log.landings and not mock.flight.armed:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail("the vehicle did not land on its own")
+    resumed = InMemoryStore()
+    resumed.state, resumed.events = store.state, store.events
+
+    async def resume() -> DispatchState:
+        d = dispatcher(plan, endpoint.url, resumed)
+        d.on_event = lambda e: d.request_abort() if e.kind == "done" else None
+        return await d.run()
+
+    state = asyncio.run(resume())
+    assert state.steps[0] == Step.DONE and state.status == Status.ABORTED, state.error
+    landed = [e for e in resumed.events if e.kind == "landed"]
+    assert len(landed) == 1 and landed[0].detail == {"resumed": True}
+    assert len(mock.log.missions) == 1
