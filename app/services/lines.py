@@ -31,7 +31,7 @@ def tower_counts(session: Session, line_ids: Sequence[int]) -> dict[int, int]:
     rows = session.execute(
         select(Tower.line_id, func.count()).where(Tower.line_id.in_(line_ids)).group_by(Tower.line_id)
     )
-    return {line_id: n for line_id, n in rows.tuples()}
+    return {line_id: n for line_id, n in rows}
 
 
 def get_line(session: Session, line_id: int) -> Line:
