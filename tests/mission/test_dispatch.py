@@ -282,9 +282,9 @@ class DiesBeforeSavingStarted(InMemoryStore):
         self.sortie = sortie
 
     def save(self, state: DispatchState) -> None:
-        if state.steps[self.sortie - 1] == Step.STARTED and self.state is not None:
-            if self.state.steps[self.sortie - 1] == Step.UPLOADED:
-                raise Killed
+        k = self.sortie - 1
+        if state.steps[k] == Step.STARTED and self.state is not None and self.state.steps[k] == Step.UPLOADED:
+            raise Killed
         super().save(state)
 
 
