@@ -137,7 +137,8 @@ class Vehicle:
     async def _native(self, call: Awaitable[T]) -> T:
         """Await a MAVSDK call shielded from cancellation and remembered until it returns. The call runs
         in an executor thread that a cancelled task does not stop; `close` waits for it, because
-        destroying a plugin while one of its calls still runs crashes the process."""
+        destroying a plugin while one of its calls still runs crashes the process. (So cancel the task
+        that uses the vehicle, never every task of the loop: that would cancel these too.)"""
         future = asyncio.ensure_future(call)
         self._calls.add(future)
         future.add_done_callback(self._calls.discard)

@@ -37,6 +37,7 @@ class InProcessDispatchRunner:
         self._thread.start()
         self._flying: dict[int, Dispatcher] = {}
         self._futures: dict[int, Future[None]] = {}
+        self._tasks: set[asyncio.Task[None]] = set()
 
     def _dispatcher(self, dispatch_id: int) -> Dispatcher:
         with self.sessions() as session:
@@ -63,6 +64,9 @@ class InProcessDispatchRunner:
             session.commit()
 
     async def _run(self, dispatch_id: int, abort_only: bool) -> None:
+        task = asyncio.current_task()
+        assert task is not None
+        self._tasks.add(task)
         try:
             dispatcher = self._dispatcher(dispatch_id)
             self._flying[dispatch_id] = dispatcher
@@ -73,6 +77,7 @@ class InProcessDispatchRunner:
         finally:
             self._flying.pop(dispatch_id, None)
             self._futures.pop(dispatch_id, None)
+            self._tasks.discard(task)
 
     def start(self, dispatch_id: int) -> None:
         self._futures[dispatch_id] = asyncio.run_coroutine_threadsafe(
@@ -103,10 +108,12 @@ class InProcessDispatchRunner:
 
     def shutdown(self) -> None:
         """Stop following flights (their state stays stored, so the next start resumes them): the
-        dispatch tasks are cancelled and awaited, so their vehicle links are closed, then the loop ends."""
+        dispatch tasks are cancelled and awaited, so their vehicle links are closed, then the loop ends.
+        Only the dispatch tasks are cancelled: a vehicle link's own MAVSDK calls must run to their end
+        before it can close (`mission.vehicle.Vehicle.close`)."""
 
         async def cancel_all() -> None:
-            tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+            tasks = list(self._tasks)
             for task in tasks:
                 task.cancel()
             await asyncio.gather(*tasks, return_exceptions=True)

@@ -136,3 +136,43 @@ def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockA
     assert dispatch["status"] == "done", dispatch["error"]
     assert "dispatch resumed" in [e["kind"] for e in events]
     assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
+
+
+def test_a_service_stopped_during_an_upload_shuts_down_cleanly_and_resumes(db_url: str) -> None:
+    """The service stops while MAVSDK is uploading sortie 1 (every vehicle message 100 ms late, so the
+    upload takes seconds): shutdown waits for MAVSDK's call instead of freeing the link under it (a
+    segfault before), and the next start flies the dispatch to done."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from mission.mock.faults import Faults
+    from tests.app.conftest import make_keys, service_settings
+    from tests.app.solvers import sortie_per_tower
+
+    mock = MockAutopilot(
+        "udpin://127.0.0.1:0",
+        HOME,
+        UavProfile(15, 1800, 0.2),
+        speedup=500,
+        swap_s=30,
+        faults=Faults(delay_s=0.1),
+    ).start()
+    keys = make_keys(db_url)
+    try:
+        with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
+            api = Api(client, keys)
+            _, plan_id, vehicle_id = _fly_setup(api, mock, towers=2)
+            body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+            dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
+                if "pre-flight ok" in kinds:
+                    break
+                time.sleep(0.02)
+            assert "uploaded" not in kinds, "the upload ended before the service stopped"
+        with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
+            dispatch = _wait(Api(client, keys), dispatch_id, {"done", "failed", "aborted"}, timeout=120)
+    finally:
+        mock.stop()
+    assert dispatch["status"] == "done", dispatch["error"]
