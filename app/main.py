@@ -45,7 +45,11 @@ def create_app(
             sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
         )
         runner = InProcessDispatchRunner(
-            sessions, settings.replica_name, settings.hangar_swap_s, settings.vehicle_connect_timeout_s
+            sessions,
+            settings.replica_name,
+            settings.hangar_swap_s,
+            settings.vehicle_connect_timeout_s,
+            settings.telemetry_interval_s,
         )
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()

@@ -23,6 +23,7 @@ class Settings(BaseSettings):
     progress_interval_s: float = Field(default=0.5, ge=0)
     hangar_swap_s: float = Field(default=0.0, ge=0)
     vehicle_connect_timeout_s: float = Field(default=15.0, gt=0)
+    telemetry_interval_s: float = Field(default=1.0, ge=0)
 
 
 @lru_cache

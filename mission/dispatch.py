@@ -181,6 +181,16 @@ class Dispatcher:
         self._event("dispatch failed", state.current, error=error)
         return state
 
+    def _report(self, k: int | None) -> Callable[[Snapshot], None]:
+        """Hands each snapshot of sortie `k` (0-based; None: none current) to `on_telemetry`."""
+        sortie = 0 if k is None else k + 1
+
+        def report(s: Snapshot) -> None:
+            if self.on_telemetry is not None:
+                self.on_telemetry(sortie, s)
+
+        return report
+
     def _energy_s(self, mission: SortieMission) -> float:
         h = mission.sortie.from_hangar
         return mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.plan.uav)[
@@ -273,9 +283,10 @@ class Dispatcher:
         inspected: set[str] = set()
         low = [math.inf]
 
+        report = self._report(k)
+
         def sample(s: Snapshot) -> None:
-            if self.on_telemetry is not None:
-                self.on_telemetry(k + 1, s)
+            report(s)
             if s.in_air and math.isfinite(s.battery_fraction):
                 low[0] = min(low[0], s.battery_fraction)
                 if state.steps[k] == Step.STARTED:
@@ -325,6 +336,7 @@ class Dispatcher:
                 (hangar.lat_deg, hangar.lon_deg),
                 timeout_s=self.flight_timeout_s or 2 * self.plan.uav.endurance_s,
                 arrival_tolerance_m=self.arrival_tolerance_m,
+                on_sample=self._report(state.current),
             )
             self._event("abort: landed", state.current, hangar=hangar.id, battery=s.battery_fraction)
         state.status = Status.ABORTED

@@ -92,7 +92,8 @@ def stream_dispatch(
     request: Request, session: SessionDep, _key: Viewer, dispatch_id: IdPath
 ) -> StreamingResponse:
     """Server-sent events of a dispatch: `event` for each of its events (all of them from the first),
-    `dispatch` whenever its status or state changes; the stream ends once it is done, failed or aborted."""
+    `dispatch` whenever its status, state or the vehicle's telemetry changes (about once a second in
+    flight); the stream ends once it is done, failed or aborted."""
     dispatch_service.get_dispatch(session, dispatch_id)
 
     async def events() -> AsyncIterator[bytes]:
@@ -102,7 +103,7 @@ def stream_dispatch(
             for e in new:
                 last_event = e["id"]
                 yield _sse("event", e)
-            seen = (dispatch["status"], dispatch["state"], dispatch["error"])
+            seen = (dispatch["status"], dispatch["state"], dispatch["error"], dispatch["telemetry"])
             if seen != last_dispatch:
                 last_dispatch, idle = seen, 0.0
                 yield _sse("dispatch", dispatch)

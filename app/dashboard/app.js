@@ -9,7 +9,7 @@ const $ = (id) => document.getElementById(id);
 
 const state = {
   key: sessionStorage.getItem(KEY), role: null, lines: [], line: null, profiles: [], vehicles: [],
-  plan: null, nodes: {}, streamAbort: null,
+  plan: null, nodes: {}, streamAbort: null, live: false,
 };
 const map = new LineMap($("map-svg"), $("scale-bar"), $("scale-text"));
 
@@ -215,7 +215,7 @@ async function showPlan(plan) {
   const sorties = [];
   for (const f of doc.features) {
     if (f.properties.kind === "sortie") sorties.push({ seq: f.properties.seq, coords: f.geometry.coordinates });
-    else state.nodes[f.properties.id] = { lon: f.geometry.coordinates[0], lat: f.geometry.coordinates[1] };
+    else state.nodes[f.properties.id] = { lon: f.geometry.coordinates[0], lat: f.geometry.coordinates[1], kind: f.properties.kind };
   }
   map.setSorties(sorties);
   const profile = state.profiles.find((p) => p.id === plan.uav_profile_id);
@@ -327,6 +327,7 @@ async function follow(dispatchId) {
   for (const id of ["dispatch-sortie", "dispatch-battery", "dispatch-position"]) $(id).textContent = "–";
   $("battery-bar").style.width = "0";
   map.setVehicle(null);
+  state.live = false;
   $("dispatch-id").textContent = `#${dispatchId}`;
   setStatus("pending");
   try {
@@ -370,6 +371,7 @@ function onStream(kind, data) {
       const k = steps.findIndex((s) => s !== "done");
       $("dispatch-sortie").textContent = k < 0 ? `all ${steps.length} done` : `${k + 1} of ${steps.length} · ${steps[k]}`;
     }
+    if (data.telemetry) showTelemetry(data.telemetry);
     return;
   }
   const li = document.createElement("li");
@@ -379,16 +381,45 @@ function onStream(kind, data) {
   li.append(text("time", time), text("span", data.sortie ? `S${data.sortie}` : "", "sortie-tag"),
     text("span", data.kind, "kind"), text("span", detail, "detail"));
   $("events").prepend(li);
-  if (typeof data.detail.battery === "number") {
-    $("dispatch-battery").textContent = pct(data.detail.battery);
-    $("battery-bar").style.width = pct(data.detail.battery).replace(" ", "");
-    $("battery-bar").className = data.detail.battery < 0.3 ? "low" : data.detail.battery < 0.5 ? "mid" : "";
-  }
+  if (state.live) return;  // the vehicle's own reports are newer than what the events imply
+  if (typeof data.detail.battery === "number") showBattery(data.detail.battery);
   const where = positionOf(data);
   if (where) {
     map.setVehicle(where);
     $("dispatch-position").textContent = where.label;
   }
+}
+
+function showBattery(fraction) {
+  $("dispatch-battery").textContent = pct(fraction);
+  $("battery-bar").style.width = pct(fraction).replace(" ", "");
+  $("battery-bar").className = fraction < 0.3 ? "low" : fraction < 0.5 ? "mid" : "";
+}
+
+// The plan's tower or hangar nearest to a position, and how far it is (metres, equirectangular).
+function nearestNode(lat, lon) {
+  let best = null;
+  for (const [id, n] of Object.entries(state.nodes)) {
+    const dx = (n.lon - lon) * 111320 * Math.cos((lat * Math.PI) / 180), dy = (n.lat - lat) * 111320;
+    const d = Math.hypot(dx, dy);
+    if (!best || d < best.d) best = { id, kind: n.kind, d };
+  }
+  return best;
+}
+
+// The vehicle's latest report, stored by the service about once a second while a dispatch flies:
+// "in air · 412 m AMSL · 85 m from tower 12", or "on ground · hangar B" once it stands in one.
+function showTelemetry(t) {
+  state.live = true;
+  const air = t.landed_state.toLowerCase().replace("_", " ");
+  const near = nearestNode(t.latitude_deg, t.longitude_deg);
+  let label = air;
+  if (t.altitude_amsl_m !== null && air !== "on ground") label += ` · ${Math.round(t.altitude_amsl_m)} m AMSL`;
+  if (near && near.d < 15) label += ` · ${near.kind} ${near.id}`;
+  else if (near) label += ` · ${near.d < 1000 ? `${Math.round(near.d)} m` : km(near.d)} from ${near.kind} ${near.id}`;
+  map.setVehicle({ lat: t.latitude_deg, lon: t.longitude_deg, label });
+  $("dispatch-position").textContent = label;
+  if (t.battery_fraction !== null) showBattery(t.battery_fraction);
 }
 
 // The vehicle's last reported place, from the events: the tower it inspected or the hangar it is at.

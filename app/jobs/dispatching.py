@@ -1,5 +1,5 @@
 """Flying dispatches in the service: mission's `Dispatcher` on one asyncio loop in a background thread,
-its state and events in the database, resumed after a restart.
+its state, events and the vehicle's latest telemetry in the database, resumed after a restart.
 
 Hangars are simulated (`mission.dispatch.SimulatedHangar`, a battery swap takes `swap_s`): the service
 has no hangar integration yet."""
@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import threading
+import time
 from concurrent.futures import Future
+from typing import Any
 
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session, sessionmaker
@@ -18,8 +21,50 @@ from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
 from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
 from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.vehicle import Snapshot
 
 log = logging.getLogger(__name__)
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+class TelemetryRecorder:
+    """Stores a flying dispatch's latest vehicle snapshot in `dispatches.telemetry`: the first one, every
+    change of landed state, arming or sortie, and otherwise one per `interval_s`, so the database sees
+    about one small write a second however fast MAVSDK reports. Snapshots without a position are
+    skipped; an unknown battery is stored as null."""
+
+    def __init__(self, sessions: sessionmaker[Session], dispatch_id: int, interval_s: float):
+        self.sessions, self.dispatch_id, self.interval_s = sessions, dispatch_id, interval_s
+        self._last_at = -math.inf
+        self._last_key: tuple[object, ...] | None = None
+
+    def __call__(self, sortie: int, s: Snapshot) -> None:
+        if not (math.isfinite(s.latitude_deg) and math.isfinite(s.longitude_deg)):
+            return
+        now, key = time.monotonic(), (sortie, s.landed_state, s.armed)
+        if key == self._last_key and now - self._last_at < self.interval_s:
+            return
+        self._last_at, self._last_key = now, key
+        telemetry: dict[str, Any] = {
+            "sortie": sortie,
+            "time": utcnow().isoformat(),
+            "latitude_deg": s.latitude_deg,
+            "longitude_deg": s.longitude_deg,
+            "altitude_amsl_m": _finite(s.altitude_amsl_m),
+            "battery_fraction": _finite(s.battery_fraction),
+            "landed_state": s.landed_state,
+            "armed": s.armed,
+            "mission_current": s.mission_current,
+            "mission_total": s.mission_total,
+        }
+        with self.sessions() as session:
+            session.execute(
+                update(Dispatch).where(Dispatch.id == self.dispatch_id).values(telemetry=telemetry)
+            )
+            session.commit()
 
 
 class InProcessDispatchRunner:
@@ -29,9 +74,11 @@ class InProcessDispatchRunner:
         replica: str,
         swap_s: float = 0.0,
         connect_timeout_s: float = 15.0,
+        telemetry_interval_s: float = 1.0,
     ):
         self.sessions, self.replica = sessions, replica
         self.swap_s, self.connect_timeout_s = swap_s, connect_timeout_s
+        self.telemetry_interval_s = telemetry_interval_s
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
         self._thread.start()
@@ -51,7 +98,12 @@ class InProcessDispatchRunner:
             url = vehicle.connection_url
         store = DbDispatchStore(self.sessions, dispatch_id)
         return Dispatcher(
-            flyable, url, store, SimulatedHangar(self.swap_s), connect_timeout_s=self.connect_timeout_s
+            flyable,
+            url,
+            store,
+            SimulatedHangar(self.swap_s),
+            connect_timeout_s=self.connect_timeout_s,
+            on_telemetry=TelemetryRecorder(self.sessions, dispatch_id, self.telemetry_interval_s),
         )
 
     def _fail(self, dispatch_id: int, error: str) -> None:

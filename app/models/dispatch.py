@@ -1,7 +1,9 @@
 """Dispatches (a plan flown by a vehicle) and the events seen while it flies.
 
 `state` holds `mission.store.DispatchState` as JSON (steps per sortie, status, error), so a dispatch
-resumes where it stopped after a restart; events are appended, one row each."""
+resumes where it stopped after a restart; events are appended, one row each. `telemetry` is the vehicle's
+latest report while the dispatch flies (`app.jobs.dispatching.TelemetryRecorder`), for the dashboard's
+live position."""
 
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ class Dispatch(Base):
     status: Mapped[str] = mapped_column(String(20), default="pending", index=True)
     state: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     error: Mapped[str | None] = mapped_column(Text)
+    telemetry: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     runner: Mapped[str] = mapped_column(String(200))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)

@@ -15,6 +15,24 @@ class DispatchCreate(Input):
     vehicle_id: Id
 
 
+class DispatchTelemetry(Output):
+    """The vehicle's latest report while the dispatch flies: position (AMSL), battery, landed state,
+    arming and mission progress, at most `telemetry_interval_s` old while the link lasts."""
+
+    sortie: int
+    """1-based; 0 when no sortie is current (an abort's landing after the last one)."""
+    time: datetime
+    latitude_deg: float
+    longitude_deg: float
+    altitude_amsl_m: float | None
+    battery_fraction: float | None
+    """0..1; null while the vehicle has not reported it."""
+    landed_state: str
+    armed: bool
+    mission_current: int
+    mission_total: int
+
+
 class DispatchPublic(Output):
     id: int
     plan_id: int
@@ -22,6 +40,7 @@ class DispatchPublic(Output):
     status: DispatchStatus
     state: dict[str, Any] | None
     error: str | None
+    telemetry: DispatchTelemetry | None
     created_at: datetime
     updated_at: datetime
 

@@ -138,6 +138,95 @@ def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockA
     assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
 
 
+def test_the_vehicles_telemetry_is_stored_while_it_flies(api: Api, vehicle: MockAutopilot) -> None:
+    """GET /dispatches/{id} carries the vehicle's latest report: in the air with a draining battery while
+    a sortie flies, and at the end on the ground, disarmed, at the last sortie's arrival hangar."""
+    from mission.geodesy import distance_m
+
+    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
+    seen: list[dict[str, Any]] = []
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        d = api.get(f"/dispatches/{dispatch_id}").json()
+        if d["telemetry"] is not None and (not seen or d["telemetry"] != seen[-1]):
+            seen.append(d["telemetry"])
+        if d["status"] not in ("pending", "running"):
+            break
+        time.sleep(0.05)
+    assert d["status"] == "done", d["error"]
+    flying = [t for t in seen if t["landed_state"] == "IN_AIR"]
+    assert flying and all(t["armed"] for t in flying)
+    assert min(t["battery_fraction"] for t in flying) < 1.0
+    assert {t["sortie"] for t in flying} <= set(range(1, len(d["state"]["steps"]) + 1))
+    last = d["telemetry"]
+    assert last == seen[-1]
+    assert (last["landed_state"], last["armed"], last["sortie"]) == (
+        "ON_GROUND",
+        False,
+        len(d["state"]["steps"]),
+    )
+    plan = api.get(f"/plans/{plan_id}").json()
+    to = plan["result"]["sorties"][-1]["to"]
+    hangar = next(
+        f["geometry"]["coordinates"]
+        for f in api.get(f"/plans/{plan_id}/geojson").json()["features"]
+        if f["properties"]["kind"] == "hangar" and f["properties"]["id"] == to
+    )
+    assert distance_m(last["latitude_deg"], last["longitude_deg"], hangar[1], hangar[0]) < 10.0
+
+
+def test_telemetry_is_written_on_changes_and_at_most_once_an_interval_otherwise(
+    api: Api, db_url: str
+) -> None:
+    """The recorder writes the first snapshot and every landed-state, arming or sortie change, drops
+    repeats within the interval and snapshots without a position, and stores an unknown battery as null."""
+    from app.jobs.dispatching import TelemetryRecorder
+    from app.models import Dispatch
+    from mission.vehicle import Snapshot
+
+    made = small_line(api, towers=1)
+    plan_id = post_plan(api, made).json()["id"]
+    wait_for(api, plan_id, {"done"})
+    body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+    engine = db.make_engine(db_url)
+    sessions = db.session_factory(engine)
+    with sessions() as session:
+        row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="done", runner="test")
+        session.add(row)
+        session.commit()
+        dispatch_id = row.id
+
+    def stored() -> dict[str, Any] | None:
+        with sessions() as session:
+            row = session.get(Dispatch, dispatch_id)
+            assert row is not None
+            return row.telemetry
+
+    def snap(
+        landed: str = "IN_AIR", armed: bool = True, lat: float = -17.4, battery: float = 0.9
+    ) -> Snapshot:
+        return Snapshot(lat, -66.15, 2600.0, battery, landed, armed, 3, 9, True)
+
+    record = TelemetryRecorder(sessions, dispatch_id, interval_s=3600)
+    record(1, snap(lat=float("nan")))
+    assert stored() is None
+    record(1, snap(battery=float("nan")))
+    first = stored()
+    assert first is not None and first["battery_fraction"] is None and first["sortie"] == 1
+    record(1, snap(lat=-17.401, battery=0.8))
+    assert stored() == first  # same state within the interval: not written
+    record(1, snap("ON_GROUND", True, battery=0.7))
+    assert stored()["landed_state"] == "ON_GROUND" and stored()["battery_fraction"] == 0.7  # type: ignore[index]
+    record(1, snap("ON_GROUND", False))
+    assert stored()["armed"] is False  # type: ignore[index]
+    record(2, snap("ON_GROUND", False))
+    assert stored()["sortie"] == 2  # type: ignore[index]
+    engine.dispose()
+
+
 def test_a_service_stopped_during_an_upload_shuts_down_cleanly_and_resumes(db_url: str) -> None:
     """The service stops while MAVSDK is uploading sortie 1 (every vehicle message 100 ms late, so the
     upload takes seconds): shutdown waits for MAVSDK's call instead of freeing the link under it (a

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -105,6 +106,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
     db.upgrade(url)
     keys = make_keys(url)
     service = Service(url)
+    service.env["TOWERPATROL_TELEMETRY_INTERVAL_S"] = "0.2"  # the mock flies 400x faster than life
     service.start()
     try:
         with (
@@ -221,6 +223,11 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert f"plan #{plan['id']}" in text and "quad 1" in text
     shot(page, "3-confirm")
     page.click("#confirm-ok")
+    page.wait_for_function(  # the live position, from the vehicle's telemetry
+        "document.querySelector('#dispatch-position').textContent.startsWith('in air · ')", timeout=WAIT_MS
+    )
+    in_air = page.inner_text("#dispatch-position")
+    assert re.fullmatch(r"in air · \d+ m AMSL · ((\d+ m|[\d.]+ km) from )?(tower|hangar) \S+", in_air), in_air
     page.wait_for_function(
         "['done', 'failed', 'aborted'].includes(document.querySelector('#dispatch-status').textContent)",
         timeout=WAIT_MS,
@@ -231,7 +238,7 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert kinds[0] == "dispatch done"
     assert kinds.count("tower inspected") == TOWERS
     assert page.locator("#uav-marker").count() == 1
-    assert page.inner_text("#dispatch-position") == f"hangar {sorties[-1]['to']}"
+    assert page.inner_text("#dispatch-position") == f"on ground · hangar {sorties[-1]['to']}"
     assert len(demo.mock.log.missions) == len(sorties)
     shot(page, "4-done")
     SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
