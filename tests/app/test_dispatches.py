@@ -50,6 +50,19 @@ def _wait(api: Api, dispatch_id: int, until: set[str], timeout: float = 90) -> d
     raise AssertionError(f"dispatch {dispatch_id} never reached {until}: {d}")
 
 
+def _dispatch_until(api: Api, plan_id: int, vehicle_id: int, kind: str) -> tuple[int, list[str]]:
+    """Start a dispatch and wait (60 s at most) until it has an event of `kind`; its id and event kinds."""
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    dispatch_id = int(api.post("/dispatches", "dispatcher", json=body).json()["id"])
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
+        if kind in kinds:
+            break
+        time.sleep(0.02)
+    return dispatch_id, kinds
+
+
 def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: MockAutopilot) -> None:
     """POST /dispatches flies every sortie; the stored state ends done and every tower was inspected."""
     _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=2)
@@ -70,14 +83,8 @@ def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: Moc
 def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot) -> None:
     """While a dispatch flies the vehicle takes no other (409); aborting it ends it aborted."""
     _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "airborne")
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
-    dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
-        if "airborne" in kinds:
-            break
-        time.sleep(0.02)
     busy = api.post("/dispatches", "dispatcher", json=body)
     assert busy.status_code == 409
     assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 202
@@ -251,14 +258,7 @@ def test_a_service_stopped_during_an_upload_shuts_down_cleanly_and_resumes(db_ur
         with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
             api = Api(client, keys)
             _, plan_id, vehicle_id = _fly_setup(api, mock, towers=2)
-            body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
-            dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
-            deadline = time.monotonic() + 60
-            while time.monotonic() < deadline:
-                kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
-                if "pre-flight ok" in kinds:
-                    break
-                time.sleep(0.02)
+            dispatch_id, kinds = _dispatch_until(api, plan_id, vehicle_id, "pre-flight ok")
             assert "uploaded" not in kinds, "the upload ended before the service stopped"
         with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
             dispatch = _wait(Api(client, keys), dispatch_id, {"done", "failed", "aborted"}, timeout=120)
