@@ -41,7 +41,7 @@ class SplitResult:
 
 
 @njit(cache=True)
-def _split_kernel(
+def split_kernel(
     order,
     dist,
     risk,
@@ -158,6 +158,44 @@ def _split_kernel(
     return best, starts, hangars
 
 
+def departure_radix(limits: np.ndarray, n: int) -> tuple[np.ndarray, int]:
+    """The mixed-radix digit of each hangar whose departure limit can bind (limit <= n towers; 0 for the
+    others) and the number of codes they make: the state the exact split carries."""
+    radix = np.zeros(limits.shape[0], np.int64)
+    codes = 1
+    for h in np.flatnonzero(limits <= n):
+        radix[h] = codes
+        codes *= int(limits[h]) + 1
+    return radix, codes
+
+
+@njit(cache=True)
+def split_cost(order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
+               radix, exact):  # fmt: skip
+    """`split(...).cost` for one order inside numba loops: the plain split, then, if it over-uses a
+    hangar, the exact one with departures counted (`radix`). INF when no split flies the order; NaN when
+    the exact split would be too big (`exact` False) and the caller must run the Lagrangian `split`."""
+    m = limits.shape[0]
+    cost, _, hangars = split_kernel(
+        order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
+        np.zeros(m, np.int64), limits,
+    )  # fmt: skip
+    if cost >= INF:
+        return INF
+    used = np.zeros(m, np.int64)
+    for k in range(hangars.shape[0] - 1):
+        used[hangars[k]] += 1
+    if np.all(used <= limits):
+        return cost
+    if not exact:
+        return np.nan
+    cost, _, _ = split_kernel(
+        order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
+        radix, limits,
+    )  # fmt: skip
+    return cost
+
+
 def _departures(result_hangars: np.ndarray, m: int) -> np.ndarray:
     return np.bincount(result_hangars[:-1], minlength=m)
 
@@ -170,7 +208,7 @@ def split(data: KernelData, order: np.ndarray) -> SplitResult:
     no_radix = np.zeros(m, np.int64)
 
     def run(penalty: np.ndarray, radix: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        cost, starts, hangars = _split_kernel(
+        cost, starts, hangars = split_kernel(
             order,
             data.dist,
             data.risk,
@@ -194,12 +232,7 @@ def split(data: KernelData, order: np.ndarray) -> SplitResult:
     cost, starts, hangars = run(zero, no_radix)
     if not np.isfinite(cost) or np.all(_departures(hangars, m) <= data.limits):
         return SplitResult(cost, starts, hangars)
-    limited = np.flatnonzero(data.limits <= data.n)
-    radix = np.zeros(m, np.int64)
-    codes = 1
-    for h in limited:
-        radix[h] = codes
-        codes *= int(data.limits[h]) + 1
+    radix, codes = departure_radix(data.limits, data.n)
     if codes <= MAX_EXACT_CODES:
         cost, starts, hangars = run(zero, radix)
         return SplitResult(cost, starts, hangars)

@@ -31,7 +31,7 @@ from planner.kernel import KernelData
 from planner.model import Instance
 from planner.objective import Weights
 from planner.search import Monitor, SearchResult
-from planner.split import INF, MAX_EXACT_CODES, _split_kernel, ratio_sum, split, to_route
+from planner.split import INF, MAX_EXACT_CODES, departure_radix, ratio_sum, split, split_cost, to_route
 
 DecoderName = Literal["paper", "split"]
 DECODERS: tuple[DecoderName, ...] = ("paper", "split")
@@ -117,34 +117,17 @@ def _split_costs(orders, dist, risk, insp, near, n, start, speed, usable, takeof
                  limits, radix, exact):  # fmt: skip
     """Split cost plus ratio term of each row of `orders`; inf when the split cannot fly it, NaN when it
     needs the Lagrangian split (done by the caller)."""
-    m = limits.shape[0]
-    zero = np.zeros(m)
-    no_radix = np.zeros(m, np.int64)
     out = np.empty(orders.shape[0])
     for r in range(orders.shape[0]):
         order = orders[r]
-        cost, _, hangars = _split_kernel(
-            order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, zero,
-            no_radix, limits,
+        cost = split_cost(
+            order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
+            radix, exact,
         )  # fmt: skip
-        if cost < INF:
-            over = False
-            used = np.zeros(m, np.int64)
-            for k in range(hangars.shape[0] - 1):
-                used[hangars[k]] += 1
-            for j in range(m):
-                if used[j] > limits[j]:
-                    over = True
-            if over:
-                if exact:
-                    cost, _, _ = _split_kernel(
-                        order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd,
-                        cl, zero, radix, limits,
-                    )  # fmt: skip
-                else:
-                    out[r] = np.nan
-                    continue
-        out[r] = cost + cr * ratio_sum(order, risk) if cost < INF else np.inf
+        if np.isnan(cost) or cost >= INF:
+            out[r] = np.nan if np.isnan(cost) else np.inf
+        else:
+            out[r] = cost + cr * ratio_sum(order, risk)
     return out
 
 
@@ -161,11 +144,7 @@ class Decoder:
         self._walk = (d.dist, d.risk, d.inspect_s, nearest, d.n, d.start, d.speed, d.usable_s, d.takeoff_s,
                       landing, d.max_towers, d.limits)  # fmt: skip
         self._coefs = (d.coef_distance, d.coef_ratio, d.coef_latency)
-        radix = np.zeros(d.m, np.int64)
-        codes = 1
-        for h in np.flatnonzero(d.limits <= d.n):
-            radix[h] = codes
-            codes *= int(d.limits[h]) + 1
+        radix, codes = departure_radix(d.limits, d.n)
         self._memo: dict[bytes, float] = {}
         self._split = (d.dist, d.risk, d.inspect_s, d.near_hangars, d.n, d.start, d.speed, d.usable_s,
                        d.takeoff_s, d.fixed_s, d.max_towers, *self._coefs, d.limits, radix,
