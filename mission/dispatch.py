@@ -5,7 +5,8 @@ sortie not yet done: checks the vehicle stands disarmed at the departure hangar 
 the mission plus the reserve, uploads (verified), arms and starts, follows the flight until the vehicle
 stands landed and disarmed at the arrival hangar, and waits for the hangar to swap the battery. Every
 step is saved in the `DispatchStore` before the next begins, so a restarted dispatch resumes at the
-right sortie and never flies a finished one again: a sortie seen airborne is followed, not re-flown.
+right sortie and never flies a finished one again: a sortie cut after its upload is first set to what
+the vehicle shows (`_reconcile`: followed in flight, recorded landed if flown meanwhile), not re-flown.
 
 Abort (`request_abort`): a vehicle in the air is sent to land at the nearest hangar of the plan by
 uploading a two-item mission (waypoint over the hangar at the current or transit altitude, then a
