@@ -220,17 +220,19 @@ class Dispatcher:
         self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission
     ) -> None:
         """After a restart, set a sortie that was cut after its upload to what the vehicle shows: flying
-        it (AIRBORNE, or STARTED when armed on the ground), landed after flying it while nobody watched
-        (LANDED), or not yet started (UPLOADED: it is flown from the pre-flight check on). The process
-        may have died between starting the mission and saving that, so UPLOADED is checked like STARTED."""
+        it (AIRBORNE), armed on the ground before its first item (started again: the process may have died
+        between arming and starting; STARTED), landed after flying it while nobody watched (LANDED), or
+        not yet started (UPLOADED: it is flown from the pre-flight check on). The process may have died
+        between starting the mission and saving that, so UPLOADED is checked like STARTED."""
         s = await vehicle.snapshot()
         if s.in_air or s.armed:
             if not same_mission(await vehicle.download(), mission.raw()):
                 raise VehicleError("resume", "the armed vehicle holds another mission than this sortie's")
-            if s.in_air:
+            if s.in_air or s.mission_current > 0:  # flying it, or landed from it and not yet disarmed
                 self._set(state, k, Step.AIRBORNE, resumed=True)
-            else:
-                self._set(state, k, Step.STARTED, resumed=True, on_ground_armed=True)
+            else:  # armed at the departure hangar, the mission perhaps never started: (re)start it
+                await vehicle.arm_and_start()
+                self._set(state, k, Step.STARTED, resumed=True, restarted=True)
         elif state.steps[k] == Step.AIRBORNE or await self._flown_unwatched(vehicle, s, mission):
             self._check_at(s, mission.sortie.to_hangar, "resume")
             self._set(state, k, Step.LANDED, resumed=True)

@@ -12,7 +12,7 @@ import pytest
 
 from mission.build import build_plan
 from mission.checks import Limits
-from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.dispatch import Dispatcher, SimulatedHangar, fingerprint
 from mission.geodesy import distance_m
 from mission.items import same_mission
 from mission.mock.faults import Faults
@@ -26,6 +26,7 @@ from mission.store import (
     Status,
     Step,
 )
+from mission.vehicle import Vehicle
 from tests.mission.conftest import EXTERNAL_URL, Endpoint, start_mock, url_of
 
 FLIGHT_TIMEOUT_S = None if EXTERNAL_URL else 60.0
@@ -342,3 +343,28 @@ def test_a_sortie_flown_while_the_dispatcher_was_dead_after_starting_it_is_not_f
     landed = [e for e in resumed.events if e.kind == "landed"]
     assert len(landed) == 1 and landed[0].detail == {"resumed": True}
     assert len(mock.log.missions) == 1
+
+
+def test_a_sortie_armed_but_never_started_is_started_on_resume(flight: tuple[Endpoint, MissionPlan]) -> None:
+    """The process died between arming and starting sortie 1: the vehicle stands armed at the hangar with
+    the mission on board. The resumed dispatch starts it (no second upload) and flies the plan to done."""
+    endpoint, plan = flight
+    if endpoint.mock is None:
+        pytest.skip("needs the mock's mission log to count uploads")
+    items = build_plan(plan)[0].raw()
+
+    async def arm_only() -> None:
+        async with await Vehicle.connect(endpoint.url) as v:
+            await v.upload(items)
+            await v.action.arm()
+
+    asyncio.run(arm_only())
+    store = InMemoryStore()
+    store.state = DispatchState(
+        plan.name, fingerprint(build_plan(plan)), [Step.UPLOADED] + [Step.PENDING] * (len(plan.sorties) - 1)
+    )
+    state = asyncio.run(dispatcher(plan, endpoint.url, store).run())
+    assert state.status == Status.DONE, state.error
+    started = [e for e in store.events if e.kind == "started"]
+    assert started[0].sortie == 1 and started[0].detail == {"resumed": True, "restarted": True}
+    assert len(endpoint.mock.log.missions) == len(plan.sorties)  # sortie 1 was uploaded once, by arm_only
