@@ -5,11 +5,26 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
+from sqlalchemy import Engine
 
 from app import db
+from app.errors import SchemaOutdated
 from app.settings import Settings
 
 group = typer.Typer(help="Database schema: Alembic migrations are the only way it is made or changed.")
+
+
+def migrated_engine(url: str) -> Engine:
+    """An engine on `url` if its schema is at the newest migration; otherwise the error (naming the
+    command that fixes it) on stderr and exit status 2, for the commands that need the schema."""
+    engine = db.make_engine(url)
+    try:
+        db.check_schema(engine)
+    except SchemaOutdated as exc:
+        engine.dispose()
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    return engine
 
 
 @group.command("upgrade")

@@ -7,8 +7,8 @@ from typing import Annotated
 
 import typer
 
-from app import db
-from app.errors import DomainError, SchemaOutdated
+from app.cli.db import migrated_engine
+from app.errors import DomainError
 from app.services.demo import DEFAULT_VEHICLE_URL, DemoDataMissing, DemoReport, load_demo
 from app.settings import Settings
 
@@ -17,11 +17,10 @@ group = typer.Typer(help="Demo data: paper20 placed on a real map and the real 4
 
 def load_into(url: str, vehicle_url: str) -> DemoReport:
     """Load the demo into a migrated database; a clear error and exit status 2 when it cannot."""
-    engine = db.make_engine(url)
+    engine = migrated_engine(url)
     try:
-        db.check_schema(engine)
         return load_demo(engine, vehicle_url=vehicle_url)
-    except (SchemaOutdated, DemoDataMissing) as exc:
+    except DemoDataMissing as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     except DomainError as exc:

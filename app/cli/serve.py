@@ -7,8 +7,7 @@ from typing import Annotated
 import typer
 import uvicorn
 
-from app import db
-from app.errors import SchemaOutdated
+from app.cli.db import migrated_engine
 from app.main import create_app
 from app.settings import Settings
 
@@ -19,14 +18,7 @@ def serve(
 ) -> None:
     """Serve the API (OpenAPI at /docs); refuses to start on an outdated database schema."""
     settings = Settings()
-    engine = db.make_engine(settings.database_url)
-    try:
-        db.check_schema(engine)
-    except SchemaOutdated as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-    finally:
-        engine.dispose()
+    migrated_engine(settings.database_url).dispose()
     uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
 
 

@@ -11,7 +11,7 @@ from types import FrameType
 import typer
 
 from app import db
-from app.errors import SchemaOutdated
+from app.cli.db import migrated_engine
 from app.jobs.inprocess import InProcessJobQueue
 from app.jobs.scheduler import Scheduler
 from app.settings import Settings
@@ -21,12 +21,7 @@ def worker() -> None:
     """Run the schedules (and the plans they make) until SIGINT or SIGTERM."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     settings = Settings()
-    engine = db.make_engine(settings.database_url)
-    try:
-        db.check_schema(engine)
-    except SchemaOutdated as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+    engine = migrated_engine(settings.database_url)
     sessions = db.session_factory(engine)
     queue = InProcessJobQueue(
         sessions,
