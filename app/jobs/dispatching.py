@@ -11,7 +11,6 @@ import logging
 import math
 import threading
 import time
-from concurrent.futures import Future
 from typing import Any
 
 from sqlalchemy import select, update
@@ -83,8 +82,7 @@ class InProcessDispatchRunner:
         self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
         self._thread.start()
         self._flying: dict[int, Dispatcher] = {}
-        self._futures: dict[int, Future[None]] = {}
-        self._tasks: set[asyncio.Task[None]] = set()
+        self._tasks: set[asyncio.Task[None]] = set()  # running dispatches (also their strong references)
 
     def _dispatcher(self, dispatch_id: int) -> Dispatcher:
         with self.sessions() as session:
@@ -128,13 +126,10 @@ class InProcessDispatchRunner:
             self._fail(dispatch_id, f"{type(exc).__name__}: {exc}")
         finally:
             self._flying.pop(dispatch_id, None)
-            self._futures.pop(dispatch_id, None)
             self._tasks.discard(task)
 
     def start(self, dispatch_id: int) -> None:
-        self._futures[dispatch_id] = asyncio.run_coroutine_threadsafe(
-            self._run(dispatch_id, False), self._loop
-        )
+        asyncio.run_coroutine_threadsafe(self._run(dispatch_id, False), self._loop)
 
     def abort(self, dispatch_id: int) -> None:
         """A dispatch flying here is told to land at the nearest hangar; another is aborted directly."""
@@ -142,9 +137,7 @@ class InProcessDispatchRunner:
         if dispatcher is not None:
             self._loop.call_soon_threadsafe(dispatcher.request_abort)
         else:
-            self._futures[dispatch_id] = asyncio.run_coroutine_threadsafe(
-                self._run(dispatch_id, True), self._loop
-            )
+            asyncio.run_coroutine_threadsafe(self._run(dispatch_id, True), self._loop)
 
     def recover_on_start(self) -> list[int]:
         """Resume this replica's unfinished dispatches where their stored state says they stopped."""
