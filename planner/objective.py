@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.sparse.csgraph import minimum_spanning_tree
 
+from planner.bounds import euclidean_mst
 from planner.model import Instance
 
 RiskTerm = Literal["ratio", "latency"]
@@ -54,11 +54,7 @@ class Scale:
     @classmethod
     def of(cls, instance: Instance) -> Scale:
         n = instance.num_towers
-        nodes = [*range(n), instance.start_node]
-        sub = np.asarray(instance.dist[np.ix_(nodes, nodes)])
-        # coincident points have distance 0, which csgraph reads as "no edge"; nudge them
-        mst = float(minimum_spanning_tree(np.where(sub > 0, sub, 1e-9)).sum())
-        d_ref = max(mst, 1e-9)
+        d_ref = max(float(euclidean_mst(instance.xy[[*range(n), instance.start_node]])[2].sum()), 1e-9)
         t_ref = 0.5 * (d_ref / instance.uav.cruise_speed_mps + float(instance.inspect_s.sum()))
         return cls(
             distance_ref_m=d_ref,
