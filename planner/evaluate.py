@@ -104,7 +104,7 @@ def evaluate(instance: Instance, route: Sequence[str], weights: Weights | None =
 
 def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -> Evaluation:
     """Score a route given as node numbers (towers 0..n-1, hangars n..n+m-1)."""
-    n, uav, dist = instance.num_towers, instance.uav, instance.dist
+    n, uav, leg = instance.num_towers, instance.uav, instance.leg_m
     ident = instance.node_id
     violations: list[str] = []
     if nodes[0] != instance.start_node:
@@ -132,8 +132,9 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
         energy = uav.takeoff_s
         clock += uav.takeoff_s
         while j < len(nodes) and nodes[j] < n:
-            legs += dist[prev, nodes[j]]
-            clock += dist[prev, nodes[j]] / uav.cruise_speed_mps
+            step = leg(prev, nodes[j])
+            legs += step
+            clock += step / uav.cruise_speed_mps
             arrival.setdefault(nodes[j], clock)
             clock += instance.inspect_s[nodes[j]]
             energy += instance.inspect_s[nodes[j]]
@@ -141,8 +142,9 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
             prev = nodes[j]
             j += 1
         end = nodes[j] if j < len(nodes) else prev
-        legs += dist[prev, end]
-        clock += dist[prev, end] / uav.cruise_speed_mps + uav.landing_s
+        last = leg(prev, end)
+        legs += last
+        clock += last / uav.cruise_speed_mps + uav.landing_s
         energy += legs / uav.cruise_speed_mps + uav.landing_s
         number = len(sorties) + 1
         from_id = ident(start)

@@ -36,7 +36,7 @@ def hangars_along(xy: np.ndarray, every: int, offset_m: float = 150.0) -> np.nda
 def synthetic_risk(num_towers: int, rng: np.random.Generator) -> np.ndarray:
     """Synthetic P_H in (0, 1): a few risky stretches on a low background (labelled synthetic)."""
     base = rng.beta(2.0, 5.0, num_towers)
-    hot = np.convolve(rng.random(num_towers) < 0.03, np.ones(9), mode="same") > 0
+    hot = np.convolve(rng.random(num_towers) < 0.03, np.ones(9))[4 : 4 + num_towers] > 0  # 9-tower stretches
     return np.clip(np.where(hot, 0.5 + 0.5 * base, base), 0.01, 0.99)
 
 

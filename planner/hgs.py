@@ -48,7 +48,7 @@ class Individual:
     succ: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ox(p1, p2, i, j):
     """Order crossover: p1[i..j] kept in place, the rest filled in p2's order after j."""
     n = p1.shape[0]
@@ -109,7 +109,7 @@ class HGS:
         search = _Search(data, nb, self.params, monitor, rng)
         best = search.run()
         return SearchResult(
-            route=to_route(data, best.order, best.route),
+            route=[] if best is None else to_route(data, best.order, best.route),
             history=monitor.history,
             iterations=monitor.iteration,
             cancelled=monitor.cancelled,
@@ -126,16 +126,21 @@ class _Search:
         self.div = np.zeros((0, 0))
 
     def educate(self, order: np.ndarray) -> Individual | None:
-        """Split, then alternate local search and split until neither improves."""
+        """Split, then alternate local search and split until neither improves or time is up."""
         d = self.data
-        route = split(d, order)
+        deadline = self.monitor.deadline()
+        route = split(d, order, deadline)
         self.monitor.evaluated()
         if not route.feasible:
             return None
         cost = route.cost + d.coef_ratio * ratio_sum(order, d.risk)
         for _ in range(20):
-            new_order, _starts, moves = local_search(d, order, route.starts, route.hangars, self.nb, self.rng)
-            new_route = split(d, new_order)
+            if self.monitor.done():
+                break
+            new_order, _starts, moves = local_search(
+                d, order, route.starts, route.hangars, self.nb, self.rng, deadline=deadline
+            )
+            new_route = split(d, new_order, deadline)
             self.monitor.evaluated(moves + 1)
             new_cost = new_route.cost + d.coef_ratio * ratio_sum(new_order, d.risk)
             if not new_cost < cost - 1e-12:
@@ -214,14 +219,15 @@ class _Search:
         return self.pop[i] if fit[i] <= fit[j] else self.pop[j]
 
     def populate(self, count: int) -> None:
-        for order in initial_orders(self.data, self.rng, count):
+        for order in initial_orders(self.data, self.nb, self.rng, count):
             ind = self.educate(order)
             if ind is not None:
                 self.add(ind)
             if self.monitor.done():
                 return
 
-    def run(self) -> Individual:
+    def run(self) -> Individual | None:
+        """The best individual found before the stop, or None when no order could be flown."""
         d = self.data
         self.populate(max(2, min(2 * self.p.min_pop, 4 + 40000 // max(d.n, 1))))
         for _ in range(1000 * d.n):
@@ -230,11 +236,9 @@ class _Search:
             ind = self.educate(self.rng.permutation(d.n).astype(np.int64))
             if ind is not None:
                 self.add(ind)
+            self.monitor.step()
         if self.best is None:
-            raise RuntimeError(
-                "no tower order could be split into feasible sorties: the hangar chain from the start "
-                "hangar cannot reach every tower within the battery and departure limits"
-            )
+            return None
         fit = self.fitness()
         last_gain = 0
         while not self.monitor.done():

@@ -12,31 +12,32 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from scipy.spatial import cKDTree
 
-from planner.kernel import KernelData
+from planner.kernel import CLOCK_EVERY, KernelData, clock_s, leg_m
 
 INF = 1e300
 
 
-@njit(cache=True)
-def _sortie(buf, length, a, b, dist, risk, insp, n, speed, takeoff, fixed):
+@njit(cache=True, nogil=True)
+def _sortie(buf, length, a, b, xy, risk, insp, n, speed, takeoff, fixed):
     """Distance, duration (= energy), internal latency and risk sum of one sortie's content."""
-    d = dist[n + a, buf[0]]
+    d = leg_m(xy, n + a, buf[0])
     lat = 0.0
     psum = 0.0
     inspsum = 0.0
     for k in range(length):
         t = buf[k]
         if k > 0:
-            d += dist[buf[k - 1], t]
+            d += leg_m(xy, buf[k - 1], t)
         lat += risk[t] * (takeoff + d / speed + inspsum)
         psum += risk[t]
         inspsum += insp[t]
-    d += dist[buf[length - 1], n + b]
+    d += leg_m(xy, buf[length - 1], n + b)
     return d, fixed + inspsum + d / speed, lat, psum
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ratio_window(before, b1, l1, b2, l2, after, risk):
     """Ratio-term pairs over [before] + b1[:l1] + b2[:l2] + [after] (before/after < 0: absent)."""
     total = 0.0
@@ -51,9 +52,9 @@ def _ratio_window(before, b1, l1, b2, l2, after, risk):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _refresh(
-    order, st, hs, dist, risk, insp, n, speed, takeoff, fixed, pos, sid, sd, sdur, slat, sp, pbefore, tstart
+    order, st, hs, xy, risk, insp, n, speed, takeoff, fixed, pos, sid, sd, sdur, slat, sp, pbefore, tstart
 ):
     """Recompute per-tower positions and per-sortie aggregates after a move."""
     ks = st.shape[0] - 1
@@ -62,7 +63,7 @@ def _refresh(
     for k in range(ks):
         length = st[k + 1] - st[k]
         seg = order[st[k] : st[k + 1]]
-        d, dur, lat, ps = _sortie(seg, length, hs[k], hs[k + 1], dist, risk, insp, n, speed, takeoff, fixed)
+        d, dur, lat, ps = _sortie(seg, length, hs[k], hs[k + 1], xy, risk, insp, n, speed, takeoff, fixed)
         sd[k] = d
         sdur[k] = dur
         slat[k] = lat
@@ -77,7 +78,7 @@ def _refresh(
     pbefore[ks] = pacc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _delta(
     x,
     y,
@@ -88,7 +89,7 @@ def _delta(
     order,
     st,
     hs,
-    dist,
+    xy,
     risk,
     insp,
     n,
@@ -110,7 +111,7 @@ def _delta(
     """Change of the objective if sortie x (and y > x, or y < 0 for none) get the new contents."""
     if lx < 1 or lx > maxt:
         return INF
-    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], dist, risk, insp, n, speed, takeoff, fixed)
+    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, risk, insp, n, speed, takeoff, fixed)
     if durx > usable + 1e-9:
         return INF
     total_p = pbefore[st.shape[0] - 1]
@@ -130,7 +131,7 @@ def _delta(
         return delta + cl * lat_delta
     if ly < 1 or ly > maxt:
         return INF
-    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], dist, risk, insp, n, speed, takeoff, fixed)
+    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, risk, insp, n, speed, takeoff, fixed)
     if dury > usable + 1e-9:
         return INF
     shift_y = dury - sdur[y]
@@ -158,7 +159,7 @@ def _delta(
     return delta + cl * lat_delta
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _apply(order, st, x, y, bx, lx, by, ly, scratch):
     """Write the new contents of sorties x (and y) into `order`, shifting the sorties between."""
     ks = st.shape[0] - 1
@@ -183,7 +184,7 @@ def _apply(order, st, x, y, bx, lx, by, ly, scratch):
     st[:] = new_st
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _copy_without(src, lo, hi, skip_lo, skip_hi, dst):
     """dst = src[lo:hi] without positions skip_lo..skip_hi-1; returns the length."""
     w = 0
@@ -195,7 +196,7 @@ def _copy_without(src, lo, hi, skip_lo, skip_hi, dst):
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _insert_chain(src, lo, hi, skip_lo, skip_hi, at, chain_src, c_lo, c_len, rev, dst):
     """dst = src[lo:hi] minus [skip_lo, skip_hi), with the chain inserted before global position `at`
     (at == hi appends). `chain_src[c_lo:c_lo+c_len]` is the chain, reversed when `rev`."""
@@ -214,21 +215,21 @@ def _insert_chain(src, lo, hi, skip_lo, skip_hi, at, chain_src, c_lo, c_len, rev
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _copy_range(src, lo, hi, dst):
     for p in range(lo, hi):
         dst[p - lo] = src[p]
     return hi - lo
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def local_search_kernel(
     order,
     st,
     hs,
     visit,
     neighbours,
-    dist,
+    xy,
     risk,
     insp,
     n,
@@ -241,9 +242,10 @@ def local_search_kernel(
     cr,
     cl,
     max_passes,
+    deadline,
 ):
-    """Improve (order, st) in place by first-improvement moves; returns the number applied and the
-    number of moves evaluated."""
+    """Improve (order, st) in place by first-improvement moves until a local optimum or the `deadline`
+    (a `time.perf_counter` value); returns the number applied and the number of moves evaluated."""
     ks = st.shape[0] - 1
     pos = np.empty(n, np.int64)
     sid = np.empty(n, np.int64)
@@ -260,7 +262,7 @@ def local_search_kernel(
         order,
         st,
         hs,
-        dist,
+        xy,
         risk,
         insp,
         n,
@@ -283,6 +285,8 @@ def local_search_kernel(
     for _ in range(max_passes):
         improved = False
         for vi in range(n):
+            if vi % CLOCK_EVERY == CLOCK_EVERY - 1 and clock_s() > deadline:
+                return applied, evaluated
             t = visit[vi]
             for gi in range(g):
                 u = neighbours[t, gi]
@@ -334,7 +338,7 @@ def local_search_kernel(
                                 order,
                                 st,
                                 hs,
-                                dist,
+                                xy,
                                 risk,
                                 insp,
                                 n,
@@ -383,7 +387,7 @@ def local_search_kernel(
                         order,
                         st,
                         hs,
-                        dist,
+                        xy,
                         risk,
                         insp,
                         n,
@@ -424,7 +428,7 @@ def local_search_kernel(
                             order,
                             st,
                             hs,
-                            dist,
+                            xy,
                             risk,
                             insp,
                             n,
@@ -453,7 +457,7 @@ def local_search_kernel(
                         order,
                         st,
                         hs,
-                        dist,
+                        xy,
                         risk,
                         insp,
                         n,
@@ -484,9 +488,12 @@ def local_search(
     neighbours: np.ndarray,
     rng: np.random.Generator,
     max_passes: int = 50,
+    deadline: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """A locally optimal (order, starts) for the given sortie hangars, and the number of moves evaluated;
-    inputs are not modified."""
+    """A locally optimal (order, starts) for the given sortie hangars, or the best reached by `deadline`
+    (a `time.perf_counter` value), and the number of moves evaluated; inputs are not modified."""
+    if len(starts) < 2:
+        raise ValueError("the local search needs a route of at least one sortie (a feasible split)")
     order = np.array(order, dtype=np.int64)
     starts = np.array(starts, dtype=np.int64)
     visit = rng.permutation(data.n).astype(np.int64)
@@ -496,7 +503,7 @@ def local_search(
         np.asarray(hangars, np.int64),
         visit,
         neighbours,
-        data.dist,
+        data.xy,
         data.risk,
         data.inspect_s,
         data.n,
@@ -509,6 +516,7 @@ def local_search(
         data.coef_ratio,
         data.coef_latency,
         max_passes,
+        deadline,
     )
     return order, starts, int(evaluated)
 
@@ -519,6 +527,7 @@ def tower_neighbours(data: KernelData, size: int = 15) -> np.ndarray:
     k = min(size, n - 1)
     if k <= 0:
         return np.zeros((n, 0), np.int64)
-    d = np.array(data.dist[:n, :n])
-    np.fill_diagonal(d, np.inf)
-    return np.ascontiguousarray(np.argsort(d, axis=1, kind="stable")[:, :k].astype(np.int64))
+    _, idx = cKDTree(data.xy[:n]).query(data.xy[:n], k=k + 1)
+    keep = idx != np.arange(n)[:, None]  # drop each tower itself (a coincident tower may come first)
+    keep[keep.sum(axis=1) > k, -1] = False
+    return np.ascontiguousarray(idx[keep].reshape(n, k).astype(np.int64))

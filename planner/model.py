@@ -6,7 +6,8 @@ plain arrays. Build an `Instance` from the JSON contract with `planner.schema.pa
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -66,7 +67,6 @@ class Instance:
     start: int
     crs: str = "local"
     origin_lat_lon: tuple[float, float] | None = None
-    dist: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n, m = len(self.tower_ids), len(self.hangar_ids)
@@ -80,10 +80,19 @@ class Instance:
             raise ValueError(f"start must index a hangar, got {self.start}")
         for name in ("xy", "risk", "inspect_s", "max_departures"):
             getattr(self, name).setflags(write=False)
+
+    @cached_property
+    def dist(self) -> np.ndarray:
+        """The dense distance matrix between all nodes, built on first use: for the small-instance tools
+        (exact solver, baselines, siting); the planner's kernels measure legs from `xy` instead."""
         diff = self.xy[:, None, :] - self.xy[None, :, :]
         dist = np.sqrt((diff**2).sum(axis=2))
         dist.setflags(write=False)
-        object.__setattr__(self, "dist", dist)
+        return dist
+
+    def leg_m(self, p: int, q: int) -> float:
+        """Straight-line length in metres between nodes p and q."""
+        return float(np.hypot(*(self.xy[p] - self.xy[q])))
 
     @property
     def num_towers(self) -> int:

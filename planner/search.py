@@ -37,6 +37,17 @@ class Stop:
             if value is not None and value < 1:
                 raise ValueError(f"{name} must be >= 1")
 
+    def describe(self) -> str:
+        """The criteria in words, e.g. "10 s or 500 iterations"."""
+        parts = []
+        if self.time_limit_s is not None:
+            parts.append(f"{self.time_limit_s:g} s")
+        for value, unit in ((self.max_iterations, "iterations"), (self.max_stagnation, "iterations without "
+                            "improvement"), (self.max_evaluations, "evaluations")):  # fmt: skip
+            if value is not None:
+                parts.append(f"{value} {unit}")
+        return " or ".join(parts)
+
 
 @dataclass
 class Monitor:
@@ -55,6 +66,11 @@ class Monitor:
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.started
+
+    def deadline(self) -> float:
+        """The `time.perf_counter()` value at which the time limit runs out (inf without one)."""
+        limit = self.stop.time_limit_s
+        return float("inf") if limit is None else self.started + limit
 
     def record(self, value: float) -> bool:
         """Note a candidate's objective; True when it is a new best."""
@@ -102,7 +118,7 @@ class Monitor:
 
 @dataclass(frozen=True)
 class SearchResult:
-    """A solver's best route as node numbers, and how it got there."""
+    """A solver's best route as node numbers (empty when it found none), and how it got there."""
 
     route: list[int]
     history: list[tuple[float, int, float]]

@@ -1,28 +1,34 @@
 """Optimal battery swaps for a fixed tower order (the "split" of route-first, cluster-second).
 
 Dynamic programming over (position in the order, hangar the UAV stands at): a sortie covers the next
-towers of the order, departs from the hangar the previous sortie landed at and lands at any candidate
-hangar within the energy budget. The cost of a sortie is its distance plus, for the latency risk term, its
-towers' risk-weighted arrival times and the delay it causes every later tower, which makes the DP exact
-for both objectives (the ratio term depends on the order alone and is added by the caller).
+towers of the order, departs from the hangar the previous sortie landed at and lands at one of the
+candidate hangars of its last tower (`KernelData.near_hangars`) within the energy budget. The state keeps
+the landing hangar as its slot among those candidates, so memory grows with towers x candidates, not
+towers x hangars. The cost of a sortie is its distance plus, for the latency risk term, its towers'
+risk-weighted arrival times and the delay it causes every later tower, which makes the DP exact for both
+objectives (the ratio term depends on the order alone and is added by the caller).
 
-Hangar departure limits are enforced exactly by carrying the departures per limited hangar in the state
-(a mixed-radix code) while that state space stays small; beyond that, by Lagrangian penalties on the
-departures of over-used hangars, which is a heuristic.
+Hangar departure limits are enforced exactly by carrying the departures of limited hangars in the state (a
+mixed-radix code). Only the limits that bind are carried: the plain split runs first, every hangar it
+over-uses is added to the carried set, and the DP runs again until its split respects every limit (an
+optimum of a relaxation that is feasible is optimal). When the carried set grows too large, Lagrangian
+penalties on the departures of over-used hangars take over, which is a heuristic.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from planner.kernel import KernelData
+from planner.kernel import KernelData, leg_m
 
-INF = 1e300
+INF = np.inf
 MAX_EXACT_CODES = 4096
+MAX_EXACT_CELLS = 4_000_000  # DP cells (positions x candidate slots x codes) an exact split may use
 LAGRANGE_ROUNDS = 25
 
 
@@ -37,13 +43,16 @@ class SplitResult:
 
     @property
     def feasible(self) -> bool:
-        return bool(np.isfinite(self.cost))
+        return bool(np.isfinite(self.cost)) and self.hangars.shape[0] >= 2
 
 
-@njit(cache=True)
+NO_SPLIT = SplitResult(INF, np.zeros(0, np.int64), np.zeros(0, np.int64))
+
+
+@njit(cache=True, nogil=True)
 def split_kernel(
     order,
-    dist,
+    xy,
     risk,
     insp,
     near,
@@ -60,29 +69,31 @@ def split_kernel(
     radix,
     limit,
 ):
-    """DP over (position, hangar, departure code); returns the cost and the sorties found."""
+    """DP over (position, landing slot, departure code); returns the cost and the sorties found."""
     m = penalty.shape[0]
+    kh = near.shape[1]
     codes = 1
     for h in range(m):
         if radix[h] > 0:
             codes *= limit[h] + 1
-    f = np.full((n + 1, m, codes), INF)
-    pred_i = np.full((n + 1, m, codes), -1, np.int64)
-    pred_a = np.full((n + 1, m, codes), -1, np.int64)
-    pred_c = np.full((n + 1, m, codes), -1, np.int64)
-    f[0, start, 0] = 0.0
+    f = np.full((n + 1, kh, codes), INF)
+    pred_i = np.full((n + 1, kh, codes), -1, np.int64)
+    pred_s = np.full((n + 1, kh, codes), -1, np.int64)
+    pred_c = np.full((n + 1, kh, codes), -1, np.int64)
+    f[0, 0, 0] = 0.0
     suffix = np.zeros(n + 1)
     for p in range(n - 1, -1, -1):
         suffix[p] = suffix[p + 1] + risk[order[p]]
-    kh = near.shape[1]
     for i in range(n):
         ti = order[i]
-        for ai in range(kh):
-            a = near[ti, ai]
-            da = dist[n + a, ti]
+        for s in range(1 if i == 0 else kh):
+            a = start if i == 0 else near[order[i - 1], s]
+            if limit[a] <= 0:
+                continue
+            da = leg_m(xy, n + a, ti)
             for code in range(codes):
-                base = f[i, a, code]
-                if base >= INF:
+                base = f[i, s, code]
+                if base == INF:
                     continue
                 new_code = code
                 if radix[a] > 0:
@@ -90,8 +101,6 @@ def split_kernel(
                     if used >= limit[a]:
                         continue
                     new_code = code + radix[a]
-                elif limit[a] <= 0:
-                    continue
                 inner = 0.0
                 inspsum = 0.0
                 g = 0.0
@@ -100,7 +109,7 @@ def split_kernel(
                 for j in range(i, min(n, i + maxt)):
                     tj = order[j]
                     if j > i:
-                        inner += dist[prev, tj]
+                        inner += leg_m(xy, prev, tj)
                     g += risk[tj] * (inner / speed + inspsum)
                     pseg += risk[tj]
                     inspsum += insp[tj]
@@ -109,78 +118,88 @@ def split_kernel(
                     if e0 > usable + 1e-9:
                         break
                     for bi in range(kh):
-                        b = near[tj, bi]
-                        db = dist[tj, n + b]
+                        db = leg_m(xy, tj, n + near[tj, bi])
                         e = e0 + db / speed
                         if e > usable + 1e-9:
                             break
                         cost = base + cd * (da + inner + db) + penalty[a]
                         if cl != 0.0:
                             cost += cl * (pseg * (takeoff + da / speed) + g + e * suffix[j + 1])
-                        if cost < f[j + 1, b, new_code]:
-                            f[j + 1, b, new_code] = cost
-                            pred_i[j + 1, b, new_code] = i
-                            pred_a[j + 1, b, new_code] = a
-                            pred_c[j + 1, b, new_code] = code
+                        if cost < f[j + 1, bi, new_code]:
+                            f[j + 1, bi, new_code] = cost
+                            pred_i[j + 1, bi, new_code] = i
+                            pred_s[j + 1, bi, new_code] = s
+                            pred_c[j + 1, bi, new_code] = code
     best = INF
-    bb = -1
+    bs = -1
     bc = -1
-    for b in range(m):
+    for s in range(kh):
         for code in range(codes):
-            if f[n, b, code] < best:
-                best = f[n, b, code]
-                bb = b
+            if f[n, s, code] < best:
+                best = f[n, s, code]
+                bs = s
                 bc = code
-    if bb < 0:
+    if bs < 0:
         return INF, np.zeros(0, np.int64), np.zeros(0, np.int64)
     count = 0
-    j, b, code = n, bb, bc
+    j, s, code = n, bs, bc
     while j > 0:
         count += 1
-        i = pred_i[j, b, code]
-        a = pred_a[j, b, code]
-        code = pred_c[j, b, code]
-        j, b = i, a
+        i = pred_i[j, s, code]
+        s, code = pred_s[j, s, code], pred_c[j, s, code]
+        j = i
     starts = np.empty(count + 1, np.int64)
     hangars = np.empty(count + 1, np.int64)
     starts[count] = n
-    hangars[count] = bb
-    j, b, code = n, bb, bc
+    hangars[count] = near[order[n - 1], bs]
+    j, s, code = n, bs, bc
     k = count
     while j > 0:
         k -= 1
-        i = pred_i[j, b, code]
-        a = pred_a[j, b, code]
-        code = pred_c[j, b, code]
+        i = pred_i[j, s, code]
+        s, code = pred_s[j, s, code], pred_c[j, s, code]
         starts[k] = i
-        hangars[k] = a
-        j, b = i, a
+        hangars[k] = start if i == 0 else near[order[i - 1], s]
+        j = i
     return best, starts, hangars
 
 
-def departure_radix(limits: np.ndarray, n: int) -> tuple[np.ndarray, int]:
-    """The mixed-radix digit of each hangar whose departure limit can bind (limit <= n towers; 0 for the
-    others) and the number of codes they make: the state the exact split carries."""
+def departure_radix(limits: np.ndarray, n: int, carried: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """The mixed-radix digit of each carried hangar whose departure limit can bind (limit <= n towers; 0
+    for the others) and the number of codes they make: the state the exact split carries. `carried`
+    (a boolean mask) restricts the hangars; by default all are. Past `MAX_EXACT_CODES` the count is
+    returned with no digits: that exact split is out of reach."""
+    mask = limits <= n if carried is None else carried & (limits <= n)
     radix = np.zeros(limits.shape[0], np.int64)
     codes = 1
-    for h in np.flatnonzero(limits <= n):
+    for h in np.flatnonzero(mask):
+        codes *= int(limits[h]) + 1
+        if codes > MAX_EXACT_CODES:
+            return np.zeros(limits.shape[0], np.int64), codes
+    codes = 1
+    for h in np.flatnonzero(mask):
         radix[h] = codes
         codes *= int(limits[h]) + 1
     return radix, codes
 
 
-@njit(cache=True)
-def split_cost(order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
+def exact_fits(n: int, candidates: int, codes: int) -> bool:
+    """Whether an exact split with `codes` departure codes stays within the DP's size limits."""
+    return codes <= MAX_EXACT_CODES and (n + 1) * candidates * codes <= MAX_EXACT_CELLS
+
+
+@njit(cache=True, nogil=True)
+def split_cost(order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
                radix, exact):  # fmt: skip
     """`split(...).cost` for one order inside numba loops: the plain split, then, if it over-uses a
     hangar, the exact one with departures counted (`radix`). INF when no split flies the order; NaN when
-    the exact split would be too big (`exact` False) and the caller must run the Lagrangian `split`."""
+    the exact split would be too big (`exact` False) and the caller must run the full `split`."""
     m = limits.shape[0]
     cost, _, hangars = split_kernel(
-        order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
+        order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
         np.zeros(m, np.int64), limits,
     )  # fmt: skip
-    if cost >= INF:
+    if cost == INF:
         return INF
     used = np.zeros(m, np.int64)
     for k in range(hangars.shape[0] - 1):
@@ -190,7 +209,7 @@ def split_cost(order, dist, risk, insp, near, n, start, speed, usable, takeoff, 
     if not exact:
         return np.nan
     cost, _, _ = split_kernel(
-        order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
+        order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
         radix, limits,
     )  # fmt: skip
     return cost
@@ -200,17 +219,20 @@ def _departures(result_hangars: np.ndarray, m: int) -> np.ndarray:
     return np.bincount(result_hangars[:-1], minlength=m)
 
 
-def split(data: KernelData, order: np.ndarray) -> SplitResult:
-    """The cheapest battery-swap plan for `order` (tower node numbers) under energy and departure limits."""
+Run = Callable[[np.ndarray, np.ndarray], SplitResult]
+
+
+def split(data: KernelData, order: np.ndarray, deadline: float = np.inf) -> SplitResult:
+    """The cheapest battery-swap plan for `order` (tower node numbers) under energy and departure limits;
+    the Lagrangian rounds stop at `deadline` (a `time.perf_counter()` value) with what they have."""
     order = np.ascontiguousarray(order, dtype=np.int64)
     m = data.m
     zero = np.zeros(m)
-    no_radix = np.zeros(m, np.int64)
 
-    def run(penalty: np.ndarray, radix: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def run(penalty: np.ndarray, radix: np.ndarray) -> SplitResult:
         cost, starts, hangars = split_kernel(
             order,
-            data.dist,
+            data.xy,
             data.risk,
             data.inspect_s,
             data.near_hangars,
@@ -227,44 +249,44 @@ def split(data: KernelData, order: np.ndarray) -> SplitResult:
             radix,
             data.limits,
         )
-        return (float(cost) if cost < INF else float("inf")), starts, hangars
+        return SplitResult(float(cost), starts, hangars) if cost < INF else NO_SPLIT
 
-    cost, starts, hangars = run(zero, no_radix)
-    if not np.isfinite(cost) or np.all(_departures(hangars, m) <= data.limits):
-        return SplitResult(cost, starts, hangars)
-    radix, codes = departure_radix(data.limits, data.n)
-    if codes <= MAX_EXACT_CODES:
-        cost, starts, hangars = run(zero, radix)
-        return SplitResult(cost, starts, hangars)
-    return _lagrangian(data, run)
+    result = run(zero, np.zeros(m, np.int64))
+    carried = np.zeros(m, np.bool_)
+    while result.feasible:
+        over = _departures(result.hangars, m) > data.limits
+        if not over.any():
+            return result
+        carried |= over
+        radix, codes = departure_radix(data.limits, data.n, carried)
+        if not exact_fits(data.n, data.near_hangars.shape[1], codes):
+            return _lagrangian(data, run, deadline)
+        result = run(zero, radix)
+    return NO_SPLIT
 
 
-def _lagrangian(
-    data: KernelData, run: Callable[[np.ndarray, np.ndarray], tuple[float, np.ndarray, np.ndarray]]
-) -> SplitResult:
+def _lagrangian(data: KernelData, run: Run, deadline: float) -> SplitResult:
     """Penalise departures of over-used hangars until the relaxed split respects every limit."""
     m = data.m
     penalty = np.zeros(m)
-    step = max(data.coef_distance, 1e-12) * float(np.median(data.dist[: data.n, data.n :]))
+    step = max(data.coef_distance, 1e-12) * float(np.median(data.near_hangar_m[:, 0]))
     no_radix = np.zeros(m, np.int64)
-    best = SplitResult(INF, np.zeros(0, np.int64), np.zeros(0, np.int64))
     for _ in range(LAGRANGE_ROUNDS):
-        cost, starts, hangars = run(penalty, no_radix)
-        if not np.isfinite(cost):
+        if time.perf_counter() > deadline:
             break
-        used = _departures(hangars, m)
-        over = used > data.limits
+        result = run(penalty, no_radix)
+        if not result.feasible:
+            break
+        over = _departures(result.hangars, m) > data.limits
         if not over.any():
-            true_cost = cost - float(penalty[hangars[:-1]].sum())
-            if true_cost < best.cost:
-                best = SplitResult(true_cost, starts, hangars)
-            break
+            return SplitResult(result.cost - float(penalty[result.hangars[:-1]].sum()), result.starts,
+                               result.hangars)  # fmt: skip
         penalty[over] += step
         step *= 1.5
-    return best
+    return NO_SPLIT
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ratio_sum(order, risk):
     """The paper's risk term: sum of P_next / P_current over consecutive towers of `order`."""
     total = 0.0

@@ -27,6 +27,7 @@ from numba import njit
 
 from planner.baselines.decode import Decoder, DecoderName, Scorer
 from planner.construct import nearest_neighbour
+from planner.local_search import tower_neighbours
 from planner.model import Instance
 from planner.objective import Weights
 from planner.search import Monitor, SearchResult
@@ -52,7 +53,7 @@ class ACOParams:
             raise ValueError("ACO needs alpha, beta >= 0, 0 < rho <= 1 and Q > 0")
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _construct(choice, rnd):
     """One order per row of `rnd`: from row n of `choice` (the start hangar), roulette over unvisited."""
     ants = rnd.shape[0]
@@ -81,7 +82,7 @@ def _construct(choice, rnd):
     return tours
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _deposit(tau, tours, amount):
     """Add amount[k] to every arc of ant k's order, the first from the start hangar (row n)."""
     n = tours.shape[1]
@@ -120,7 +121,9 @@ class ACO:
         score = Scorer(decoder, monitor)
         n = instance.num_towers
         eta_beta = heuristic(instance, self.improved) ** p.beta
-        f_nn = float(score(nearest_neighbour(decoder.data, rng)[None, :])[0])
+        f_nn = float(
+            score(nearest_neighbour(decoder.data, tower_neighbours(decoder.data, 8), rng)[None, :])[0]
+        )
         tau = np.full((n + 1, n), p.ants / f_nn)
         while not monitor.done() and (p.iterations is None or monitor.iteration < p.iterations):
             tours = _construct(tau**p.alpha * eta_beta, rng.random((p.ants, n)))

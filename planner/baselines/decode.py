@@ -27,11 +27,11 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from planner.kernel import KernelData
+from planner.kernel import KernelData, leg_m
 from planner.model import Instance
 from planner.objective import Weights
 from planner.search import Monitor, SearchResult
-from planner.split import INF, MAX_EXACT_CODES, departure_radix, ratio_sum, split, split_cost, to_route
+from planner.split import INF, departure_radix, exact_fits, ratio_sum, split, split_cost, to_route
 
 DecoderName = Literal["paper", "split"]
 DECODERS: tuple[DecoderName, ...] = ("paper", "split")
@@ -40,8 +40,8 @@ MEMO_SIZE = 1_000_000
 _EPS = 1e-6  # the evaluator's tolerance on the reserve
 
 
-@njit(cache=True)
-def _greedy(order, dist, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt, limits, route):
+@njit(cache=True, nogil=True)
+def _greedy(order, xy, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt, limits, route):
     """The paper's decoding of `order` into `route` (node numbers); returns the route length, distance,
     ratio sum, latency and the number of violations."""
     m = limits.shape[0]
@@ -59,22 +59,22 @@ def _greedy(order, dist, risk, insp, nearest, n, start, speed, usable, takeoff, 
     violations = 0
     for k in range(order.shape[0]):
         t = order[k]
-        back = dist[t, n + nearest[t]] / speed
-        need = energy + dist[cur, t] / speed + insp[t] + back
+        back = leg_m(xy, t, n + nearest[t]) / speed
+        need = energy + leg_m(xy, cur, t) / speed + insp[t] + back
         if count > 0 and (need > usable + _EPS or count >= maxt):
             h = n + nearest[cur]
-            distance += dist[cur, h]
-            clock += dist[cur, h] / speed + landing + takeoff
+            distance += leg_m(xy, cur, h)
+            clock += leg_m(xy, cur, h) / speed + landing + takeoff
             route[length] = h
             length += 1
             departures[h - n] += 1
             cur = h
             energy = fixed
             count = 0
-            need = energy + dist[cur, t] / speed + insp[t] + back
+            need = energy + leg_m(xy, cur, t) / speed + insp[t] + back
         if need > usable + _EPS:
             violations += 1
-        leg = dist[cur, t]
+        leg = leg_m(xy, cur, t)
         distance += leg
         clock += leg / speed
         latency += risk[t] * clock
@@ -85,7 +85,7 @@ def _greedy(order, dist, risk, insp, nearest, n, start, speed, usable, takeoff, 
         route[length] = t
         length += 1
     h = n + nearest[cur]
-    distance += dist[cur, h]
+    distance += leg_m(xy, cur, h)
     route[length] = h
     length += 1
     for j in range(m):
@@ -97,23 +97,23 @@ def _greedy(order, dist, risk, insp, nearest, n, start, speed, usable, takeoff, 
     return length, distance, ratio, latency, violations
 
 
-@njit(cache=True)
-def _paper_costs(orders, dist, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt,
+@njit(cache=True, nogil=True)
+def _paper_costs(orders, xy, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt,
                  limits, cd, cr, cl):  # fmt: skip
     """Penalised objective of each row of `orders` under the paper's decoding."""
     out = np.empty(orders.shape[0])
     route = np.empty(2 * n + 2, np.int64)
     for r in range(orders.shape[0]):
         _, distance, ratio, latency, bad = _greedy(
-            orders[r], dist, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt, limits,
+            orders[r], xy, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt, limits,
             route,
         )  # fmt: skip
         out[r] = cd * distance + cr * ratio + cl * latency + PENALTY * bad
     return out
 
 
-@njit(cache=True)
-def _split_costs(orders, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cr, cl,
+@njit(cache=True, nogil=True)
+def _split_costs(orders, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cr, cl,
                  limits, radix, exact):  # fmt: skip
     """Split cost plus ratio term of each row of `orders`; inf when the split cannot fly it, NaN when it
     needs the Lagrangian split (done by the caller)."""
@@ -121,7 +121,7 @@ def _split_costs(orders, dist, risk, insp, near, n, start, speed, usable, takeof
     for r in range(orders.shape[0]):
         order = orders[r]
         cost = split_cost(
-            order, dist, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
+            order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
             radix, exact,
         )  # fmt: skip
         if np.isnan(cost) or cost >= INF:
@@ -141,14 +141,14 @@ class Decoder:
         d = data
         landing = d.fixed_s - d.takeoff_s
         nearest = np.ascontiguousarray(d.near_hangars[:, 0])
-        self._walk = (d.dist, d.risk, d.inspect_s, nearest, d.n, d.start, d.speed, d.usable_s, d.takeoff_s,
+        self._walk = (d.xy, d.risk, d.inspect_s, nearest, d.n, d.start, d.speed, d.usable_s, d.takeoff_s,
                       landing, d.max_towers, d.limits)  # fmt: skip
         self._coefs = (d.coef_distance, d.coef_ratio, d.coef_latency)
         radix, codes = departure_radix(d.limits, d.n)
         self._memo: dict[bytes, float] = {}
-        self._split = (d.dist, d.risk, d.inspect_s, d.near_hangars, d.n, d.start, d.speed, d.usable_s,
+        self._split = (d.xy, d.risk, d.inspect_s, d.near_hangars, d.n, d.start, d.speed, d.usable_s,
                        d.takeoff_s, d.fixed_s, d.max_towers, *self._coefs, d.limits, radix,
-                       codes <= MAX_EXACT_CODES)  # fmt: skip
+                       exact_fits(d.n, d.near_hangars.shape[1], codes))  # fmt: skip
 
     @classmethod
     def of(cls, instance: Instance, weights: Weights, name: DecoderName) -> Decoder:

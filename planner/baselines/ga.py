@@ -44,7 +44,7 @@ class GAParams:
             raise ValueError("tournament must be >= 1 and 0 <= elite < population")
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ox_into(p1, p2, i, j, child, used):
     """Order crossover into `child`: p1[i..j] kept in place, the other genes in p2's order from j + 1."""
     n = p1.shape[0]
@@ -60,7 +60,7 @@ def _ox_into(p1, p2, i, j, child, used):
             w = (w + 1) % n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _breed(pop, costs, entrants, do_cx, cuts, mutate, targets):
     """One generation's children: tournament winners paired in turn, crossed over where `do_cx`, then
     swap mutation of every gene where `mutate` (with the gene at `targets`)."""

@@ -238,6 +238,9 @@ def solver_planner(
     stop = Stop(time_limit_s=time_limit_s)
 
     def plan(instance: Instance) -> Evaluation:
-        return solve(instance, weights or Weights(), stop, seed=seed, solver=solver).evaluation
+        result = solve(instance, weights or Weights(), stop, seed=seed, solver=solver)
+        if result.evaluation is None:
+            raise RuntimeError("; ".join(result.reasons))
+        return result.evaluation
 
     return plan
