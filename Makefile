@@ -1,4 +1,5 @@
-# The two commands: `make run` and `make test`. Both create the virtual environment when it is missing.
+# The two commands: `make run` and `make test`. Both create the virtual environment when it is missing,
+# and then compile the planner's numba kernels into numba's cache, so that tests and the demo start warm.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
@@ -9,6 +10,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
+	$(VENV)/bin/towerpatrol warmup
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -46,5 +46,12 @@ class Forbidden(DomainError):
     title = "Forbidden"
 
 
+class Unavailable(DomainError):
+    """The service is up but cannot serve this yet (e.g. the planner kernels are still loading)."""
+
+    status = 503
+    title = "Service unavailable"
+
+
 class SchemaOutdated(Exception):
     """The database schema is not at the newest migration; the service must not start on it."""

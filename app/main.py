@@ -1,4 +1,5 @@
-"""The FastAPI application: routes, error mapping, middleware, the job queue and the scheduler."""
+"""The FastAPI application: routes, error mapping, middleware, the planner warm-up, the job queue and the
+scheduler."""
 
 from __future__ import annotations
 
@@ -16,7 +17,9 @@ from app.jobs.inprocess import InProcessJobQueue
 from app.jobs.planning import SolveFn, planner_solve
 from app.jobs.queue import JobQueue
 from app.jobs.scheduler import Clock, Scheduler, system_clock
+from app.jobs.warmup import KernelLoader, WarmUp
 from app.settings import Settings
+from planner.warmup import ensure_compiled
 
 DESCRIPTION = """Inspection planning for power-line towers from UAV hangars.
 
@@ -31,16 +34,20 @@ def create_app(
     *,
     solve: SolveFn = planner_solve,
     clock: Clock = system_clock,
+    warm_up: WarmUp | None = ensure_compiled,
 ) -> FastAPI:
-    """Build the service. Each start (lifespan) checks the schema, makes the job queue, the dispatch
+    """Build the service. Each start (lifespan) checks the schema, starts loading the planner kernels
+    (`warm_up`, in the background; None when `solve` needs none), makes the job queue, the dispatch
     runner and the scheduler, and recovers what a previous run left; each stop ends them."""
     settings = settings or Settings()
     engine = make_engine(settings.database_url)
     sessions = session_factory(engine)
+    kernels = KernelLoader(warm_up)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         check_schema(engine)
+        kernels.start()
         jobs: JobQueue = InProcessJobQueue(
             sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
         )
@@ -69,6 +76,7 @@ def create_app(
     app.state.settings = settings
     app.state.engine = engine
     app.state.sessions = sessions
+    app.state.kernels = kernels
     install(app)
     app.include_router(router)
     app.add_middleware(AuditLog, sessions=sessions)

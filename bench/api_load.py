@@ -106,12 +106,13 @@ def start_service(url: str) -> tuple[subprocess.Popen[bytes], str]:
     cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
-    for _ in range(600):
+    for _ in range(600):  # ready: the planner kernels loaded, so that their warm-up is not measured
         try:
-            if httpx.get(f"{base}/health", timeout=1).status_code == 200:
+            if httpx.get(f"{base}/health/ready", timeout=1).status_code == 200:
                 return proc, base
         except httpx.TransportError:
-            time.sleep(0.1)
+            pass
+        time.sleep(0.1)
     proc.kill()
     raise SystemExit("the service did not start")
 

@@ -45,10 +45,11 @@ services:
     ports:
       - "127.0.0.1:${TOWERPATROL_PUBLISH_PORT:-8000}:8000"
     healthcheck:
-      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=4)"]
+      # ready once the planner kernels are loaded (the worker starts then)
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/health/ready', timeout=4)"]
       interval: 15s
       timeout: 5s
-      start_period: 30s
+      start_period: 60s
       retries: 3
 
   worker:

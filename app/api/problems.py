@@ -117,6 +117,9 @@ READ_ERRORS: dict[int | str, dict[str, Any]] = {
     404: _content("no such resource"),
     422: _content("invalid input; `errors` names each field at fault"),
 }
+NOT_READY: dict[int | str, dict[str, Any]] = {
+    503: _content("not ready: the planner kernels are still loading (or failed to load, said in `detail`)"),
+}
 WRITE_ERRORS: dict[int | str, dict[str, Any]] = {
     **READ_ERRORS,
     400: _content("the body could not be parsed (broken JSON, multipart or encoding)"),

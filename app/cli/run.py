@@ -22,7 +22,8 @@ from app.services.demo import SimVehicle, point_vehicle
 from app.settings import Settings
 
 KEY_NAME = "towerpatrol run"
-STARTUP_TIMEOUT_S = 60.0
+# Ready once the planner kernels are loaded: a second from numba's cache, 15-34 s when they compile.
+STARTUP_TIMEOUT_S = 120.0
 
 
 def free_port(kind: socket.SocketKind) -> int:
@@ -63,20 +64,21 @@ def _stop(children: Children, timeout_s: float = 20.0) -> None:
             child.wait()
 
 
-def _wait_healthy(url: str, children: Children) -> None:
+def _wait_ready(url: str, children: Children) -> None:
+    """Until `/health/ready` answers 200: the service is up and its planner kernels are loaded."""
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
     while time.monotonic() < deadline:
         dead = _dead(children)
         if dead:
             raise RuntimeError(dead)
         try:
-            with urllib.request.urlopen(f"{url}health", timeout=2) as response:
+            with urllib.request.urlopen(f"{url}health/ready", timeout=2) as response:
                 if response.status == 200:
                     return
         except (urllib.error.URLError, OSError):
             pass
         time.sleep(0.2)
-    raise RuntimeError(f"the service did not answer {url}health within {STARTUP_TIMEOUT_S:g} s")
+    raise RuntimeError(f"the service was not ready at {url}health/ready within {STARTUP_TIMEOUT_S:g} s")
 
 
 def _prepare(url: str, vehicle_url: str) -> tuple[SimVehicle, str]:
@@ -146,7 +148,7 @@ def run(
     }
     base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"
     try:
-        _wait_healthy(base, children)
+        _wait_ready(base, children)
         typer.echo(f"dashboard: {base}")
         typer.echo(f"dispatcher key: {secret}")
         typer.echo(
@@ -157,10 +159,10 @@ def run(
         while (dead := _dead(children)) is None:
             time.sleep(0.5)
         typer.echo(f"error: {dead}", err=True)
-        raise typer.Exit(1)
+        raise typer.Exit(3)
     except RuntimeError as exc:
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(1) from None
+        raise typer.Exit(3) from None
     except KeyboardInterrupt:
         typer.echo("stopping", err=True)
     finally:

@@ -15,13 +15,18 @@ from app.cli.db import migrated_engine
 from app.jobs.inprocess import InProcessJobQueue
 from app.jobs.scheduler import Scheduler
 from app.settings import Settings
+from planner.warmup import ensure_compiled
 
 
 def worker() -> None:
-    """Run the schedules (and the plans they make) until SIGINT or SIGTERM."""
+    """Run the schedules (and the plans they make) until SIGINT or SIGTERM.
+
+    The planner kernels are loaded first, so that no job pays for their compilation."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     settings = Settings()
     engine = migrated_engine(settings.database_url)
+    typer.echo("worker: loading the planner kernels", err=True)
+    typer.echo(f"worker: planner kernels ready ({ensure_compiled():.1f} s)", err=True)
     sessions = db.session_factory(engine)
     queue = InProcessJobQueue(
         sessions,

@@ -33,7 +33,8 @@ DB_DIR = Path(tempfile.mkdtemp(prefix="towerpatrol-schemathesis-"))
 DB_URL = f"sqlite:///{DB_DIR / 'api.db'}"
 db.upgrade(DB_URL)
 ADMIN_KEY = make_keys(DB_URL)["admin"]
-APP = create_app(service_settings(DB_URL), solve=sortie_per_tower)
+# The stand-in solver needs no planner kernels (warm_up=None): ready at once, /health/ready is never 503.
+APP = create_app(service_settings(DB_URL), solve=sortie_per_tower, warm_up=None)
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
 

@@ -72,6 +72,22 @@ def test_dockerfile_is_slim_non_root_and_health_checked() -> None:
     assert "entrypoint" in re.search(r"^ENTRYPOINT (.+)$", dockerfile, re.M).group(1)  # type: ignore[union-attr]
 
 
+def test_dockerfile_bakes_the_planner_kernels_for_its_user(compose: dict[str, Any]) -> None:
+    """The image compiles the planner kernels at build time (`towerpatrol warmup`) as its non-root user,
+    into NUMBA_CACHE_DIR, which is made that user's (the source tree is root's, so numba could not cache
+    beside it); the image's and the compose file's health checks wait for readiness, /health/ready."""
+    dockerfile = (DOCKER / "Dockerfile").read_text(encoding="utf-8")
+    lines = dockerfile.splitlines()
+    user = re.findall(r"^USER (\S+)$", dockerfile, re.M)[-1]
+    assert re.search(r"^ENV NUMBA_CACHE_DIR=/\S+$", dockerfile, re.M)
+    chown = re.compile(rf'^RUN .*chown {user}\S* "\$NUMBA_CACHE_DIR"')
+    owned = next(i for i, line in enumerate(lines) if chown.match(line))
+    warmed = lines.index("RUN towerpatrol warmup")
+    assert owned < lines.index(f"USER {user}") < warmed
+    assert "/health/ready" in re.search(r"^HEALTHCHECK .*\n.*", dockerfile, re.M).group(0)  # type: ignore[union-attr]
+    assert "/health/ready" in " ".join(compose["services"]["api"]["healthcheck"]["test"])
+
+
 @pytest.fixture
 def pg_database() -> Iterator[str]:
     """A fresh, empty PostgreSQL database on the test server (required under CI=true)."""
@@ -104,10 +120,11 @@ def _entrypoint(command: str, url: str, port: int, capture: bool = False) -> sub
     )
 
 
-def _health(port: int, deadline: float) -> dict[str, Any] | None:
+def _health(port: int, deadline: float, path: str = "/health") -> dict[str, Any] | None:
+    """The body of the first 200 from `path` before `deadline` (a 503 is retried), or None."""
     while time.monotonic() < deadline:
         try:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=2) as response:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}{path}", timeout=2) as response:
                 body: dict[str, Any] = yaml.safe_load(response.read())
                 return body
         except OSError:
@@ -116,8 +133,9 @@ def _health(port: int, deadline: float) -> dict[str, Any] | None:
 
 
 def test_entrypoint_migrates_serves_and_runs_the_worker(pg_database: str) -> None:
-    """On an empty PostgreSQL database `entrypoint.sh api` applies the migrations and serves /health at
-    the newest revision; `entrypoint.sh worker` then starts; both stop on SIGTERM."""
+    """On an empty PostgreSQL database `entrypoint.sh api` applies the migrations, serves /health at the
+    newest revision and becomes ready (/health/ready, the planner kernels loaded); `entrypoint.sh worker`
+    then starts; both stop on SIGTERM."""
     port = _free_port()
     api = _entrypoint("api", pg_database, port)
     worker = None
@@ -125,6 +143,8 @@ def test_entrypoint_migrates_serves_and_runs_the_worker(pg_database: str) -> Non
         health = _health(port, time.monotonic() + 60)
         assert health is not None and health["status"] == "ok"
         assert health["schema_revision"] is not None
+        ready = _health(port, time.monotonic() + 120, "/health/ready")
+        assert ready is not None and ready["kernels_ready"] is True
         worker = _entrypoint("worker", pg_database, _free_port(), capture=True)
         deadline = time.monotonic() + 30
         assert worker.stderr is not None
