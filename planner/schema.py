@@ -1,7 +1,8 @@
 """The planner instance contract (JSON in DESIGN.md): parse, validate with messages that name the item.
 
 `parse_instance` takes the decoded JSON, `read_instance` a file path; both return a `model.Instance` or
-raise `InstanceError` listing every problem found, each naming the tower, hangar or field at fault.
+raise `InstanceError` listing every problem found, each naming the tower, hangar or field at fault. They
+check structure only; `planner.bounds.infeasibility` says when the UAV cannot serve the towers at all.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ DEFAULT_INSPECT_S = 360.0
 
 
 class InstanceError(ValueError):
-    """An instance that cannot be planned; `problems` holds one message per offending item."""
+    """An instance that breaks the contract; `problems` holds one message per offending item."""
 
     def __init__(self, problems: list[str]):
         self.problems = problems
@@ -110,26 +111,10 @@ def _describe(error: ErrorDetails, data: Any) -> str:
     return f"{where}: {msg}" if where else msg
 
 
-def _unservable(instance: Instance) -> list[str]:
-    """Towers that no single battery can reach from any hangar and bring back to any hangar."""
-    n = instance.num_towers
-    d = instance.dist[:n, n:]
-    best = d.min(axis=1) * 2  # nearest hangar out and back bounds any hangar pair from below
-    uav = instance.uav
-    need = best / uav.cruise_speed_mps + instance.inspect_s + uav.fixed_s
-    problems = []
-    for t in np.flatnonzero(need > uav.usable_s + 1e-9):
-        h = int(d[t].argmin())
-        problems.append(
-            f"tower '{instance.tower_ids[t]}': no hangar can serve it within one battery: the best sortie "
-            f"(from and back to hangar '{instance.hangar_ids[h]}') needs {need[t]:.0f} s, "
-            f"usable energy is {uav.usable_s:.0f} s"
-        )
-    return problems
-
-
 def parse_instance(data: Any) -> Instance:
-    """Validate decoded instance JSON and build the `Instance`; raises `InstanceError`."""
+    """Validate decoded instance JSON and build the `Instance`; raises `InstanceError`.
+
+    Only the structure is checked: whether the UAV can serve the towers is `planner.bounds.infeasibility`."""
     try:
         spec = InstanceIn.model_validate(data)
     except ValidationError as exc:
@@ -144,7 +129,7 @@ def parse_instance(data: Any) -> Instance:
         origin = centroid(lat, lon)
         xy = to_local(lat, lon, origin)
     u = spec.uav
-    instance = Instance(
+    return Instance(
         name=spec.name,
         tower_ids=tuple(t.id for t in spec.towers),
         hangar_ids=tuple(h.id for h in spec.hangars),
@@ -166,10 +151,6 @@ def parse_instance(data: Any) -> Instance:
         crs=spec.crs,
         origin_lat_lon=origin,
     )
-    problems = _unservable(instance)
-    if problems:
-        raise InstanceError(problems)
-    return instance
 
 
 def read_instance(path: str | Path) -> Instance:

@@ -271,12 +271,20 @@ async function showComparison(plan) {
     ["Risk ratio sum", now.risk_ratio_sum, previous?.metrics?.risk_ratio_sum, (v) => v.toFixed(3)],
     ["Objective", now.objective, previous?.metrics?.objective, (v) => v.toFixed(4)],
     ["Sorties", now.sorties.length, previous?.metrics?.sorties, (v) => String(v)]];
+  // how far from optimal the plan can at most be: its distance against a lower bound for any plan
+  if (now.gap !== undefined && now.gap !== null) {
+    rows.push(["Gap to bound", 100 * now.gap, previous?.metrics?.gap == null ? null : 100 * previous.metrics.gap,
+      (v) => `${v.toFixed(1)} %`]);
+  }
   box.append(text("span", previous ? `vs. previous plan #${previous.id} (α ${previous.alpha} β ${previous.beta})`
     : "no previous plan of this line to compare with", "meta"));
   for (const [label, value, before, fmt] of rows) {
     const cell = document.createElement("div");
     cell.className = "metric";
     cell.append(text("span", label, "label"), text("strong", fmt(value)));
+    if (label === "Gap to bound") {
+      cell.title = `no plan can be shorter than ${km(now.lower_bound_m)}; this one is at most ${fmt(value)} longer`;
+    }
     if (before !== undefined && before !== null) {
       const delta = value - before;
       const d = text("span", `${delta > 0 ? "+" : delta < 0 ? "−" : "±"}${fmt(Math.abs(delta))}`,

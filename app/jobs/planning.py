@@ -131,16 +131,35 @@ def run_plan(
 
 
 def _store_result(session: Session, plan: Plan, result: dict[str, Any]) -> str:
-    """Result, metrics and sorties of a finished job, written in one transaction."""
+    """Result, metrics and sorties of a finished job, written in one transaction. A job that found no
+    route is `failed`, with the planner's reasons (a proof of infeasibility, or the search's failure)."""
     metrics = {
         **(plan.metrics or {}),
         **{
             k: result.get(k)
-            for k in ("distance_m", "risk_ratio_sum", "risk_latency", "objective", "feasible")
+            for k in (
+                "distance_m",
+                "risk_ratio_sum",
+                "risk_latency",
+                "objective",
+                "feasible",
+                "proven_infeasible",
+                "lower_bound_m",
+                "gap",
+                "runtime_s",
+                "search_s",
+            )
         },
         "sorties": len(result.get("sorties", [])),
-        "runtime_s": result.get("runtime_s"),
     }
+    if not result.get("route"):
+        verdict = "infeasible" if result.get("proven_infeasible") else "no plan found"
+        reason = f"{verdict}: " + "; ".join(result.get("violations") or ["the planner found no route"])
+        done = _finish(
+            session, plan.id, status="failed", status_reason=reason, result=result, metrics=metrics
+        )
+        session.commit()
+        return "failed" if done else "gone"
     if not _finish(session, plan.id, status="done", result=result, metrics=metrics, progress=1.0):
         session.rollback()
         return "gone"

@@ -95,14 +95,38 @@ def test_plan_requests_are_validated_against_the_database(api: Api) -> None:
     assert api.get("/plans").json()["count"] == 0
 
 
-def test_unservable_tower_is_named(api: Api) -> None:
-    """A tower no hangar can reach within one battery makes the plan request 422, naming the tower."""
+@pytest.fixture
+def planner_api(db_url: str) -> Iterator[Api]:
+    """The service with the real planner behind its jobs (the `api` fixture's stands in for it)."""
+    keys = make_keys(db_url)
+    with TestClient(create_app(service_settings(db_url))) as client:
+        yield Api(client, keys)
+
+
+def test_unservable_tower_is_named(planner_api: Api) -> None:
+    """A tower no hangar can reach within one battery is a verdict, not bad input: the plan ends failed,
+    proven infeasible, with the reason naming the tower."""
+    api = planner_api
     made = small_line(api, towers=2)
     api.post(
         "/towers", "dispatcher", json={"line_id": made["line_id"], "number": 7, "lat": 10.0, "lon": -66.15}
     )
     response = post_plan(api, made)
-    assert response.status_code == 422 and "tower '7'" in response.json()["detail"]
+    assert response.status_code == 202, response.text
+    plan = wait_for(api, response.json()["id"], {"done", "failed"})
+    assert plan["status"] == "failed" and plan["status_reason"].startswith("infeasible: tower '7'")
+    assert plan["result"]["proven_infeasible"] and plan["metrics"]["feasible"] is False
+
+
+def test_a_line_too_long_for_its_departures_fails_with_the_count(planner_api: Api) -> None:
+    """Hangars that allow too few departures for the line: the plan fails with the counting reason."""
+    api = planner_api
+    made = small_line(api, towers=12)
+    for hangar_id in made["hangar_ids"]:
+        assert api.patch(f"/hangars/{hangar_id}", "dispatcher", json={"battery_sets": 1}).status_code == 200
+    plan = wait_for(api, post_plan(api, made).json()["id"], {"done", "failed"})
+    assert plan["status"] == "failed", plan
+    assert "towers can be served" in plan["status_reason"] and plan["result"]["route"] == []
 
 
 @pytest.fixture

@@ -133,13 +133,12 @@ def test_wgs84_is_projected_to_metres() -> None:
     assert inst.origin_lat_lon is not None
 
 
-def test_unservable_tower_is_named_with_the_energy_it_needs() -> None:
-    """A tower farther than half a battery from every hangar is reported with the energy needed."""
+def test_unservable_tower_still_parses() -> None:
+    """Only structure is validated: a tower beyond every hangar's reach parses (`planner.bounds` says why
+    it cannot be planned)."""
     data = tiny_dict()
     data["towers"][2]["x"] = 5000.0
-    msg = problems(data)
-    assert "tower 'c': no hangar can serve it within one battery" in msg
-    assert "needs 980 s, usable energy is 200 s" in msg
+    assert parse_instance(data).xy[2, 0] == 5000.0
 
 
 def test_empty_lists_and_wrong_types_are_rejected() -> None:

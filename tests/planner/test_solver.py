@@ -16,10 +16,9 @@ from tests.planner.strategies import instances, weights
 @given(inst=instances(max_towers=9), w=weights())
 def test_every_plan_passes_the_evaluator(inst: Instance, w: Weights) -> None:
     """Whatever the instance, the returned route is feasible and its reported scores are the evaluator's."""
-    try:
-        result = solve(inst, w, Stop(time_limit_s=None, max_iterations=15), seed=1)
-    except RuntimeError as exc:  # no order could be flown: the MILP must agree that none can
-        assert "no tower order could be split" in str(exc)
+    result = solve(inst, w, Stop(time_limit_s=None, max_iterations=15), seed=1)
+    if result.evaluation is None:  # no route, proven or not: the MILP must agree that none exists
+        assert result.reasons and not result.feasible
         with pytest.raises(InfeasibleError):
             solve_exact(inst, Weights(), time_limit_s=60)
         return
