@@ -1,4 +1,4 @@
-"""`towerpatrol plan` and `towerpatrol evaluate` as a user runs them."""
+"""`towerpatrol plan` and `towerpatrol evaluate` as a user runs them, and the exit status of a crash."""
 
 from __future__ import annotations
 
@@ -7,10 +7,12 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any, NoReturn
 
+import pytest
 from typer.testing import CliRunner
 
-from app.cli import cli
+from app.cli import cli, main
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER20 = str(ROOT / "planner" / "instances" / "paper20.json")
@@ -69,3 +71,51 @@ def test_console_entry_point_runs() -> None:
         [sys.executable, "-m", "app.cli", "--help"], capture_output=True, text=True, env=env, check=True
     )
     assert "plan" in out.stdout and "evaluate" in out.stdout
+
+
+def test_evaluate_reads_what_plan_json_prints(tmp_path: Path) -> None:
+    """`plan --json` saved to a file, or passed as the text itself, evaluates to the plan's distance and
+    exits 0; a JSON object without a route is bad input naming "route"."""
+    planned = runner.invoke(cli, ["plan", PAPER20, "--iterations", "3", "--json"])
+    assert planned.exit_code == 0, planned.output
+    plan = json.loads(planned.stdout)
+    plan_file = tmp_path / "plan.json"
+    plan_file.write_text(planned.stdout)
+    for route in (str(plan_file), planned.stdout):
+        out = runner.invoke(cli, ["evaluate", PAPER20, route, "--json"])
+        assert out.exit_code == 0, out.output
+        assert json.loads(out.stdout)["distance_m"] == pytest.approx(plan["distance_m"])
+    no_route = tmp_path / "no-route.json"
+    no_route.write_text(json.dumps({"distance_m": 1.0}))
+    out = runner.invoke(cli, ["evaluate", PAPER20, str(no_route)])
+    assert out.exit_code == 2 and '"route"' in out.output and "it has none" in out.output
+
+
+def _crash(*_args: Any) -> NoReturn:
+    raise RuntimeError("disk on fire\nand smoking")
+
+
+def test_a_crash_exits_3_with_one_line_and_the_traceback_only_with_debug(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An exception no command handles exits 3 with one line on stderr; `--debug` prints the traceback
+    instead; a usage error still exits 2."""
+    monkeypatch.setattr("app.cli.plan.read_route", _crash)
+    for argv, debug in ((["evaluate", PAPER20, "I"], False), (["--debug", "evaluate", PAPER20, "I"], True)):
+        monkeypatch.setattr(sys, "argv", ["towerpatrol", *argv])
+        with pytest.raises(SystemExit) as exited:
+            main()
+        err = capsys.readouterr().err
+        assert exited.value.code == 3
+        if debug:
+            assert "Traceback (most recent call last)" in err and "_crash" in err
+            assert err.rstrip().endswith("RuntimeError: disk on fire\nand smoking")
+        else:
+            assert err.splitlines() == [
+                "towerpatrol: internal error: RuntimeError: disk on fire and smoking "
+                "(run with --debug for the traceback)"
+            ]
+    monkeypatch.setattr(sys, "argv", ["towerpatrol", "evaluate", "--no-such-option"])
+    with pytest.raises(SystemExit) as exited:
+        main()
+    assert exited.value.code == 2 and "No such option" in capsys.readouterr().err
