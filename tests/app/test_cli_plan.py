@@ -9,10 +9,12 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from app.cli import cli, main
+from planner.generate import corridor, hangars_along, line_instance, synthetic_risk
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER20 = str(ROOT / "planner" / "instances" / "paper20.json")
@@ -119,3 +121,23 @@ def test_a_crash_exits_3_with_one_line_and_the_traceback_only_with_debug(
     with pytest.raises(SystemExit) as exited:
         main()
     assert exited.value.code == 2 and "No such option" in capsys.readouterr().err
+
+
+def test_a_line_with_too_few_departures_is_proven_infeasible_exit_1(tmp_path: Path) -> None:
+    """Hangars every 20 towers with 4 departures each on a 490-tower corridor: no search, the counting
+    reason in words, exit 1 (a verdict, not bad input), and the JSON says it is proven."""
+    rng = np.random.default_rng(3)
+    xy = corridor(490, rng)
+    data = line_instance("sparse hangars", xy, hangars_along(xy, 20), synthetic_risk(490, rng))
+    for hangar in data["hangars"]:
+        hangar["max_departures"] = 4
+    path = tmp_path / "sparse.json"
+    path.write_text(json.dumps(data))
+    out = runner.invoke(cli, ["plan", str(path), "--time-limit", "5"])
+    assert out.exit_code == 1, out.output
+    assert "INFEASIBLE (proven)" in out.output
+    assert f"of 490 towers can be served: {len(data['hangars'])} hangars reachable from 'H0'" in out.output
+    out = runner.invoke(cli, ["plan", str(path), "--time-limit", "5", "--json"])
+    result = json.loads(out.output)
+    assert out.exit_code == 1 and result["proven_infeasible"] and result["route"] == []
+    assert result["iterations"] == 0 and "one sortie inspects at most 4 towers" in result["violations"][0]
