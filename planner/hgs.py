@@ -124,12 +124,13 @@ class _Search:
         self.pop: list[Individual] = []
         self.best: Individual | None = None
         self.div = np.zeros((0, 0))
+        self.penalties = np.zeros(data.m)  # the split's departure penalties, shared by all its calls
 
     def educate(self, order: np.ndarray) -> Individual | None:
         """Split, then alternate local search and split until neither improves or time is up."""
         d = self.data
         deadline = self.monitor.deadline()
-        route = split(d, order, deadline)
+        route = split(d, order, deadline, self.penalties)
         self.monitor.evaluated()
         if not route.feasible:
             return None
@@ -140,9 +141,10 @@ class _Search:
             new_order, _starts, moves = local_search(
                 d, order, route.starts, route.hangars, self.nb, self.rng, deadline=deadline
             )
-            new_route = split(d, new_order, deadline)
+            ratio = d.coef_ratio * ratio_sum(new_order, d.risk)
+            new_route = split(d, new_order, deadline, self.penalties, cutoff=cost - ratio - 1e-12)
             self.monitor.evaluated(moves + 1)
-            new_cost = new_route.cost + d.coef_ratio * ratio_sum(new_order, d.risk)
+            new_cost = new_route.cost + ratio
             if not new_cost < cost - 1e-12:
                 if d.n > self.p.block_moves_up_to:
                     break
@@ -168,10 +170,15 @@ class _Search:
                 if at != k:
                     candidates.append([*rest[:at], blocks[k], *rest[at:]])
         for cand in candidates:
+            if self.monitor.done():
+                break
             new_order = np.concatenate(cand)
-            new_route = split(d, new_order)
+            ratio = d.coef_ratio * ratio_sum(new_order, d.risk)
+            new_route = split(
+                d, new_order, self.monitor.deadline(), self.penalties, cutoff=cost - ratio - 1e-12
+            )
             self.monitor.evaluated()
-            new_cost = new_route.cost + d.coef_ratio * ratio_sum(new_order, d.risk)
+            new_cost = new_route.cost + ratio
             if new_cost < cost - 1e-12:
                 return new_order, new_route, new_cost
         return order, route, cost

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Literal
 
@@ -22,6 +23,8 @@ from planner.bounds import euclidean_mst
 from planner.model import Instance
 
 RiskTerm = Literal["ratio", "latency"]
+
+_SCALES: dict[int, Scale] = {}  # by id of a live instance; an instance's finaliser removes its entry
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,16 @@ class Scale:
 
     @classmethod
     def of(cls, instance: Instance) -> Scale:
+        """The instance's scale, computed once per instance (it is immutable; the MST takes 0.5 s on
+        50,000 towers, and the planner and the evaluator both ask)."""
+        key = id(instance)
+        if key not in _SCALES:
+            _SCALES[key] = cls._compute(instance)
+            weakref.finalize(instance, _SCALES.pop, key, None)
+        return _SCALES[key]
+
+    @classmethod
+    def _compute(cls, instance: Instance) -> Scale:
         n = instance.num_towers
         d_ref = max(float(euclidean_mst(instance.xy[[*range(n), instance.start_node]])[2].sum()), 1e-9)
         t_ref = 0.5 * (d_ref / instance.uav.cruise_speed_mps + float(instance.inspect_s.sum()))

@@ -28,7 +28,7 @@ from planner.kernel import KernelData, leg_m
 
 INF = np.inf
 MAX_EXACT_CODES = 4096
-MAX_EXACT_CELLS = 4_000_000  # DP cells (positions x candidate slots x codes) an exact split may use
+MAX_EXACT_CELLS = 250_000  # DP cells (positions x candidate slots x codes): about 10 ms of exact split
 LAGRANGE_ROUNDS = 25
 
 
@@ -222,9 +222,20 @@ def _departures(result_hangars: np.ndarray, m: int) -> np.ndarray:
 Run = Callable[[np.ndarray, np.ndarray], SplitResult]
 
 
-def split(data: KernelData, order: np.ndarray, deadline: float = np.inf) -> SplitResult:
-    """The cheapest battery-swap plan for `order` (tower node numbers) under energy and departure limits;
-    the Lagrangian rounds stop at `deadline` (a `time.perf_counter()` value) with what they have."""
+def split(
+    data: KernelData,
+    order: np.ndarray,
+    deadline: float = np.inf,
+    penalties: np.ndarray | None = None,
+    cutoff: float = np.inf,
+) -> SplitResult:
+    """The cheapest battery-swap plan for `order` (tower node numbers) under energy and departure limits.
+
+    The Lagrangian rounds stop at `deadline` (a `time.perf_counter()` value) with what they have. A search
+    that splits many similar orders passes `penalties` (one per hangar, updated in place): the rounds
+    then start from the departure penalties that worked last time. With a `cutoff`, a search asks only
+    for a split cheaper than that: as soon as a relaxation (fewer limits carried) costs at least
+    `cutoff`, none is, and the answer is `NO_SPLIT` without the costlier exact rounds."""
     order = np.ascontiguousarray(order, dtype=np.int64)
     m = data.m
     zero = np.zeros(m)
@@ -254,21 +265,24 @@ def split(data: KernelData, order: np.ndarray, deadline: float = np.inf) -> Spli
     result = run(zero, np.zeros(m, np.int64))
     carried = np.zeros(m, np.bool_)
     while result.feasible:
+        if result.cost >= cutoff:
+            return NO_SPLIT
         over = _departures(result.hangars, m) > data.limits
         if not over.any():
             return result
         carried |= over
         radix, codes = departure_radix(data.limits, data.n, carried)
         if not exact_fits(data.n, data.near_hangars.shape[1], codes):
-            return _lagrangian(data, run, deadline)
+            return _lagrangian(data, run, deadline, penalties)
         result = run(zero, radix)
     return NO_SPLIT
 
 
-def _lagrangian(data: KernelData, run: Run, deadline: float) -> SplitResult:
-    """Penalise departures of over-used hangars until the relaxed split respects every limit."""
+def _lagrangian(data: KernelData, run: Run, deadline: float, memory: np.ndarray | None) -> SplitResult:
+    """Penalise departures of over-used hangars until the relaxed split respects every limit, starting
+    from `memory` (and storing the penalties that worked there)."""
     m = data.m
-    penalty = np.zeros(m)
+    penalty = np.zeros(m) if memory is None else memory.copy()
     step = max(data.coef_distance, 1e-12) * float(np.median(data.near_hangar_m[:, 0]))
     no_radix = np.zeros(m, np.int64)
     for _ in range(LAGRANGE_ROUNDS):
@@ -279,6 +293,8 @@ def _lagrangian(data: KernelData, run: Run, deadline: float) -> SplitResult:
             break
         over = _departures(result.hangars, m) > data.limits
         if not over.any():
+            if memory is not None:
+                memory[:] = penalty
             return SplitResult(result.cost - float(penalty[result.hangars[:-1]].sum()), result.starts,
                                result.hangars)  # fmt: skip
         penalty[over] += step
