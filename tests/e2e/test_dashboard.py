@@ -202,7 +202,7 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert (plan["alpha"], plan["beta"], plan["time_limit_s"]) == (0.2, 0.8, 2.0)
     assert f"vs. previous plan #{first['id']}" in page.inner_text("#compare")
     gap = f"{100 * plan['result']['gap']:.1f} %"  # the plan's distance against the planner's lower bound
-    assert f"Gap to bound\n{gap}" in page.inner_text("#compare")
+    assert f"gap to bound\n{gap}" in page.inner_text("#compare").lower()
     sorties = plan["result"]["sorties"]
     assert page.locator("#route .sortie").count() == len(sorties) >= 2
     assert page.locator("#sorties tbody tr").count() == len(sorties)

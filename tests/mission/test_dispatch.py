@@ -181,6 +181,8 @@ def test_low_battery_after_landing_blocks_the_next_sortie(paper_plan: MissionPla
 def test_abort_after_a_restart_lands_the_flying_vehicle(flight: tuple[Endpoint, MissionPlan]) -> None:
     """With the dispatcher gone mid-flight, `abort` from a new one lands the vehicle at the nearest hangar."""
     endpoint, plan = flight
+    if endpoint.mock is not None:  # at 1000x the sortie could end before the new dispatcher connects
+        endpoint.mock.speedup = 100.0
     store = InMemoryStore()
     samples: list[tuple[int, float]] = []
 

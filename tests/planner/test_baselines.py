@@ -229,10 +229,10 @@ def test_ours_at_least_as_good_on_fewer_decodes(
     decodes = 0
     original = hgs_module.split
 
-    def counted(data: KernelData, order: np.ndarray) -> SplitResult:
+    def counted(data: KernelData, order: np.ndarray, *args: Any, **kwargs: Any) -> SplitResult:
         nonlocal decodes
         decodes += 1
-        return original(data, order)
+        return original(data, order, *args, **kwargs)
 
     monkeypatch.setattr(hgs_module, "split", counted)
     ours = run_once(paper20, w, "hgs", Stop(time_limit_s=None, max_iterations=100), seed=0)
