@@ -1,7 +1,10 @@
-"""Planner speed and quality from paper20 to 2000 towers: objective, distance, time, peak memory.
+"""Planner speed and quality from paper20 to 50,000 towers: distance, bound and gap, first feasible,
+best, peak memory and how far the run overshoots its time limit.
 
-Each instance runs in its own process so that peak RSS is that instance's. Usage:
-    python bench/planner_scale.py [--seeds 3] [--budget paper20=1 line200=10 ...]
+Each instance runs in its own process so that peak RSS is that instance's. The clock starts before the
+instance is built and parsed, as `towerpatrol plan --time-limit` counts it; the kernels are loaded first
+(`ensure_compiled`, reported as "load s", outside the budget). Usage:
+    python bench/planner_scale.py [--seeds 3] [--only corridor10000 ...] [--budget paper20=1 ...]
 """
 
 from __future__ import annotations
@@ -21,18 +24,29 @@ from bench.instances import build
 from planner import Weights, parse_instance
 from planner.search import Stop
 from planner.solve import solve
+from planner.warmup import ensure_compiled
 
-BUDGETS = {"paper20": 1.0, "line200": 10.0, "line499": 30.0, "corridor1000": 60.0, "corridor2000": 60.0}
+BUDGETS = {
+    "paper20": 1.0,
+    "line200": 10.0,
+    "line499": 30.0,
+    "corridor1000": 60.0,
+    "corridor2000": 60.0,
+    "corridor5000": 60.0,
+    "corridor10000": 10.0,
+    "corridor50000": 60.0,
+}
 
 
 def one(name: str, budget: float, seed: int) -> dict[str, object]:
     """Plan one instance (distance objective) and measure it."""
-    t0 = time.perf_counter()
+    load_s = ensure_compiled()
+    started = time.perf_counter()
     inst = parse_instance(build(name))
-    solve(inst, Weights(), Stop(time_limit_s=None, max_iterations=1), seed=seed)  # JIT load, not timed
-    setup = time.perf_counter() - t0
-    result = solve(inst, Weights(), Stop(time_limit_s=budget), seed=seed)
+    result = solve(inst, Weights(), Stop(time_limit_s=budget), seed=seed, started=started)
+    total = time.perf_counter() - started
     ev = result.evaluation
+    assert ev is not None, result.reasons
     final = ev.objective
     return {
         "instance": name,
@@ -42,14 +56,22 @@ def one(name: str, budget: float, seed: int) -> dict[str, object]:
         "budget_s": budget,
         "feasible": ev.feasible,
         "distance_m": round(ev.distance_m, 2),
-        "objective": round(final, 6),
+        "lower_bound_m": round(result.lower_bound_m, 2),
+        "gap_pct": round(100 * (result.gap or 0.0), 2),
         "sorties": len(ev.sorties),
         "first_feasible_s": round(result.history[0][0], 3),
         "time_to_best_s": round(next(t for t, _, f in result.history if f <= final + 1e-12), 3),
         "iterations": result.iterations,
-        "setup_s": round(setup, 2),
+        "load_s": round(load_s, 2),
+        "total_s": round(total, 2),
+        "overshoot_s": round(total - budget, 2),
         "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
     }
+
+
+COLUMNS = ("instance", "towers", "hangars", "seed", "budget_s", "feasible", "distance_m", "lower_bound_m",
+           "gap_pct", "sorties", "first_feasible_s", "time_to_best_s", "iterations", "load_s", "total_s",
+           "overshoot_s", "peak_rss_mib")  # fmt: skip
 
 
 def main() -> None:
@@ -57,6 +79,7 @@ def main() -> None:
     parser.add_argument("--one", help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--only", nargs="*", default=[], help="instance names to run (default: all)")
     parser.add_argument("--budget", nargs="*", default=[], help="NAME=SECONDS overrides")
     args = parser.parse_args()
     budgets = dict(BUDGETS)
@@ -67,20 +90,14 @@ def main() -> None:
         print(json.dumps(one(args.one, budgets[args.one], args.seed)))
         return
     print(f"# {platform.processor() or platform.machine()}, {platform.python_version()}")
-    print(
-        "| instance | towers | hangars | seed | budget s | feasible | distance m | objective | sorties "
-        "| first feasible s | time to best s | peak RSS MiB |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name in budgets:
+    print("| " + " | ".join(c.replace("_", " ") for c in COLUMNS) + " |")
+    print("|" + "---|" * len(COLUMNS))
+    for name in args.only or budgets:
         for seed in range(args.seeds):
             cmd = [sys.executable, __file__, "--one", name, "--seed", str(seed),
                    "--budget", *[f"{k}={v}" for k, v in budgets.items()]]  # fmt: skip
             row = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
-            print(f"| {row['instance']} | {row['towers']} | {row['hangars']} | {row['seed']} | "
-                  f"{row['budget_s']} | {row['feasible']} | {row['distance_m']} | {row['objective']} | "
-                  f"{row['sorties']} | {row['first_feasible_s']} | {row['time_to_best_s']} | "
-                  f"{row['peak_rss_mib']} |", flush=True)  # fmt: skip
+            print("| " + " | ".join(str(row[c]) for c in COLUMNS) + " |", flush=True)
 
 
 if __name__ == "__main__":
