@@ -16,6 +16,20 @@ from pymavlink.dialects.v20 import common as mavlink
 
 FRAME_GLOBAL = mavlink.MAV_FRAME_GLOBAL
 FRAME_MISSION = mavlink.MAV_FRAME_MISSION
+# The *_INT frames are the same frames for MISSION_ITEM_INT, whose x and y are integers anyway; PX4
+# answers a download with MAV_FRAME_GLOBAL_INT where MAV_FRAME_GLOBAL was uploaded.
+_SAME_FRAME = {
+    mavlink.MAV_FRAME_GLOBAL_INT: mavlink.MAV_FRAME_GLOBAL,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+}
+
+
+def frame_kind(frame: int) -> int:
+    """The frame with its *_INT twin folded onto it: what the altitudes and positions mean."""
+    return _SAME_FRAME.get(frame, frame)
+
+
 NAN = float("nan")
 
 
@@ -127,9 +141,12 @@ class RawItem:
         return self.y / 1e7
 
     def same_as(self, other: RawItem) -> bool:
-        """Equal as the vehicle stores it: params and z as float32, NaN equal to NaN."""
-        ints = ("seq", "frame", "command", "autocontinue", "x", "y", "mission_type")
+        """Equal as the vehicle stores it: params and z as float32, NaN equal to NaN, a frame equal to its
+        *_INT twin."""
+        ints = ("seq", "command", "autocontinue", "x", "y", "mission_type")
         if any(getattr(self, f) != getattr(other, f) for f in ints):
+            return False
+        if frame_kind(self.frame) != frame_kind(other.frame):
             return False
         floats = ("param1", "param2", "param3", "param4", "z")
         return all(_same_float(getattr(self, f), getattr(other, f)) for f in floats)
@@ -186,7 +203,7 @@ def to_raw(items: Sequence[MissionItem]) -> list[RawItem]:
 def from_raw(raw: RawItem) -> MissionItem:
     """The typed record of one MISSION_ITEM_INT that `to_raw` can write; ValueError for anything else."""
     lat, lon, alt = raw.latitude_deg, raw.longitude_deg, float(raw.z)
-    if raw.command in _POSITIONAL_COMMANDS and raw.frame != FRAME_GLOBAL:
+    if raw.command in _POSITIONAL_COMMANDS and frame_kind(raw.frame) != FRAME_GLOBAL:
         raise ValueError(f"item {raw.seq}: frame {raw.frame}, expected MAV_FRAME_GLOBAL (AMSL)")
     match raw.command:
         case mavlink.MAV_CMD_NAV_TAKEOFF:

@@ -22,6 +22,13 @@ RETRY_S = 0.25
 PROTOCOL_TIMEOUT_S = 5.0
 Send = Callable[[mavlink.MAVLink_message], None]
 
+# As PX4 does, a download reports positional items in the *_INT twin of the frame they were uploaded in.
+_DOWNLOADED_FRAME = {
+    mavlink.MAV_FRAME_GLOBAL: mavlink.MAV_FRAME_GLOBAL_INT,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+}
+
 
 @dataclass
 class _Upload:
@@ -163,7 +170,7 @@ class MissionStore:
             self._mav.mission_item_int_encode(
                 *partner,
                 r.seq,
-                r.frame,
+                _DOWNLOADED_FRAME.get(r.frame, r.frame),
                 r.command,
                 r.current,
                 r.autocontinue,

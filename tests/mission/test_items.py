@@ -93,3 +93,16 @@ def test_same_mission_compares_as_float32_with_nan_equal() -> None:
     assert same_mission(a, b)
     assert not same_mission(a, moved)
     assert not same_mission(a, a + a)
+
+
+def test_a_download_in_the_int_frame_is_the_same_mission() -> None:
+    """PX4 answers a download with MAV_FRAME_GLOBAL_INT where MAV_FRAME_GLOBAL was uploaded: the same
+    mission, read back to the same items; a relative-altitude frame is a different mission."""
+    sent = to_raw([Waypoint(38.1, -3.1, 50.1, 360.0)])
+    back = [replace(sent[0], frame=mavlink.MAV_FRAME_GLOBAL_INT)]
+    assert same_mission(sent, back)
+    assert from_raw(back[0]) == from_raw(sent[0])
+    relative = [replace(sent[0], frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)]
+    assert not same_mission(sent, relative)
+    with pytest.raises(ValueError, match="expected MAV_FRAME_GLOBAL"):
+        from_raw(relative[0])
