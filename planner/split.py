@@ -171,15 +171,12 @@ def departure_radix(limits: np.ndarray, n: int, carried: np.ndarray | None = Non
     returned with no digits: that exact split is out of reach."""
     mask = limits <= n if carried is None else carried & (limits <= n)
     radix = np.zeros(limits.shape[0], np.int64)
-    codes = 1
-    for h in np.flatnonzero(mask):
-        codes *= int(limits[h]) + 1
-        if codes > MAX_EXACT_CODES:
-            return np.zeros(limits.shape[0], np.int64), codes
-    codes = 1
+    codes = 1  # a Python int: the count may pass int64 before it is compared
     for h in np.flatnonzero(mask):
         radix[h] = codes
         codes *= int(limits[h]) + 1
+        if codes > MAX_EXACT_CODES:
+            return np.zeros(limits.shape[0], np.int64), codes
     return radix, codes
 
 
