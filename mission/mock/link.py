@@ -43,7 +43,8 @@ class UdpLink:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._peer: tuple[str, int] | None = None
         if scheme == "udpin":
-            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            # No SO_REUSEADDR: with it, Linux may hand port 0 to two sockets at once, and a ground station
+            # then talks to the wrong mock (UDP needs no reuse to bind again after a close).
             self._sock.bind((host, port))
         else:
             self._sock.bind((host, 0))

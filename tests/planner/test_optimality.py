@@ -19,7 +19,9 @@ from tests.planner.strategies import instances
     w=st.sampled_from([Weights(1, 0), Weights(0.3, 0.7, "ratio")]),
 )
 def test_heuristic_reaches_the_milp_optimum(inst: Instance, w: Weights) -> None:
-    """On up to 9 towers, HGS's plan scores exactly the MILP's proven optimum, for both objectives."""
+    """On up to 9 towers, HGS's plan scores the MILP's proven optimum, for both objectives: no worse than
+    the MILP's route, and no better than its proven bound (HiGHS stops within a 1e-7 relative gap, so
+    HGS may beat the MILP's route by that much, never its bound)."""
     try:
         exact = solve_exact(inst, w, time_limit_s=60)
     except InfeasibleError:
@@ -27,7 +29,8 @@ def test_heuristic_reaches_the_milp_optimum(inst: Instance, w: Weights) -> None:
     assert exact.proven_optimal
     ours = solve(inst, w, Stop(time_limit_s=None, max_iterations=150), seed=0).evaluation
     assert ours.feasible
-    assert ours.objective == pytest.approx(exact.objective, rel=1e-9, abs=1e-12)
+    tol = 1e-9 * abs(exact.objective) + 1e-12
+    assert exact.bound - tol <= ours.objective <= exact.objective + tol
 
 
 def test_exact_is_a_solver_choice(paper20: Instance) -> None:
