@@ -1,15 +1,17 @@
 """One mission per sortie: take off at the departure hangar, inspect each tower, transit, land.
 
 For each tower: point the gimbal at the tower's mid-height, fly to an approach point `standoff_m` from the
-tower (on the side the UAV arrives from) at tower top + `clearance_m`, start photos, hold (or orbit the
-tower) for its inspection time, stop photos. Altitudes are AMSL (see `mission.items`), from each tower's
-own ground elevation, so hangars and towers may stand at different heights.
+tower (on the side the UAV arrives from) at tower top + `clearance_m`, start photos, hold for its
+inspection time, stop photos. (No orbit: a PX4 multicopter hovers at a NAV_LOITER_TIME's centre, over the
+tower top, whatever its radius.) The landing asks for precision landing only where the arrival hangar has
+a landing target: without one PX4 searches for it before touching down. Altitudes are AMSL (see
+`mission.items`), from each tower's own ground elevation, so hangars and towers may stand at different
+heights.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 from mission.geodesy import bearing_deg, distance_m, offset
 from mission.items import (
@@ -17,7 +19,6 @@ from mission.items import (
     GimbalNeutral,
     Land,
     MissionItem,
-    Orbit,
     PointGimbalAt,
     RawItem,
     StartPhotos,
@@ -26,7 +27,7 @@ from mission.items import (
     Waypoint,
     to_raw,
 )
-from mission.plan import GeoSortie, GeoTower, MissionPlan, UavProfile
+from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, UavProfile
 
 
 @dataclass(frozen=True)
@@ -38,10 +39,10 @@ class MissionOptions:
     clearance_m: float = 10.0
     """Approach altitude above the tower top."""
     standoff_m: float = 15.0
-    """Horizontal distance of the approach point from the tower (the orbit radius for `orbit`)."""
+    """Horizontal distance of the approach point from the tower."""
     photo_interval_s: float = 2.0
-    inspect: Literal["hold", "orbit"] = "hold"
     precision_landing: bool = True
+    """Precision landing at hangars that have a landing target (off: never)."""
 
     def __post_init__(self) -> None:
         for name in ("transit_height_m", "clearance_m", "photo_interval_s"):
@@ -49,15 +50,11 @@ class MissionOptions:
                 raise ValueError(f"mission option {name} must be > 0, got {getattr(self, name)}")
         if not self.standoff_m >= 0:
             raise ValueError(f"mission option standoff_m must be >= 0, got {self.standoff_m}")
-        if self.inspect not in ("hold", "orbit"):
-            raise ValueError(f"mission option inspect must be 'hold' or 'orbit', got {self.inspect!r}")
-        if self.inspect == "orbit" and not self.standoff_m > 0:
-            raise ValueError("mission option inspect='orbit' needs standoff_m > 0 (the orbit radius)")
 
 
 @dataclass(frozen=True)
 class Inspection:
-    """Which item of a mission holds (or orbits) at which tower."""
+    """Which item of a mission holds at which tower."""
 
     tower: GeoTower
     item_index: int
@@ -105,16 +102,15 @@ def build_sortie(
         items.append(Waypoint(*approach, altitude))
         items.append(StartPhotos(options.photo_interval_s))
         inspections.append(Inspection(tower, len(items)))
-        if options.inspect == "orbit":
-            items.append(Orbit(*here, altitude, options.standoff_m, tower.inspect_s))
-        else:
-            items.append(Waypoint(*approach, altitude, hold_s=tower.inspect_s))
+        items.append(Waypoint(*approach, altitude, hold_s=tower.inspect_s))
         items.append(StopPhotos())
         prev = approach
     if sortie.towers:
         items.append(GimbalNeutral())
     items.append(Waypoint(end.lat_deg, end.lon_deg, transit))
-    items.append(Land(end.lat_deg, end.lon_deg, end.elevation_m, options.precision_landing))
+    items.append(
+        Land(end.lat_deg, end.lon_deg, end.elevation_m, options.precision_landing and end.landing_target)
+    )
     return SortieMission(number, sortie, tuple(items), tuple(inspections), transit)
 
 
@@ -124,9 +120,9 @@ def build_plan(plan: MissionPlan, options: MissionOptions | None = None) -> list
     return [build_sortie(s, plan.uav, opts, k) for k, s in enumerate(plan.sorties, 1)]
 
 
-def land_at(lat_deg: float, lon_deg: float, elevation_m: float, altitude_amsl_m: float) -> list[MissionItem]:
+def land_at(hangar: GeoHangar, altitude_amsl_m: float) -> list[MissionItem]:
     """A two-item mission that flies at `altitude_amsl_m` over a hangar and lands in it (abort)."""
     return [
-        Waypoint(lat_deg, lon_deg, max(altitude_amsl_m, elevation_m + 2.0)),
-        Land(lat_deg, lon_deg, elevation_m, True),
+        Waypoint(hangar.lat_deg, hangar.lon_deg, max(altitude_amsl_m, hangar.elevation_m + 2.0)),
+        Land(hangar.lat_deg, hangar.lon_deg, hangar.elevation_m, hangar.landing_target),
     ]

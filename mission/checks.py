@@ -13,8 +13,7 @@ from shapely.geometry import LineString, Point, Polygon
 
 from mission.build import SortieMission
 from mission.energy import mission_legs
-from mission.geodesy import offset
-from mission.items import Land, MissionItem, Orbit, PointGimbalAt, Takeoff, Waypoint
+from mission.items import Land, MissionItem, PointGimbalAt, Takeoff, Waypoint
 from mission.plan import UavProfile
 
 
@@ -56,7 +55,7 @@ def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
     ceiling = min(grounds) + limits.max_height_m
     problems = []
     for k, item in enumerate(mission.items):
-        if isinstance(item, Takeoff | Waypoint | Orbit) and item.altitude_amsl_m > ceiling + 1e-6:
+        if isinstance(item, Takeoff | Waypoint) and item.altitude_amsl_m > ceiling + 1e-6:
             problems.append(
                 f"sortie {mission.number} {_describe(mission, k)}: altitude "
                 f"{item.altitude_amsl_m:.1f} m AMSL is above the ceiling {ceiling:.1f} m "
@@ -64,7 +63,7 @@ def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
             )
     for ins in mission.inspections:
         item = mission.items[ins.item_index]
-        assert isinstance(item, Waypoint | Orbit)
+        assert isinstance(item, Waypoint)
         floor = ins.tower.top_amsl_m + limits.min_clearance_m
         if item.altitude_amsl_m < floor - 1e-6:
             problems.append(
@@ -89,13 +88,10 @@ def check_energy(mission: SortieMission, uav: UavProfile) -> list[str]:
 
 
 def flight_path(items: Sequence[MissionItem], start: tuple[float, float]) -> list[tuple[float, float]]:
-    """The (lat, lon) vertices the vehicle flies through, orbits as an octagon of their circle."""
+    """The (lat, lon) vertices the vehicle flies through."""
     path = [start]
     for item in items:
-        if isinstance(item, Orbit):
-            c = (item.latitude_deg, item.longitude_deg)
-            path += [offset(*c, b, item.radius_m) for b in range(0, 360, 45)]
-        elif isinstance(item, Takeoff | Waypoint | Land):
+        if isinstance(item, Takeoff | Waypoint | Land):
             path.append((item.latitude_deg, item.longitude_deg))
     return path
 
@@ -110,7 +106,7 @@ def check_geofence(mission: SortieMission, limits: Limits) -> list[str]:
     h = mission.sortie.from_hangar
     problems = []
     for k, item in enumerate(mission.items):
-        if not isinstance(item, Takeoff | Waypoint | Orbit | Land | PointGimbalAt):
+        if not isinstance(item, Takeoff | Waypoint | Land | PointGimbalAt):
             continue
         if not fence.covers(Point(item.longitude_deg, item.latitude_deg)):
             problems.append(f"sortie {mission.number} {_describe(mission, k)}: outside the geofence")

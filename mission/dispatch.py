@@ -28,10 +28,11 @@ from typing import Protocol
 from mission.build import MissionOptions, SortieMission, build_plan, land_at
 from mission.checks import Limits, MissionCheckError, check_missions
 from mission.energy import mission_legs
+from mission.flight import VehicleParams, legs
 from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
-from mission.vehicle import Snapshot, Vehicle, VehicleError
+from mission.vehicle import Snapshot, Vehicle, VehicleError, VehicleText
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +82,8 @@ class Dispatcher:
         flight_timeout_s: float | None = None,
         battery_wait_s: float = 60.0,
         arrival_tolerance_m: float = 10.0,
+        home_tolerance_m: float = 15.0,
+        takeoff_timeout_s: float = 60.0,
         on_event: Callable[[DispatchEvent], None] | None = None,
         on_telemetry: Callable[[int, Snapshot], None] | None = None,
     ):
@@ -95,6 +98,9 @@ class Dispatcher:
         self.flight_timeout_s = flight_timeout_s
         self.battery_wait_s = battery_wait_s
         self.arrival_tolerance_m = arrival_tolerance_m
+        self.home_tolerance_m = home_tolerance_m
+        self.takeoff_timeout_s = takeoff_timeout_s
+        self.vehicle_params: VehicleParams | None = None
         self.on_event = on_event
         self.on_telemetry = on_telemetry
         self.missions = build_plan(plan, self.options)
@@ -127,13 +133,15 @@ class Dispatcher:
             return self._fail(state, str(exc))
         state.status, state.error = Status.RUNNING, None
         self.store.save(state)
-        self._event("dispatch started" if state.current == 0 else "dispatch resumed", state.current)
+        fresh = all(step == Step.PENDING for step in state.steps)
+        self._event("dispatch started" if fresh else "dispatch resumed", state.current)
         try:
             vehicle = await Vehicle.connect(self.url, self.connect_timeout_s)
         except VehicleError as exc:
             return self._fail(state, str(exc))
         try:
             async with vehicle:
+                await self._read_params(vehicle)
                 for k, mission in enumerate(self.missions):
                     if state.steps[k] == Step.DONE:
                         continue
@@ -192,11 +200,36 @@ class Dispatcher:
 
         return report
 
+    async def _read_params(self, vehicle: Vehicle) -> None:
+        """Read the parameters the vehicle flies by: from here on missions are priced with them."""
+        params, missing = await vehicle.params()
+        self.vehicle_params = params
+        cruise = self.plan.uav.cruise_speed_mps
+        self._event(
+            "vehicle parameters",
+            speed_mps=params.speed_mps(cruise),
+            MPC_XY_VEL_MAX=params.MPC_XY_VEL_MAX,
+            MPC_Z_V_AUTO_UP=params.MPC_Z_V_AUTO_UP,
+            MPC_Z_V_AUTO_DN=params.MPC_Z_V_AUTO_DN,
+            MPC_LAND_SPEED=params.MPC_LAND_SPEED,
+            missing=missing,
+        )
+        if params.speed_mps(cruise) < cruise:
+            self._event(
+                "vehicle slower than planned",
+                plan_mps=cruise,
+                vehicle_mps=params.speed_mps(cruise),
+                why=f"MPC_XY_VEL_MAX is {params.MPC_XY_VEL_MAX:g} m/s",
+            )
+
     def _energy_s(self, mission: SortieMission) -> float:
+        """The mission's time in the air: as the vehicle flies it once its parameters are known (arming
+        to disarmed), else by the plan's profile."""
         h = mission.sortie.from_hangar
-        return mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.plan.uav)[
-            -1
-        ].cumulative_s
+        start = (h.lat_deg, h.lon_deg, h.elevation_m)
+        if self.vehicle_params is not None:
+            return legs(mission.items, start, self.vehicle_params)[-1].cumulative_s
+        return mission_legs(mission.items, start, self.plan.uav)[-1].cumulative_s
 
     async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         if state.steps[k] in (Step.UPLOADED, Step.STARTED, Step.AIRBORNE):
@@ -268,7 +301,15 @@ class Dispatcher:
                 "pre-flight", f"the vehicle is {s.landed_state}, armed={s.armed}; it must be landed"
             )
         self._check_at(s, mission.sortie.from_hangar, "pre-flight")
+        await self._check_home(vehicle, mission)
         need = self._energy_s(mission) / self.plan.uav.endurance_s + self.plan.uav.reserve_fraction
+        if need > 1:
+            raise VehicleError(
+                "pre-flight",
+                f"sortie {k + 1} takes {self._energy_s(mission):.0f} s as this vehicle flies it; a battery "
+                f"gives {self.plan.uav.usable_s:.0f} s before the {self.plan.uav.reserve_fraction:.0%} "
+                "reserve: replan with the vehicle's speeds",
+            )
         loop = asyncio.get_running_loop()
         deadline = loop.time() + self.battery_wait_s
         while not s.battery_fraction >= need:  # NaN (unknown) is not enough either
@@ -282,14 +323,43 @@ class Dispatcher:
             s = await vehicle.snapshot()
         self._event("pre-flight ok", k, battery=s.battery_fraction, needed=round(need, 3))
 
+    async def _check_home(self, vehicle: Vehicle, mission: SortieMission) -> None:
+        """The vehicle's home altitude must be the departure hangar's elevation: the mission's altitudes
+        are AMSL from the plan's elevations, and a vehicle elsewhere would fly them too low (PX4 refuses a
+        take-off below home, after acknowledging the start)."""
+        _, _, home_alt = await vehicle.home()
+        h = mission.sortie.from_hangar
+        if abs(home_alt - h.elevation_m) > self.home_tolerance_m:
+            raise VehicleError(
+                "pre-flight",
+                f"the vehicle's home altitude is {home_alt:.1f} m AMSL but hangar '{h.id}' stands at "
+                f"{h.elevation_m:.1f} m in the plan ({abs(home_alt - h.elevation_m):.0f} m apart, more "
+                f"than {self.home_tolerance_m:.0f} m): the mission's altitudes do not fit; correct the "
+                "hangar's elevation",
+            )
+        take_off = mission.transit_altitude_amsl_m
+        if take_off <= home_alt:
+            raise VehicleError(
+                "pre-flight",
+                f"the take-off altitude {take_off:.1f} m AMSL is not above the vehicle's home altitude "
+                f"{home_alt:.1f} m",
+            )
+
     async def _follow(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         inspected: set[str] = set()
         low = [math.inf]
-
         report = self._report(k)
+        watched_start = state.steps[k] == Step.STARTED
+        started_at = vehicle.clock_s()
+        said = len(vehicle.texts)
+        first = await vehicle.snapshot()
 
         def sample(s: Snapshot) -> None:
+            nonlocal said
             report(s)
+            for text in vehicle.texts[said:]:
+                self._vehicle_said(k, text)
+            said = len(vehicle.texts)
             if s.in_air and math.isfinite(s.battery_fraction):
                 low[0] = min(low[0], s.battery_fraction)
                 if state.steps[k] == Step.STARTED:
@@ -308,9 +378,19 @@ class Dispatcher:
             arrival_tolerance_m=self.arrival_tolerance_m,
             on_sample=sample,
             stop=self._abort,
+            takeoff_timeout_s=self.takeoff_timeout_s if watched_start else None,
         )
         if not finished:
             return  # aborted in flight
+        for ins in mission.inspections:  # passed while nobody watched (a restart, a link outage)
+            if ins.tower.id not in inspected:
+                self._event("tower inspected", k, tower=ins.tower.id, battery=None, unwatched=True)
+        planned_s = self._energy_s(mission)
+        ended_at = vehicle.clock_s()
+        flown_s = None
+        if watched_start and started_at is not None and ended_at is not None:
+            flown_s = ended_at - started_at
+        used = first.battery_fraction - s.battery_fraction if watched_start else math.nan
         self._set(
             state,
             k,
@@ -318,7 +398,14 @@ class Dispatcher:
             hangar=to.id,
             battery=s.battery_fraction,
             battery_min=low[0] if math.isfinite(low[0]) else None,
+            planned_s=round(planned_s, 1),
+            flown_s=None if flown_s is None else round(flown_s, 1),
+            planned_battery=round(planned_s / self.plan.uav.endurance_s, 3),
+            flown_battery=round(used, 3) if math.isfinite(used) else None,
         )
+
+    def _vehicle_said(self, k: int, text: VehicleText) -> None:
+        self._event("vehicle says", k, severity=text.severity, text=text.text)
 
     async def _land_nearest(self, vehicle: Vehicle, state: DispatchState) -> DispatchState:
         s = await vehicle.snapshot()
@@ -331,9 +418,7 @@ class Dispatcher:
                 hangar=hangar.id,
                 from_lat_lon=[s.latitude_deg, s.longitude_deg],
             )
-            await vehicle.upload(
-                to_raw(land_at(hangar.lat_deg, hangar.lon_deg, hangar.elevation_m, altitude))
-            )
+            await vehicle.upload(to_raw(land_at(hangar, altitude)))
             await vehicle.restart_mission()
             s, _ = await vehicle.follow(
                 (hangar.lat_deg, hangar.lon_deg),

@@ -2,26 +2,17 @@
 
 Energy is time in the air (as in the planner). A leg takes its ground distance at the commanded speed
 plus its climb or descent at the profile's vertical rates, added (not overlapped), so the estimate is an
-upper bound on what a vehicle flying both at once spends; holds and orbits add their time.
+upper bound on what a vehicle flying both at once spends; holds add their time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
+from mission.flight import Leg
 from mission.geodesy import distance_m
-from mission.items import ChangeSpeed, Land, MissionItem, Orbit, Takeoff, Waypoint
+from mission.items import ChangeSpeed, Land, MissionItem, Takeoff, Waypoint
 from mission.plan import UavProfile
-
-
-@dataclass(frozen=True)
-class Leg:
-    """The flight to (and hold at) one item: `time_s` for it, `cumulative_s` since take-off."""
-
-    item_index: int
-    time_s: float
-    cumulative_s: float
 
 
 def vertical_s(dz_m: float, uav: UavProfile) -> float:
@@ -34,24 +25,16 @@ def mission_legs(
     """Legs of `items` flown from `start` (lat, lon, altitude AMSL) at cruise speed until told otherwise."""
     lat, lon, alt = start
     speed = uav.cruise_speed_mps
-    extra_m = 0.0  # an orbit ends somewhere on its circle: add its radius to the next leg
     total = 0.0
     legs: list[Leg] = []
     for k, item in enumerate(items):
         if isinstance(item, ChangeSpeed):
             speed = item.speed_mps if item.speed_mps > 0 else speed
             continue
-        if not isinstance(item, Takeoff | Waypoint | Orbit | Land):
+        if not isinstance(item, Takeoff | Waypoint | Land):
             continue
-        ground = distance_m(lat, lon, item.latitude_deg, item.longitude_deg) + extra_m
-        extra_m = 0.0
-        hold = 0.0
-        if isinstance(item, Orbit):
-            ground = abs(ground - item.radius_m)
-            hold = item.loiter_s
-            extra_m = item.radius_m
-        elif isinstance(item, Waypoint):
-            hold = item.hold_s
+        ground = distance_m(lat, lon, item.latitude_deg, item.longitude_deg)
+        hold = item.hold_s if isinstance(item, Waypoint) else 0.0
         time = ground / speed + vertical_s(item.altitude_amsl_m - alt, uav) + hold
         total += time
         legs.append(Leg(k, time, total))

@@ -61,17 +61,6 @@ class Waypoint:
 
 
 @dataclass(frozen=True)
-class Orbit:
-    """Circle a centre at `radius_m` for `loiter_s` seconds (NAV_LOITER_TIME)."""
-
-    latitude_deg: float
-    longitude_deg: float
-    altitude_amsl_m: float
-    radius_m: float
-    loiter_s: float
-
-
-@dataclass(frozen=True)
 class PointGimbalAt:
     """Keep the gimbal (and the nose) pointed at a location (DO_SET_ROI_LOCATION)."""
 
@@ -108,9 +97,9 @@ class Land:
 
 
 MissionItem = (
-    Takeoff | ChangeSpeed | Waypoint | Orbit | PointGimbalAt | GimbalNeutral | StartPhotos | StopPhotos | Land
+    Takeoff | ChangeSpeed | Waypoint | PointGimbalAt | GimbalNeutral | StartPhotos | StopPhotos | Land
 )
-Positional = Takeoff | Waypoint | Orbit | Land
+Positional = Takeoff | Waypoint | Land
 PRECISION_LAND_REQUIRED = 2.0  # PX4's PRECISION_LAND_MODE: 0 off, 1 opportunistic, 2 required
 
 
@@ -181,10 +170,6 @@ def to_raw(items: Sequence[MissionItem]) -> list[RawItem]:
                 r = _raw(
                     seq, mavlink.MAV_CMD_NAV_WAYPOINT, (hold, accept, 0, NAN), _deg7(lat), _deg7(lon), alt
                 )
-            case Orbit(lat, lon, alt, radius, loiter):
-                r = _raw(
-                    seq, mavlink.MAV_CMD_NAV_LOITER_TIME, (loiter, 0, radius, 0), _deg7(lat), _deg7(lon), alt
-                )
             case PointGimbalAt(lat, lon, alt):
                 r = _raw(seq, mavlink.MAV_CMD_DO_SET_ROI_LOCATION, (0, 0, 0, 0), _deg7(lat), _deg7(lon), alt)
             case GimbalNeutral():
@@ -212,8 +197,6 @@ def from_raw(raw: RawItem) -> MissionItem:
             return ChangeSpeed(float(raw.param2))
         case mavlink.MAV_CMD_NAV_WAYPOINT:
             return Waypoint(lat, lon, alt, float(raw.param1), float(raw.param2))
-        case mavlink.MAV_CMD_NAV_LOITER_TIME:
-            return Orbit(lat, lon, alt, float(raw.param3), float(raw.param1))
         case mavlink.MAV_CMD_DO_SET_ROI_LOCATION:
             return PointGimbalAt(lat, lon, alt)
         case mavlink.MAV_CMD_DO_SET_ROI_NONE:
@@ -236,7 +219,6 @@ _POSITIONAL_COMMANDS = frozenset(
     {
         mavlink.MAV_CMD_NAV_TAKEOFF,
         mavlink.MAV_CMD_NAV_WAYPOINT,
-        mavlink.MAV_CMD_NAV_LOITER_TIME,
         mavlink.MAV_CMD_NAV_LAND,
         mavlink.MAV_CMD_DO_SET_ROI_LOCATION,
     }

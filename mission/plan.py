@@ -53,12 +53,14 @@ class GeoTower:
 
 @dataclass(frozen=True)
 class GeoHangar:
-    """A hangar (dock) the UAV takes off from and lands in; `elevation_m` is its landing pad AMSL."""
+    """A hangar (dock) the UAV takes off from and lands in; `elevation_m` is its landing pad AMSL;
+    `landing_target` whether it has a marker or beacon for precision landing."""
 
     id: str
     lat_deg: float
     lon_deg: float
     elevation_m: float
+    landing_target: bool = False
 
     def __post_init__(self) -> None:
         _check_lat_lon(f"hangar '{self.id}'", self.lat_deg, self.lon_deg)

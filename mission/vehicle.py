@@ -10,7 +10,9 @@ times. Every failure is a `VehicleError` naming the step that failed and MAVSDK'
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import functools
+import json
 import logging
 import math
 import time
@@ -21,10 +23,15 @@ from typing import Any, TypeVar
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError, System
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
+from mavsdk.asyncio.plugins.events import EventsAsync
+from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync, MissionRawError, MissionRawResult
-from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
+from mavsdk.asyncio.plugins.param import ParamAsync
+from mavsdk.asyncio.plugins.telemetry import LandedState, StatusTextType, TelemetryAsync
 from mavsdk.logging import LogLevel, log_subscribe
+from mavsdk.plugins.param import ParamError, ParamResult
 
+from mission.flight import VehicleParams
 from mission.geodesy import distance_m
 from mission.items import RawItem, same_mission
 
@@ -41,6 +48,11 @@ _REFUSALS = frozenset(
         MissionRawResult.MISSION_TYPE_NOT_CONSISTENT,
     }
 )
+# PX4's event log levels (MAVLink's severities) as MAVSDK's StatusTextType names
+_EVENT_LEVELS = dict(
+    enumerate(("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG"))
+)
+_REFUSING = frozenset({"ERROR", "CRITICAL", "ALERT", "EMERGENCY"})
 _LEVELS = {
     LogLevel.DEBUG: logging.DEBUG,
     LogLevel.INFO: logging.INFO,
@@ -61,6 +73,19 @@ def _route_mavsdk_logs() -> None:
         return True
 
     log_subscribe(handler)
+
+
+@dataclass(frozen=True)
+class VehicleText:
+    """A STATUSTEXT of the vehicle: when it arrived (monotonic wall clock), how severe, what it said."""
+
+    at: float
+    severity: str
+    text: str
+
+    @property
+    def is_warning(self) -> bool:
+        return self.severity in ("WARNING", "ERROR", "CRITICAL", "ALERT", "EMERGENCY")
 
 
 class VehicleError(RuntimeError):
@@ -132,7 +157,20 @@ class Vehicle:
         self.mission = MissionRawAsync(system)
         self.action = ActionAsync(system)
         self.telemetry = TelemetryAsync(system)
+        self.param = ParamAsync(system)
+        self.direct = MavlinkDirectAsync(system)
+        self.events = EventsAsync(system)
+        self.texts: list[VehicleText] = []
+        self.mission_sent_at: float | None = None
+        """When the last upload began (monotonic): PX4 checks a mission on upload and says then if it
+        will not fly it, yet still acknowledges the start."""
+        self._boot: list[tuple[float, float]] = []  # (vehicle boot s, wall monotonic s): first, last
         self._calls: set[asyncio.Future[Any]] = set()
+        self._listeners = [
+            asyncio.ensure_future(self._collect_texts()),
+            asyncio.ensure_future(self._collect_events()),
+            asyncio.ensure_future(self._collect_clock()),
+        ]
 
     async def _native(self, call: Awaitable[T]) -> T:
         """Await a MAVSDK call shielded from cancellation and remembered until it returns. The call runs
@@ -189,10 +227,68 @@ class Vehicle:
 
     async def close(self) -> None:
         """Wait for MAVSDK calls still running (of a cancelled task), then release the plugins and link."""
+        for task in self._listeners:
+            task.cancel()
+        await asyncio.gather(*self._listeners, return_exceptions=True)
         await asyncio.gather(*self._calls, return_exceptions=True)
-        for plugin in (self.mission, self.action, self.telemetry):
+        for plugin in (self.mission, self.action, self.telemetry, self.param, self.direct, self.events):
             plugin.destroy()
         self._sdk.destroy()
+
+    # --- what the vehicle says and knows ----------------------------------------------------------
+
+    async def _collect_texts(self) -> None:
+        """Keep every STATUSTEXT (PX4 says there why it refuses a mission or a mode)."""
+        async for t in self.telemetry.subscribe_status_text():
+            self._heard(StatusTextType(t.type).name, t.text)
+
+    async def _collect_events(self) -> None:
+        """Keep PX4's events too: it reports a rejected mission as an event, not as a STATUSTEXT."""
+        async for e in self.events.subscribe_events():
+            self._heard(_EVENT_LEVELS.get(e.log_level, "INFO"), e.message)
+
+    def _heard(self, severity: str, message: str) -> None:
+        text = VehicleText(time.monotonic(), severity, " ".join(message.split()))
+        self.texts.append(text)
+        log.log(logging.WARNING if text.is_warning else logging.INFO, "vehicle says: %s", text.text)
+
+    async def _collect_clock(self) -> None:
+        """Follow the vehicle's own clock (SYSTEM_TIME.time_boot_ms): a simulator's runs faster."""
+        async for m in self.direct.subscribe_message("SYSTEM_TIME"):
+            with contextlib.suppress(ValueError, KeyError, TypeError):
+                sample = (json.loads(m.fields_json)["time_boot_ms"] / 1000, time.monotonic())
+                if self._boot and sample[0] < self._boot[-1][0]:
+                    self._boot.clear()  # the vehicle rebooted
+                self._boot[1:] = [sample]
+
+    def texts_since(self, since: float) -> list[VehicleText]:
+        return [t for t in self.texts if t.at >= since]
+
+    def clock_s(self) -> float | None:
+        """The vehicle's time since boot in seconds (None until SYSTEM_TIME arrives): the last report,
+        carried on at the rate the vehicle's clock has run against ours (a simulator's runs faster)."""
+        if not self._boot:
+            return None
+        (b0, w0), (b1, w1) = self._boot[0], self._boot[-1]
+        rate = (b1 - b0) / (w1 - w0) if w1 - w0 > 0.5 else 1.0
+        return b1 + (time.monotonic() - w1) * rate
+
+    async def params(self) -> tuple[VehicleParams, list[str]]:
+        """The PX4 parameters the flight model uses, and the names the vehicle does not have (their
+        PX4 defaults are used)."""
+        values: dict[str, float] = {}
+        missing: list[str] = []
+        for name in VehicleParams.names():
+            try:
+                values[name] = float(await self._native(self.param.get_param_float(name)))
+            except ParamError as exc:
+                if exc.result == ParamResult.WRONG_TYPE:
+                    values[name] = float(await self._native(self.param.get_param_int(name)))
+                elif exc.result in (ParamResult.DOES_NOT_EXIST, ParamResult.TIMEOUT):
+                    missing.append(name)
+                else:
+                    raise VehicleError("parameters", f"reading {name} failed", exc.result.name) from None
+        return VehicleParams(**values), missing
 
     async def __aenter__(self) -> Vehicle:
         return self
@@ -220,6 +316,7 @@ class Vehicle:
         if attempts < 1:
             raise ValueError("attempts must be >= 1")
         notes: list[str] = []
+        self.mission_sent_at = time.monotonic()
         for attempt in range(1, attempts + 1):
             try:
                 await self._native(self.mission.upload_mission(to_mavsdk(items)))
@@ -300,6 +397,22 @@ class Vehicle:
                 "start mission", "the vehicle did not take the new mission", exc.result.name
             ) from None
 
+    def _check_takeoff(self, since: float, timed_out: bool, was_armed: bool, s: Snapshot) -> None:
+        said = self.texts_since(since)
+        refusals = [t.text for t in said if t.severity in _REFUSING]
+        why = None
+        if refusals:
+            why = "the vehicle refused the mission"
+        elif was_armed and not s.armed:
+            why = "the vehicle disarmed without taking off"
+        elif timed_out:
+            why = f"the vehicle did not take off within {time.monotonic() - since:.0f} s"
+        if why is not None:
+            heard = refusals or [t.text for t in said if t.is_warning]
+            raise VehicleError(
+                "take-off", why + (": it said " + "; ".join(f"'{t}'" for t in heard) if heard else "")
+            )
+
     async def _settled_at(
         self, where: tuple[float, float], tolerance_m: float, settle_s: float = 3.0
     ) -> Snapshot:
@@ -326,12 +439,18 @@ class Vehicle:
         on_sample: Callable[[Snapshot], None] | None = None,
         stop: asyncio.Event | None = None,
         period_s: float = 0.1,
+        takeoff_timeout_s: float | None = None,
     ) -> tuple[Snapshot, bool]:
         """Follow a flight until the vehicle has flown (or `flown` says it did, when resuming) and stands
         landed and disarmed; then it must be within `arrival_tolerance_m` of `until_at`. Returns the latest
-        snapshot and whether the flight ended that way (False: `stop` was set first)."""
+        snapshot and whether the flight ended that way (False: `stop` was set first).
+
+        With `takeoff_timeout_s` (a mission just started), a vehicle that does not take off in that time,
+        disarms on the ground or says it refuses (a STATUSTEXT of error severity) fails the flight with
+        what it said: PX4 may acknowledge the mission's start and then reject the mission."""
         start = time.monotonic()
         lost_since: float | None = None
+        was_armed = False
         while True:
             s = await self.snapshot()
             if on_sample is not None:
@@ -339,6 +458,10 @@ class Vehicle:
             flown = flown or s.in_air
             if flown and s.on_ground and not s.armed:
                 return await self._settled_at(until_at, arrival_tolerance_m), True
+            if not flown and takeoff_timeout_s is not None:
+                was_armed = was_armed or s.armed
+                since = min(start, self.mission_sent_at or start)
+                self._check_takeoff(since, time.monotonic() - start > takeoff_timeout_s, was_armed, s)
             if stop is not None and stop.is_set():
                 return s, False
             now = time.monotonic()

@@ -11,7 +11,7 @@ from typing import Annotated, cast
 import typer
 
 from app.cli.plan import InstanceArg, fail, load
-from mission.build import MissionOptions, build_plan
+from mission.build import build_plan
 from mission.checks import Limits, MissionCheckError, check_missions
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.export import FORMATS, Format, write_exports
@@ -27,7 +27,6 @@ OriginOpt = Annotated[
 ]
 TowerHeightOpt = Annotated[float, typer.Option("--tower-height-m", help="height of every tower")]
 GroundOpt = Annotated[float, typer.Option("--ground-elevation-m", help="flat ground elevation AMSL")]
-InspectOpt = Annotated[str, typer.Option("--inspect", help="hold or orbit at each tower")]
 
 
 def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -62,13 +61,6 @@ def mission_plan(
         raise fail(str(exc)) from None
 
 
-def _options(inspect: str) -> MissionOptions:
-    try:
-        return MissionOptions(inspect=inspect)  # type: ignore[arg-type]
-    except ValueError as exc:
-        raise fail(str(exc)) from None
-
-
 def export_cmd(
     instance: InstanceArg,
     route: RouteArg,
@@ -79,13 +71,12 @@ def export_cmd(
     origin: OriginOpt = None,
     tower_height_m: TowerHeightOpt = DEFAULT_TOWER_HEIGHT_M,
     ground_elevation_m: GroundOpt = 0.0,
-    inspect: InspectOpt = "hold",
 ) -> None:
     """Write the missions of a route: one .plan or .waypoints file per sortie, or one .geojson."""
     if fmt not in FORMATS:
         raise fail(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     plan = mission_plan(instance, route, origin, tower_height_m, ground_elevation_m)
-    missions = build_plan(plan, _options(inspect))
+    missions = build_plan(plan)
     try:
         check_missions(missions, plan.uav)
     except MissionCheckError as exc:
@@ -106,7 +97,6 @@ def fly_cmd(
     origin: OriginOpt = None,
     tower_height_m: TowerHeightOpt = DEFAULT_TOWER_HEIGHT_M,
     ground_elevation_m: GroundOpt = 0.0,
-    inspect: InspectOpt = "hold",
     swap_s: Annotated[float, typer.Option("--swap-s", help="simulated hangar battery swap time")] = 5.0,
     flight_timeout_s: Annotated[float | None, typer.Option("--flight-timeout-s", help="per sortie")] = None,
 ) -> None:
@@ -120,7 +110,6 @@ def fly_cmd(
             vehicle,
             JsonFileStore(state),
             SimulatedHangar(swap_s),
-            options=_options(inspect),
             limits=Limits(),
             flight_timeout_s=flight_timeout_s,
         )

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from sqlalchemy import Float, ForeignKey, Integer, String
+from sqlalchemy import Boolean, Float, ForeignKey, Integer, String, false
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base
 
 
 class Hangar(Base):
-    """`battery_sets` bounds how often a plan may leave the hangar (the paper's max departures)."""
+    """`battery_sets` bounds how often a plan may leave the hangar (the paper's max departures);
+    `landing_target` says it has a marker or beacon for precision landing (missions ask for precision
+    landing only there: without a target PX4 searches for one before touching down)."""
 
     __tablename__ = "hangars"
 
@@ -20,4 +22,5 @@ class Hangar(Base):
     lon: Mapped[float] = mapped_column(Float)
     elevation_m: Mapped[float] = mapped_column(Float, default=0.0)
     battery_sets: Mapped[int] = mapped_column(Integer, default=4)
+    landing_target: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     status: Mapped[str] = mapped_column(String(20), default="active")

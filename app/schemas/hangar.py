@@ -20,6 +20,8 @@ class HangarCreate(Input):
     lon: Lon
     elevation_m: Elevation = 0.0
     battery_sets: BatterySets = 4
+    landing_target: bool = False
+    """A precision-landing marker or beacon on the pad."""
     status: HangarStatus = "active"
 
 
@@ -32,6 +34,7 @@ class HangarUpdate(Patch):
     lon: Lon | None = None
     elevation_m: Elevation | None = None
     battery_sets: BatterySets | None = None
+    landing_target: bool | None = None
     status: HangarStatus | None = None
 
 
@@ -43,6 +46,7 @@ class HangarPublic(Output):
     lon: float
     elevation_m: float
     battery_sets: int
+    landing_target: bool
     status: str
 
 

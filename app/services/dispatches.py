@@ -95,7 +95,13 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         )
     for h in plan.instance["hangars"]:
         pad = hangars_db.get(h["id"])
-        hangars[h["id"]] = GeoHangar(h["id"], h["lat"], h["lon"], pad.elevation_m if pad else 0.0)
+        hangars[h["id"]] = GeoHangar(
+            h["id"],
+            h["lat"],
+            h["lon"],
+            pad.elevation_m if pad else 0.0,
+            pad.landing_target if pad else False,
+        )
     sorties = tuple(
         GeoSortie(hangars[s["from"]], hangars[s["to"]], tuple(towers[t] for t in s["towers"]))
         for s in plan.result["sorties"]

@@ -17,7 +17,6 @@ from mission.items import (
     GimbalNeutral,
     Land,
     MissionItem,
-    Orbit,
     PointGimbalAt,
     RawItem,
     StartPhotos,
@@ -37,7 +36,6 @@ items: st.SearchStrategy[MissionItem] = st.one_of(
     st.builds(Takeoff, lat, lon, alt),
     st.builds(ChangeSpeed, st.floats(0.5, 40)),
     st.builds(Waypoint, lat, lon, alt, seconds, st.floats(0.5, 20)),
-    st.builds(Orbit, lat, lon, alt, st.floats(1, 100), seconds),
     st.builds(PointGimbalAt, lat, lon, alt),
     st.just(GimbalNeutral()),
     st.builds(StartPhotos, st.floats(0.5, 10)),
@@ -60,7 +58,7 @@ def test_raw_items_are_numbered_and_framed(mission: list[MissionItem]) -> None:
     assert [r.seq for r in raw] == list(range(len(mission)))
     assert [r.current for r in raw] == [1] + [0] * (len(mission) - 1)
     for item, r in zip(mission, raw, strict=True):
-        positional = isinstance(item, Takeoff | Waypoint | Orbit | Land | PointGimbalAt)
+        positional = isinstance(item, Takeoff | Waypoint | Land | PointGimbalAt)
         assert r.frame == (FRAME_GLOBAL if positional else FRAME_MISSION)
 
 

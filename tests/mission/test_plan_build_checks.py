@@ -16,7 +16,6 @@ from mission.geodesy import distance_m, offset
 from mission.items import (
     GimbalNeutral,
     Land,
-    Orbit,
     PointGimbalAt,
     StartPhotos,
     StopPhotos,
@@ -85,7 +84,8 @@ def test_every_sortie_takes_off_inspects_and_lands_where_planned(paper_plan: Mis
             s.from_hangar.lat_deg,
             s.from_hangar.lon_deg,
         )
-        assert isinstance(last, Land) and last.precision and last.altitude_amsl_m == s.to_hangar.elevation_m
+        assert isinstance(last, Land) and last.altitude_amsl_m == s.to_hangar.elevation_m
+        assert not last.precision  # no hangar of the paper plan has a landing target
         assert [i.tower for i in m.inspections] == list(s.towers)
         for ins in m.inspections:
             t, k = ins.tower, ins.item_index
@@ -123,14 +123,16 @@ def test_altitudes_follow_each_tower_and_hangar_elevation() -> None:
     assert check_mission(m, UAV, Limits(max_height_m=400)) == []
 
 
-def test_orbit_inspection_circles_the_tower() -> None:
-    """inspect='orbit' circles the tower at the standoff radius for its inspection time."""
+def test_precision_landing_is_asked_only_where_the_hangar_has_a_target() -> None:
+    """Without a landing target PX4 searches for one before touching down: ask only where there is one."""
     s = _hilly_sortie()
-    m = build_sortie(s, UAV, MissionOptions(inspect="orbit", standoff_m=20))
-    orbit = m.items[m.inspections[0].item_index]
-    t = s.towers[0]
-    assert isinstance(orbit, Orbit) and (orbit.latitude_deg, orbit.longitude_deg) == (t.lat_deg, t.lon_deg)
-    assert orbit.radius_m == 20 and orbit.loiter_s == t.inspect_s
+    plain = build_sortie(s, UAV, MissionOptions()).items[-1]
+    assert isinstance(plain, Land) and not plain.precision
+    marked = replace(s, to_hangar=replace(s.to_hangar, landing_target=True))
+    land = build_sortie(marked, UAV, MissionOptions()).items[-1]
+    assert isinstance(land, Land) and land.precision
+    off = build_sortie(marked, UAV, MissionOptions(precision_landing=False)).items[-1]
+    assert isinstance(off, Land) and not off.precision
 
 
 def test_the_paper_plan_passes_every_check(paper_plan: MissionPlan) -> None:

@@ -1,0 +1,28 @@
+"""hangars.landing_target: whether a hangar's pad has a precision-landing marker or beacon
+
+Revision ID: 0003
+Revises: 0002
+Create Date: 2026-12-17 00:40:00
+"""
+
+from collections.abc import Sequence
+
+import sqlalchemy as sa
+from alembic import op
+
+revision: str = "0003"
+down_revision: str | None = "0002"
+branch_labels: str | Sequence[str] | None = None
+depends_on: str | Sequence[str] | None = None
+
+
+def upgrade() -> None:
+    with op.batch_alter_table("hangars", schema=None) as batch_op:
+        batch_op.add_column(
+            sa.Column("landing_target", sa.Boolean(), nullable=False, server_default=sa.false())
+        )
+
+
+def downgrade() -> None:
+    with op.batch_alter_table("hangars", schema=None) as batch_op:
+        batch_op.drop_column("landing_target")
