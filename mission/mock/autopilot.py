@@ -2,12 +2,16 @@
 
 It answers what MAVSDK asks of an autopilot: HEARTBEAT as a PX4 quadrotor with PX4 custom modes,
 AUTOPILOT_VERSION and HOME_POSITION on request, SET_MESSAGE_INTERVAL, COMMAND_ACK for every command, the
-full mission protocol (`mission.mock.store`), DO_SET_MODE mission / hold / RTL / land, arm / disarm and
-take-off. It flies the mission at `speedup` times real time (`mission.mock.kinematics`), drains the
-battery by the UAV profile and streams MISSION_CURRENT, MISSION_ITEM_REACHED, GLOBAL_POSITION_INT,
-BATTERY_STATUS, SYS_STATUS and EXTENDED_SYS_STATE. A landed, disarmed vehicle gets a full battery
-`swap_s` simulated seconds later (the hangar it stands in swaps the pack). Messages travel at wall-clock
-speed; only the flight is sped up.
+full mission protocol (`mission.mock.store`), the parameter protocol over PX4's parameters
+(`mission.mock.params`: PARAM_REQUEST_READ by name or index, PARAM_REQUEST_LIST, PARAM_SET; int
+parameters bytewise; an unknown name gets no answer, as from PX4), DO_SET_MODE mission / hold / RTL /
+land, arm / disarm and take-off. It flies the mission at `speedup` times real time as PX4 would with its
+parameters (`mission.mock.kinematics`), drains the battery by the UAV profile's endurance and streams
+MISSION_CURRENT, MISSION_ITEM_REACHED, GLOBAL_POSITION_INT, BATTERY_STATUS, SYS_STATUS,
+EXTENDED_SYS_STATE and SYSTEM_TIME, and STATUSTEXT for what PX4 announces (take-off, landing, a rejected
+mission). A landed, disarmed vehicle gets a full battery `swap_s` simulated seconds later (the hangar it
+stands in swaps the pack). Messages travel at wall-clock speed; the flight and the vehicle's clock
+(time_boot_ms, as PX4 SITL's lockstep clock) run `speedup` times faster.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -26,6 +30,7 @@ from mission.mock.battery import Battery
 from mission.mock.faults import Faults
 from mission.mock.kinematics import Flight, FlightEvents, custom_mode, mode_named
 from mission.mock.link import UdpLink
+from mission.mock.params import Params
 from mission.mock.store import MissionStore
 from mission.plan import UavProfile
 
@@ -40,6 +45,7 @@ _CAPABILITIES = (
     | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
 )
 # Default stream periods in wall-clock seconds, by message id; SET_MESSAGE_INTERVAL changes them.
 _STREAMS: dict[int, float] = {
@@ -51,22 +57,40 @@ _STREAMS: dict[int, float] = {
     mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 0.2,
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 0.5,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
+    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
 }
+# Streams whose default period is in simulated seconds, as every stream of PX4 SITL in lockstep (only
+# SYSTEM_TIME here, so that a ground station learns the vehicle's clock rate within a short flight),
+# but never faster than _MIN_PERIOD_S of the wall clock.
+_SIM_TIMED = frozenset({mavlink.MAVLINK_MSG_ID_SYSTEM_TIME})
+_MIN_PERIOD_S = 0.02
 
 
 @dataclass
 class FlightLog:
-    """What happened, for tests and the CLI: missions accepted, items reached, battery, landings."""
+    """What happened, for tests and the CLI: missions accepted, items reached, battery, landings, and a
+    timeline in simulated seconds (the vehicle's boot time): ("reached", seq), ("landed", 0),
+    ("status", severity) with the text in `statustexts`, ("armed", 1) / ("armed", 0)."""
 
     missions: list[list[RawItem]] = field(default_factory=list)
     reached: list[tuple[RawItem, float]] = field(default_factory=list)
     landings: list[tuple[float, float, float]] = field(default_factory=list)
     min_battery_in_air: float = 1.0
     swaps: int = 0
+    timeline: list[tuple[float, str, int]] = field(default_factory=list)
+    statustexts: list[tuple[float, int, str]] = field(default_factory=list)
+
+    def times(self, event: str, value: int | None = None) -> list[float]:
+        """Simulated times of `event` (with `value`, if given)."""
+        return [t for t, e, v in self.timeline if e == event and (value is None or v == value)]
 
 
 class MockAutopilot:
-    """One simulated vehicle on one MAVLink link; `start` runs it in a thread, `run` in the caller."""
+    """One simulated vehicle on one MAVLink link; `start` runs it in a thread, `run` in the caller.
+
+    `uav` gives the battery's endurance only: the flight follows the PX4 parameters, whose defaults
+    `params` may override (name -> value, e.g. {"MPC_XY_VEL_MAX": 20.0}).
+    """
 
     def __init__(
         self,
@@ -77,6 +101,7 @@ class MockAutopilot:
         speedup: float = 1.0,
         swap_s: float = 120.0,
         faults: Faults | None = None,
+        params: Mapping[str, float] | None = None,
     ):
         if not (math.isfinite(speedup) and speedup > 0):
             raise ValueError(f"speedup must be > 0, got {speedup}")
@@ -88,15 +113,21 @@ class MockAutopilot:
         self.log = FlightLog()
         self.link = UdpLink(listen, self.faults, SYSTEM_ID, COMPONENT_ID)
         self._mav = self.link.mav
+        self.params = Params(params)
         self.battery = Battery(uav.endurance_s, self.faults.battery_factor)
         self.flight = Flight(
-            home, uav, self.battery, FlightEvents(self._on_reached, self._on_current, self._on_landed)
+            home,
+            self.params,
+            self.battery,
+            FlightEvents(
+                self._on_reached, self._on_current, self._on_landed, self._on_status, self._on_armed
+            ),
         )
         self.store = MissionStore(self._mav, self.link.send, self.faults, self._on_mission, self._on_drop)
         self._periods = dict(_STREAMS)
         self._next_send = dict.fromkeys(_STREAMS, 0.0)
-        self._boot = time.monotonic()
         self._disarmed_s = 0.0
+        self._text_id = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
@@ -179,6 +210,7 @@ class MockAutopilot:
 
     def _on_reached(self, seq: int) -> None:
         self.log.reached.append((self.flight.mission[seq], self.battery.remaining))
+        self.log.timeline.append((self.flight.clock, "reached", seq))
         self.link.send(self._mav.mission_item_reached_encode(seq))
 
     def _on_current(self, seq: int) -> None:
@@ -187,6 +219,29 @@ class MockAutopilot:
     def _on_landed(self) -> None:
         f = self.flight
         self.log.landings.append((f.lat, f.lon, f.alt))
+        self.log.timeline.append((f.clock, "landed", 0))
+
+    def _on_armed(self, armed: bool) -> None:
+        self.log.timeline.append((self.flight.clock, "armed", int(armed)))
+
+    def _on_status(self, severity: int, text: str) -> None:
+        self.log.statustexts.append((self.flight.clock, severity, text))
+        self.log.timeline.append((self.flight.clock, "status", severity))
+        self._send_statustext(severity, text)
+
+    def _send_statustext(self, severity: int, text: str) -> None:
+        """STATUSTEXT, in 50-byte chunks as PX4 sends a longer text (one id, chunk_seq 0, 1, ...; a text
+        that fills its last chunk is ended by an empty one)."""
+        data = text.encode()
+        if len(data) < 50:
+            self.link.send(self._mav.statustext_encode(severity, data))
+            return
+        self._text_id = self._text_id % 0xFFFF + 1
+        chunks = [data[k : k + 50] for k in range(0, len(data), 50)]
+        if len(chunks[-1]) == 50:
+            chunks.append(b"")
+        for seq, chunk in enumerate(chunks):
+            self.link.send(self._mav.statustext_encode(severity, chunk, self._text_id, seq))
 
     # --- messages in ----------------------------------------------------------------------------
 
@@ -200,6 +255,8 @@ class MockAutopilot:
                 self._send_mission_current()
         elif self.store.handle(msg):
             pass
+        elif kind in ("PARAM_REQUEST_READ", "PARAM_REQUEST_LIST", "PARAM_SET"):
+            self._param(msg)
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(msg)
         elif kind == "SET_MODE":
@@ -249,9 +306,35 @@ class MockAutopilot:
             alt = f.alt if math.isnan(p[6]) else p[6]
             return (ok if f.reposition(p[4], p[5], alt) else denied), None
         if c == mavlink.MAV_CMD_DO_CHANGE_SPEED and p[1] > 0:
-            f.speed_mps = p[1]
+            f.change_speed(p[1])
             return ok, None
         return mavlink.MAV_RESULT_UNSUPPORTED, None
+
+    def _param(self, msg: mavlink.MAVLink_message) -> None:
+        """The parameter protocol, as PX4 answers it: every read, list entry or set gets PARAM_VALUE; an
+        unknown name (or index) gets nothing."""
+        kind, params = msg.get_type(), self.params
+        if kind == "PARAM_REQUEST_LIST":
+            for name in params:
+                self._send_param(name)
+            return
+        name = _param_name(msg.param_id)
+        if kind == "PARAM_REQUEST_READ":
+            if msg.param_index >= 0:
+                name = params.name_at(msg.param_index) or ""
+            if name in params:
+                self._send_param(name)
+        elif params.set_from_mavlink(name, msg.param_value, msg.param_type):
+            log.info("mock autopilot: %s = %g", name, params[name])
+            self._send_param(name)
+
+    def _send_param(self, name: str) -> None:
+        p = self.params
+        index = p.index(name)
+        assert index is not None
+        self.link.send(
+            self._mav.param_value_encode(name.encode(), p.wire_value(name), p.param_type(name), len(p), index)
+        )
 
     def _set_mode(self, base_mode: int, custom: int) -> bool:
         if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
@@ -267,7 +350,7 @@ class MockAutopilot:
         elif interval_us == 0:
             self._periods[msg_id] = _STREAMS[msg_id]
         else:
-            self._periods[msg_id] = max(0.02, interval_us / 1e6)
+            self._periods[msg_id] = max(_MIN_PERIOD_S, interval_us / 1e6)
         self._next_send[msg_id] = 0.0
 
     def _on_request(self, msg_id: int) -> Callable[[], None] | None:
@@ -282,12 +365,14 @@ class MockAutopilot:
     def _stream(self, now: float) -> None:
         for msg_id, period in self._periods.items():
             if now >= self._next_send[msg_id]:
+                if msg_id in _SIM_TIMED and period == _STREAMS[msg_id]:
+                    period = max(_MIN_PERIOD_S, period / self.speedup)
                 self._next_send[msg_id] = now + period
                 self._send_stream(msg_id)
 
     def _send_stream(self, msg_id: int) -> None:
         m, f, b = self._mav, self.flight, self.battery
-        boot_ms = int((time.monotonic() - self._boot) * 1000) & 0xFFFFFFFF
+        boot_ms = self.boot_ms
         if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
                 mavlink.MAV_MODE_FLAG_SAFETY_ARMED if f.armed else 0
@@ -343,6 +428,8 @@ class MockAutopilot:
             )
         elif msg_id == mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
             msg = m.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, self._landed_state())
+        elif msg_id == mavlink.MAVLINK_MSG_ID_SYSTEM_TIME:
+            msg = m.system_time_encode(round(time.time() * 1e6), boot_ms)
         elif msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
             self._send_mission_current()
             return
@@ -364,6 +451,11 @@ class MockAutopilot:
         else:
             return
         self.link.send(msg)
+
+    @property
+    def boot_ms(self) -> int:
+        """The vehicle's time_boot_ms: simulated milliseconds since start (wraps at 2**32)."""
+        return int(self.flight.clock * 1000) & 0xFFFFFFFF
 
     def _landed_state(self) -> int:
         f = self.flight
@@ -404,3 +496,9 @@ class MockAutopilot:
                 [0] * 18,
             )
         )
+
+
+def _param_name(raw: str | bytes) -> str:
+    """A param_id as text (pymavlink gives str or bytes, NUL-padded)."""
+    text = raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)
+    return text.split("\x00", 1)[0]

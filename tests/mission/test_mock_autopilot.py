@@ -2,21 +2,29 @@
 
 from __future__ import annotations
 
+import asyncio
 import socket
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import AsyncIterator, Callable, Iterator
+from contextlib import asynccontextmanager
 from dataclasses import astuple
 
 import pytest
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
+from mavsdk.asyncio.plugins.param import ParamAsync, ParamError
+from mavsdk.asyncio.plugins.telemetry import StatusTextType, TelemetryAsync
 from pymavlink.dialects.v20 import common as mavlink
 
 from mission.build import build_plan
-from mission.items import RawItem, same_mission
+from mission.items import Land, RawItem, Takeoff, Waypoint, same_mission, to_raw
 from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
-from mission.mock.kinematics import custom_mode, mode_named
+from mission.mock.kinematics import TAKEOFF_BELOW_HOME, custom_mode, mode_named
 from mission.mock.link import parse_url
-from mission.plan import MissionPlan
+from mission.mock.params import PX4_FLOATS, PX4_INTS, bytewise_to_int
+from mission.plan import MissionPlan, UavProfile
 from tests.mission.conftest import start_mock
 
 Message = mavlink.MAVLink_message
@@ -98,7 +106,9 @@ def test_it_announces_itself_as_a_px4_quadrotor(vehicle: tuple[MockAutopilot, Gc
     assert mode_named((hb.custom_mode >> 16) & 0xFF, hb.custom_mode >> 24) == "hold"
     ack = gcs.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
-    assert gcs.wait("AUTOPILOT_VERSION").capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    caps = gcs.wait("AUTOPILOT_VERSION").capabilities
+    assert caps & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    assert caps & mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     gcs.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
     assert gcs.wait("HOME_POSITION").latitude != 0
     assert gcs.command(31000).result == mavlink.MAV_RESULT_UNSUPPORTED
@@ -200,3 +210,169 @@ def test_link_urls_are_validated() -> None:
             parse_url(bad)
     with pytest.raises(ValueError, match="loss_in"):
         Faults(loss_in=1.5)
+
+
+# --- parameters, clock, STATUSTEXT, refusal, ground --------------------------------------------------
+
+UAV = UavProfile(10.0, 1800.0, 0.2)
+HANGAR_A = (38.0, -3.0, 40.0)
+HANGAR_B = (38.004, -3.0, 0.0)
+
+
+def mock_at(home: tuple[float, float, float], speedup: float, **kw: object) -> MockAutopilot:
+    return MockAutopilot("udpin://127.0.0.1:0", home, UAV, speedup=speedup, **kw).start()  # type: ignore[arg-type]
+
+
+@asynccontextmanager
+async def mavsdk_to(mock: MockAutopilot) -> AsyncIterator[System]:
+    """A MAVSDK ground station connected to `mock`."""
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(f"udpout://127.0.0.1:{mock.address[1]}")
+    system = await sdk.first_autopilot(timeout_s=10)
+    assert system is not None
+    try:
+        yield system
+    finally:
+        sdk.destroy()
+
+
+def to_mavsdk(items: list[RawItem]) -> list[MissionItem]:
+    return [MissionItem(*astuple(r)[:12], 0) for r in items]
+
+
+def test_params_are_read_and_set_through_mavsdk() -> None:
+    """MAVSDK's param plugin reads PX4's defaults (floats, and ints bytewise), sets both kinds (the mock's
+    table changes), lists them all, and gets no answer for an unknown name."""
+    mock = mock_at(HANGAR_A, 1.0)
+
+    async def main() -> None:
+        async with mavsdk_to(mock) as system:
+            param = ParamAsync(system)
+            try:
+                assert await param.get_param_float("MPC_XY_VEL_MAX") == 12.0
+                assert await param.get_param_float("MPC_LAND_SPEED") == pytest.approx(0.7)
+                assert await param.get_param_int("COM_LOW_BAT_ACT") == 3
+                assert await param.get_param_int("COM_DL_LOSS_T") == 100
+                await param.set_param_float("MPC_XY_VEL_MAX", 15.0)
+                await param.set_param_int("NAV_DLL_ACT", 2)
+                assert mock.params["MPC_XY_VEL_MAX"] == 15.0 and mock.params["NAV_DLL_ACT"] == 2
+                assert await param.get_param_int("NAV_DLL_ACT") == 2
+                everything = await param.get_all_params()
+                assert {p.name for p in everything.float_params} == set(PX4_FLOATS)
+                assert {p.name: p.value for p in everything.int_params} == {**PX4_INTS, "NAV_DLL_ACT": 2}
+                with pytest.raises(ParamError):
+                    await param.get_param_float("NO_SUCH_PARAM")
+            finally:
+                param.destroy()
+
+    try:
+        asyncio.run(main())
+    finally:
+        mock.stop()
+
+
+def test_params_at_the_mavlink_level(vehicle: tuple[MockAutopilot, Gcs]) -> None:
+    """PARAM_REQUEST_READ by index, PARAM_SET answered with PARAM_VALUE; an unknown name: silence."""
+    mock, gcs = vehicle
+    gcs.send(gcs.mav.param_request_read_encode(1, 1, b"", 0))
+    first = gcs.wait("PARAM_VALUE")
+    assert first.param_id == "MPC_XY_CRUISE" and first.param_value == 5.0 and first.param_index == 0
+    assert first.param_count == len(mock.params)
+    gcs.send(gcs.mav.param_request_read_encode(1, 1, b"RTL_TYPE", -1))
+    rtl = gcs.wait("PARAM_VALUE", lambda m: m.param_id == "RTL_TYPE")
+    assert rtl.param_type == mavlink.MAV_PARAM_TYPE_INT32 and bytewise_to_int(rtl.param_value) == 0
+    gcs.send(gcs.mav.param_set_encode(1, 1, b"MPC_TKO_SPEED", 2.5, mavlink.MAV_PARAM_TYPE_REAL32))
+    assert gcs.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_TKO_SPEED").param_value == 2.5
+    assert mock.params["MPC_TKO_SPEED"] == 2.5
+    gcs.send(gcs.mav.param_request_read_encode(1, 1, b"NO_SUCH_PARAM", -1))
+    with pytest.raises(AssertionError, match="no PARAM_VALUE"):
+        gcs.wait("PARAM_VALUE", timeout_s=0.5)
+
+
+def test_the_vehicle_clock_runs_at_the_speedup() -> None:
+    """SYSTEM_TIME: time_unix_usec is the wall clock, time_boot_ms simulated time (speed-up x wall)."""
+    mock = mock_at(HANGAR_A, 50.0)
+    try:
+        gcs = Gcs(mock.address[1])
+        gcs.send(gcs.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+        a = gcs.wait("SYSTEM_TIME")
+        b = gcs.wait("SYSTEM_TIME", timeout_s=3.0)
+        assert abs(a.time_unix_usec / 1e6 - time.time()) < 5.0
+        ratio = (b.time_boot_ms - a.time_boot_ms) * 1000 / (b.time_unix_usec - a.time_unix_usec)
+        assert ratio == pytest.approx(50.0, rel=0.1)
+        pos = gcs.wait("GLOBAL_POSITION_INT")
+        assert pos.time_boot_ms >= b.time_boot_ms
+    finally:
+        mock.stop()
+
+
+def test_a_take_off_below_home_is_rejected_as_px4_does() -> None:
+    """Started by MAVSDK, a mission whose take-off is below home is accepted (no error) but rejected
+    with a critical STATUSTEXT: the vehicle stays on the ground, then disarms COM_DISARM_PRFLT s after
+    arming (simulated seconds)."""
+    mock = mock_at(HANGAR_A, 20.0)
+    below = to_raw([Takeoff(*HANGAR_A[:2], 30.0), Waypoint(38.001, -3.0, 100.0)])
+
+    async def main() -> None:
+        async with mavsdk_to(mock) as system:
+            mission, action, telemetry = MissionRawAsync(system), ActionAsync(system), TelemetryAsync(system)
+            texts: list[tuple[StatusTextType, str]] = []
+
+            async def collect() -> None:
+                async for t in telemetry.subscribe_status_text():
+                    texts.append((t.type, t.text))
+
+            collector = asyncio.create_task(collect())
+            await asyncio.sleep(0.1)  # subscribed before anything happens
+            try:
+                await mission.upload_mission(to_mavsdk(below))
+                await action.arm()
+                await mission.start_mission()  # accepted: no MissionRawError
+                deadline = time.monotonic() + 10
+                while mock.locked(lambda m: m.flight.armed) and time.monotonic() < deadline:
+                    await asyncio.sleep(0.05)
+                await asyncio.sleep(0.2)
+                assert texts[0] == (StatusTextType.CRITICAL, TAKEOFF_BELOW_HOME)
+            finally:
+                collector.cancel()
+                await asyncio.gather(collector, return_exceptions=True)
+                for plugin in (mission, action, telemetry):
+                    plugin.destroy()
+
+    try:
+        asyncio.run(main())
+    finally:
+        mock.stop()
+    log = mock.log
+    assert not mock.flight.armed and mock.flight.on_ground and mock.flight.alt == HANGAR_A[2]
+    assert log.landings == [] and log.reached == [] and mock.battery.remaining == 1.0
+    (armed,), (disarmed,) = log.times("armed", 1), log.times("armed", 0)
+    assert disarmed - armed == pytest.approx(10.0, abs=0.5)
+    assert any(sev == mavlink.MAV_SEVERITY_CRITICAL and text == TAKEOFF_BELOW_HOME
+               for _, sev, text in log.statustexts)  # fmt: skip
+
+
+def test_the_landed_altitude_is_the_ground_after_two_sorties() -> None:
+    """A (40 m) -> B (0 m) -> A -> B over MAVLink: landed, GLOBAL_POSITION_INT reports the pad it stands
+    on (the mock once reported 40 m AMSL while landed in the 0 m hangar); STATUSTEXT tells take-off,
+    landing and the end of the mission."""
+    mock = mock_at(HANGAR_A, 1000.0, swap_s=1.0)
+    try:
+        gcs = Gcs(mock.address[1])
+        gcs.send(gcs.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+        flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        for frm, to in ((HANGAR_A, HANGAR_B), (HANGAR_B, HANGAR_A), (HANGAR_A, HANGAR_B)):
+            top = max(frm[2], to[2]) + 60.0
+            items = to_raw([Takeoff(*frm[:2], top), Waypoint(*to[:2], top), Land(*to[:2], to[2], True)])
+            assert gcs.upload(items).type == mavlink.MAV_MISSION_ACCEPTED
+            assert gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+            assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, flag, 4, 4).result == mavlink.MAV_RESULT_ACCEPTED
+            gcs.wait("HEARTBEAT", lambda m: not m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED, 10.0)
+            pos = gcs.wait("GLOBAL_POSITION_INT")
+            assert pos.alt == round(to[2] * 1000) and abs(pos.lat - round(to[0] * 1e7)) <= 2
+            assert gcs.wait("EXTENDED_SYS_STATE").landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND
+    finally:
+        mock.stop()
+    texts = [text for _, _, text in mock.log.statustexts]
+    assert texts == ["Takeoff detected", "Landing detected", "Mission finished, landed"] * 3
+    assert [round(alt, 6) for _, _, alt in mock.log.landings] == [0.0, 40.0, 0.0]
