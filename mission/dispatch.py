@@ -222,6 +222,13 @@ class Dispatcher:
                 why=f"MPC_XY_VEL_MAX is {params.MPC_XY_VEL_MAX:g} m/s",
             )
 
+    def _profile_s(self, mission: SortieMission) -> float:
+        """The mission's time in the air by the plan's profile (what the plan was made with)."""
+        h = mission.sortie.from_hangar
+        return mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.plan.uav)[
+            -1
+        ].cumulative_s
+
     def _energy_s(self, mission: SortieMission) -> float:
         """The mission's time in the air: as the vehicle flies it once its parameters are known (arming
         to disarmed), else by the plan's profile."""
@@ -302,13 +309,14 @@ class Dispatcher:
             )
         self._check_at(s, mission.sortie.from_hangar, "pre-flight")
         await self._check_home(vehicle, mission)
-        need = self._energy_s(mission) / self.plan.uav.endurance_s + self.plan.uav.reserve_fraction
-        if need > 1:
-            raise VehicleError(
-                "pre-flight",
-                f"sortie {k + 1} takes {self._energy_s(mission):.0f} s as this vehicle flies it; a battery "
-                f"gives {self.plan.uav.usable_s:.0f} s before the {self.plan.uav.reserve_fraction:.0%} "
-                "reserve: replan with the vehicle's speeds",
+        need = self._profile_s(mission) / self.plan.uav.endurance_s + self.plan.uav.reserve_fraction
+        priced = self._energy_s(mission)
+        if priced > self.plan.uav.usable_s:
+            self._event(
+                "longer than the battery as the vehicle flies it",
+                k,
+                planned_s=round(priced, 1),
+                usable_s=round(self.plan.uav.usable_s, 1),
             )
         loop = asyncio.get_running_loop()
         deadline = loop.time() + self.battery_wait_s
