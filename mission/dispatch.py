@@ -232,11 +232,12 @@ class Dispatcher:
     def _energy_s(self, mission: SortieMission) -> float:
         """The mission's time in the air: as the vehicle flies it once its parameters are known (arming
         to disarmed), else by the plan's profile."""
+        if self.vehicle_params is None:
+            return self._profile_s(mission)
         h = mission.sortie.from_hangar
-        start = (h.lat_deg, h.lon_deg, h.elevation_m)
-        if self.vehicle_params is not None:
-            return legs(mission.items, start, self.vehicle_params)[-1].cumulative_s
-        return mission_legs(mission.items, start, self.plan.uav)[-1].cumulative_s
+        return legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.vehicle_params)[
+            -1
+        ].cumulative_s
 
     async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         if state.steps[k] in (Step.UPLOADED, Step.STARTED, Step.AIRBORNE):

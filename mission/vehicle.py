@@ -53,6 +53,7 @@ _EVENT_LEVELS = dict(
     enumerate(("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG"))
 )
 _REFUSING = frozenset({"ERROR", "CRITICAL", "ALERT", "EMERGENCY"})
+_WARNING = _REFUSING | {"WARNING"}
 _LEVELS = {
     LogLevel.DEBUG: logging.DEBUG,
     LogLevel.INFO: logging.INFO,
@@ -85,7 +86,7 @@ class VehicleText:
 
     @property
     def is_warning(self) -> bool:
-        return self.severity in ("WARNING", "ERROR", "CRITICAL", "ALERT", "EMERGENCY")
+        return self.severity in _WARNING
 
 
 class VehicleError(RuntimeError):

@@ -17,6 +17,7 @@ from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.export import FORMATS, Format, write_exports
 from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
+from mission.mock.params import PX4_FLOATS
 from mission.plan import DEFAULT_TOWER_HEIGHT_M, MissionPlan, UavProfile, from_evaluation, place_instance
 from mission.store import JsonFileStore, Status
 from planner import RouteError, evaluate, parse_route
@@ -131,7 +132,10 @@ def mock_cmd(
     speedup: Annotated[
         float, typer.Option("--speedup", help="flight simulated this many times faster")
     ] = 1.0,
-    cruise_speed_mps: Annotated[float, typer.Option("--cruise-speed-mps")] = 20.0,
+    cruise_speed_mps: Annotated[
+        float,
+        typer.Option("--cruise-speed-mps", help="the vehicle's MPC_XY_CRUISE (MPC_XY_VEL_MAX raised to it)"),
+    ] = 20.0,
     endurance_s: Annotated[
         float, typer.Option("--endurance-s", help="flight time of a full battery")
     ] = 2280.0,
@@ -163,7 +167,13 @@ def mock_cmd(
         faults = Faults(
             loss_in, loss_out, delay_s, refuse_item, drop_link_at_item, drop_link_s, battery_factor, seed
         )
-        mock = MockAutopilot(listen, (lat, lon, alt), uav, speedup=speedup, swap_s=swap_s, faults=faults)
+        speeds = {
+            "MPC_XY_CRUISE": cruise_speed_mps,
+            "MPC_XY_VEL_MAX": max(PX4_FLOATS["MPC_XY_VEL_MAX"], cruise_speed_mps),
+        }
+        mock = MockAutopilot(
+            listen, (lat, lon, alt), uav, speedup=speedup, swap_s=swap_s, faults=faults, params=speeds
+        )
     except (ValueError, OSError) as exc:
         raise fail(str(exc)) from None
     host, port = mock.address
