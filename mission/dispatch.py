@@ -115,7 +115,7 @@ class Dispatcher:
     async def abort(self) -> DispatchState:
         """Abort a dispatch that is not running here (e.g. after a restart): connect, land a flying vehicle
         at the nearest hangar, and mark the dispatch aborted. A running `run` takes `request_abort`."""
-        state = self._load()
+        state, _ = self._load()
         try:
             async with await Vehicle.connect(self.url, self.connect_timeout_s) as vehicle:
                 return await self._land_nearest(vehicle, state)
@@ -124,7 +124,7 @@ class Dispatcher:
 
     async def run(self) -> DispatchState:
         """Fly (or resume) the plan; the returned state says done, failed (with the error) or aborted."""
-        state = self._load()
+        state, created = self._load()
         if state.status == Status.DONE:
             return state
         try:
@@ -133,8 +133,7 @@ class Dispatcher:
             return self._fail(state, str(exc))
         state.status, state.error = Status.RUNNING, None
         self.store.save(state)
-        fresh = all(step == Step.PENDING for step in state.steps)
-        self._event("dispatch started" if fresh else "dispatch resumed", state.current)
+        self._event("dispatch started" if created else "dispatch resumed", state.current)
         try:
             vehicle = await Vehicle.connect(self.url, self.connect_timeout_s)
         except VehicleError as exc:
@@ -159,18 +158,20 @@ class Dispatcher:
 
     # --- steps ----------------------------------------------------------------------------------
 
-    def _load(self) -> DispatchState:
+    def _load(self) -> tuple[DispatchState, bool]:
+        """The stored state of these missions, or a new one (then True: the dispatch starts, not resumes)."""
         fp = fingerprint(self.missions)
         state = self.store.load()
         if state is None:
             state = DispatchState(self.plan.name, fp, [Step.PENDING] * len(self.missions))
             self.store.save(state)
-        elif state.fingerprint != fp or len(state.steps) != len(self.missions):
+            return state, True
+        if state.fingerprint != fp or len(state.steps) != len(self.missions):
             raise ValueError(
                 f"the stored dispatch is of other missions (plan '{state.plan_name}', fingerprint "
                 f"{state.fingerprint}); these are {fp}: start a new dispatch with an empty store"
             )
-        return state
+        return state, False
 
     def _set(self, state: DispatchState, k: int, step: Step, **detail: object) -> None:
         state.steps[k] = step
@@ -373,6 +374,8 @@ class Dispatcher:
                 low[0] = min(low[0], s.battery_fraction)
                 if state.steps[k] == Step.STARTED:
                     self._set(state, k, Step.AIRBORNE)
+            if state.steps[k] != Step.AIRBORNE:
+                return  # before take-off the progress may still be the previous mission's (PX4)
             for ins in mission.inspections:
                 if ins.tower.id not in inspected and s.mission_current > ins.item_index and s.mission_total:
                     inspected.add(ins.tower.id)

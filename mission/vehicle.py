@@ -301,16 +301,24 @@ class Vehicle:
 
     # --- missions -------------------------------------------------------------------------------
 
-    async def download(self) -> list[RawItem]:
-        """The mission stored on the vehicle."""
-        try:
-            return from_mavsdk(await self._native(self.mission.download_mission()))
-        except MissionRawError as exc:
-            if exc.result == MissionRawResult.NO_MISSION_AVAILABLE:
-                return []
-            raise VehicleError(
-                "mission download", "the vehicle did not send its mission", exc.result.name
-            ) from None
+    async def download(self, attempts: int = 3) -> list[RawItem]:
+        """The mission stored on the vehicle; a transfer that times out (a busy link, or PX4 aborting a
+        slow transfer: "Operation timeout, aborting transfer") is tried again, `attempts` in all."""
+        attempt = 1
+        while True:
+            try:
+                return from_mavsdk(await self._native(self.mission.download_mission()))
+            except MissionRawError as exc:
+                if exc.result == MissionRawResult.NO_MISSION_AVAILABLE:
+                    return []
+                if exc.result != MissionRawResult.TIMEOUT or attempt >= attempts:
+                    raise VehicleError(
+                        "mission download",
+                        f"the vehicle did not send its mission ({attempt} attempt{'s' * (attempt > 1)})",
+                        exc.result.name,
+                    ) from None
+                log.warning("mission download timed out (attempt %d of %d); trying again", attempt, attempts)
+                attempt += 1
 
     async def upload(self, items: Sequence[RawItem], attempts: int = 3) -> UploadReport:
         """Upload `items`, verifying by download after any failure; at most `attempts` whole uploads."""

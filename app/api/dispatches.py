@@ -78,3 +78,13 @@ def abort_dispatch(
 ) -> DispatchPublic:
     """A flying vehicle lands at the nearest hangar of the plan; no further sortie starts."""
     return DispatchPublic.model_validate(service.abort_dispatch(session, dispatch_id, runner))
+
+
+@router.post("/{dispatch_id}/resume", response_model=DispatchPublic, status_code=202, responses=WRITE_ERRORS)
+def resume_dispatch(
+    session: SessionDep, runner: RunnerDep, settings: SettingsDep, _key: Dispatcher, dispatch_id: IdPath
+) -> DispatchPublic:
+    """Fly what a failed dispatch left, from its first sortie not done (409 unless it failed, or while
+    its vehicle flies another dispatch); the vehicle must stand where that sortie departs."""
+    dispatch = service.resume_dispatch(session, dispatch_id, runner, settings.replica_name)
+    return DispatchPublic.model_validate(dispatch)

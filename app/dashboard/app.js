@@ -9,7 +9,7 @@ const $ = (id) => document.getElementById(id);
 
 const state = {
   key: sessionStorage.getItem(KEY), role: null, lines: [], line: null, profiles: [], vehicles: [],
-  plan: null, nodes: {}, streamAbort: null, live: false,
+  plan: null, nodes: {}, streamAbort: null, live: false, dispatch: null,
 };
 const map = new LineMap($("map-svg"), $("scale-bar"), $("scale-text"));
 
@@ -332,11 +332,15 @@ async function follow(dispatchId) {
   updateButtons();
   $("events").replaceChildren();
   $("dispatch-error").textContent = "";
+  $("resume-btn").hidden = true;
+  $("flown").hidden = true;
+  $("flown").tBodies[0].replaceChildren();
   for (const id of ["dispatch-sortie", "dispatch-battery", "dispatch-position"]) $(id).textContent = "–";
   $("battery-bar").style.width = "0";
   map.setVehicle(null);
   state.live = false;
   $("dispatch-id").textContent = `#${dispatchId}`;
+  state.dispatch = dispatchId;
   setStatus("pending");
   try {
     const r = await fetch(`/dispatches/${dispatchId}/stream`, { headers: { "X-API-Key": state.key }, signal: abort.signal });
@@ -370,10 +374,19 @@ function setStatus(status) {
   b.className = `badge status-${status}`;
 }
 
+// A failed dispatch can fly the sorties it left, from the first one not done.
+$("resume-btn").addEventListener("click", async () => {
+  try {
+    const dispatch = await api(`/dispatches/${state.dispatch}/resume`, { method: "POST" });
+    follow(dispatch.id);
+  } catch (e) { toast(e.message, true); }
+});
+
 function onStream(kind, data) {
   if (kind === "dispatch") {
     setStatus(data.status);
-    if (data.error) $("dispatch-error").textContent = data.error;
+    $("dispatch-error").textContent = data.error || "";
+    $("resume-btn").hidden = !(data.status === "failed" && can("dispatcher"));
     const steps = data.state?.steps;
     if (steps) {
       const k = steps.findIndex((s) => s !== "done");
@@ -389,6 +402,7 @@ function onStream(kind, data) {
   li.append(text("time", time), text("span", data.sortie ? `S${data.sortie}` : "", "sortie-tag"),
     text("span", data.kind, "kind"), text("span", detail, "detail"));
   $("events").prepend(li);
+  if (data.kind === "landed") showFlown(data);
   if (state.live) return;  // the vehicle's own reports are newer than what the events imply
   if (typeof data.detail.battery === "number") showBattery(data.detail.battery);
   const where = positionOf(data);
@@ -396,6 +410,21 @@ function onStream(kind, data) {
     map.setVehicle(where);
     $("dispatch-position").textContent = where.label;
   }
+}
+
+// Each landed sortie's time in the air: as planned (priced with the vehicle's parameters) and as flown
+// on the vehicle's clock; a sortie followed only after a restart has no flown time.
+function showFlown(event) {
+  const { planned_s: planned, flown_s: flown } = event.detail;
+  if (typeof planned !== "number") return;
+  const row = document.createElement("tr");
+  const delta = typeof flown === "number" ? (flown - planned) / planned : null;
+  row.append(text("td", `S${event.sortie}`), text("td", minutes(planned)),
+    text("td", delta === null ? "not watched" : minutes(flown)),
+    text("td", delta === null ? "–" : `${delta >= 0 ? "+" : "−"}${Math.abs(100 * delta).toFixed(1)} %`,
+      delta === null ? "" : `delta ${Math.abs(delta) >= 0.05 ? "up" : ""}`));
+  $("flown").tBodies[0].append(row);
+  $("flown").hidden = false;
 }
 
 function showBattery(fraction) {
@@ -416,17 +445,19 @@ function nearestNode(lat, lon) {
 }
 
 // The vehicle's latest report, stored by the service about once a second while a dispatch flies:
-// "in air · 412 m AMSL · 85 m from tower 12", or "on ground · hangar B" once it stands in one.
+// "in air · 412 m AMSL · 85 m from tower 12", or "on ground · hangar B" once it stands in one. Once the
+// dispatch stops running it is the last report seen: "last report 10:42:07 · in air · …".
 function showTelemetry(t) {
   state.live = true;
   const air = t.landed_state.toLowerCase().replace("_", " ");
   const near = nearestNode(t.latitude_deg, t.longitude_deg);
-  let label = air;
+  let label = t.live ? air : `last report ${new Date(t.time).toLocaleTimeString([], { hour12: false })} · ${air}`;
   if (t.altitude_amsl_m !== null && air !== "on ground") label += ` · ${Math.round(t.altitude_amsl_m)} m AMSL`;
   if (near && near.d < 15) label += ` · ${near.kind} ${near.id}`;
   else if (near) label += ` · ${near.d < 1000 ? `${Math.round(near.d)} m` : km(near.d)} from ${near.kind} ${near.id}`;
   map.setVehicle({ lat: t.latitude_deg, lon: t.longitude_deg, label });
   $("dispatch-position").textContent = label;
+  $("dispatch-position").className = t.live ? "" : "stale";
   if (t.battery_fraction !== null) showBattery(t.battery_fraction);
 }
 

@@ -20,6 +20,8 @@ from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
 from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
 from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.store import DispatchEvent as MissionEvent
+from mission.store import Status
 from mission.vehicle import Snapshot
 
 log = logging.getLogger(__name__)
@@ -82,7 +84,7 @@ class InProcessDispatchRunner:
         self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
         self._thread.start()
         self._flying: dict[int, Dispatcher] = {}
-        self._tasks: set[asyncio.Task[None]] = set()  # running dispatches (also their strong references)
+        self._tasks: dict[int, asyncio.Task[None]] = {}  # each dispatch's newest task (strong references)
 
     def _dispatcher(self, dispatch_id: int) -> Dispatcher:
         with self.sessions() as session:
@@ -105,18 +107,33 @@ class InProcessDispatchRunner:
         )
 
     def _fail(self, dispatch_id: int, error: str) -> None:
-        with self.sessions() as session:
-            session.execute(
-                update(Dispatch)
-                .where(Dispatch.id == dispatch_id)
-                .values(status="failed", error=error, updated_at=utcnow())
-            )
-            session.commit()
+        """End a dispatch its `Dispatcher` could not fly (its plan changed, an unexpected error): failed
+        in its stored state too, so a resume starts from the steps it had."""
+        store = DbDispatchStore(self.sessions, dispatch_id)
+        state = store.load()
+        if state is None:
+            with self.sessions() as session:
+                session.execute(
+                    update(Dispatch)
+                    .where(Dispatch.id == dispatch_id)
+                    .values(status="failed", error=error, updated_at=utcnow())
+                )
+                session.commit()
+        else:
+            state.status, state.error = Status.FAILED, error
+            store.save(state)
+        k = None if state is None else state.current
+        store.append_event(MissionEvent("dispatch failed", None if k is None else k + 1, {"error": error}))
 
     async def _run(self, dispatch_id: int, abort_only: bool) -> None:
+        """Fly (or abort) one dispatch; a task of the same dispatch still closing its vehicle link (a
+        failed dispatch resumed at once) is awaited first, so one dispatch never flies twice."""
         task = asyncio.current_task()
         assert task is not None
-        self._tasks.add(task)
+        previous = self._tasks.get(dispatch_id)
+        self._tasks[dispatch_id] = task
+        if previous is not None:
+            await asyncio.gather(previous, return_exceptions=True)
         try:
             dispatcher = self._dispatcher(dispatch_id)
             self._flying[dispatch_id] = dispatcher
@@ -126,7 +143,8 @@ class InProcessDispatchRunner:
             self._fail(dispatch_id, f"{type(exc).__name__}: {exc}")
         finally:
             self._flying.pop(dispatch_id, None)
-            self._tasks.discard(task)
+            if self._tasks.get(dispatch_id) is task:
+                del self._tasks[dispatch_id]
 
     def start(self, dispatch_id: int) -> None:
         asyncio.run_coroutine_threadsafe(self._run(dispatch_id, False), self._loop)
@@ -158,7 +176,7 @@ class InProcessDispatchRunner:
         before it can close (`mission.vehicle.Vehicle.close`)."""
 
         async def cancel_all() -> None:
-            tasks = list(self._tasks)
+            tasks = list(self._tasks.values())
             for task in tasks:
                 task.cancel()
             await asyncio.gather(*tasks, return_exceptions=True)

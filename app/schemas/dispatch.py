@@ -5,6 +5,8 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
+from pydantic import model_validator
+
 from app.schemas.common import Id, Input, Output, Page
 
 DispatchStatus = Literal["pending", "running", "done", "failed", "aborted"]
@@ -17,7 +19,8 @@ class DispatchCreate(Input):
 
 class DispatchTelemetry(Output):
     """The vehicle's latest report while the dispatch flies: position (AMSL), battery, landed state,
-    arming and mission progress, at most `telemetry_interval_s` old while the link lasts."""
+    arming and mission progress, at most `telemetry_interval_s` old while the link lasts. Once the
+    dispatch stops running it is the last report seen (`live` false), not where the vehicle is now."""
 
     sortie: int
     """1-based; 0 when no sortie is current (an abort's landing after the last one)."""
@@ -31,6 +34,9 @@ class DispatchTelemetry(Output):
     armed: bool
     mission_current: int
     mission_total: int
+    live: bool = False
+    """True while the dispatch runs (the service follows the vehicle); false once it is done, failed or
+    aborted, or before a resumed dispatch runs."""
 
 
 class DispatchPublic(Output):
@@ -43,6 +49,12 @@ class DispatchPublic(Output):
     telemetry: DispatchTelemetry | None
     created_at: datetime
     updated_at: datetime
+
+    @model_validator(mode="after")
+    def _live(self) -> DispatchPublic:
+        if self.telemetry is not None:
+            self.telemetry.live = self.status == "running"
+        return self
 
 
 class DispatchesPublic(Page[DispatchPublic]):

@@ -158,6 +158,33 @@ def list_events(
     return crud.page(session, stmt, offset, limit)
 
 
+def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, replica: str) -> Dispatch:
+    """Fly the sorties a failed dispatch left: it resumes from its stored steps (a finished sortie is
+    never flown again), on this replica. The plan must still be flyable and the vehicle free."""
+    dispatch = get_dispatch(session, dispatch_id)
+    if dispatch.status != "failed":
+        raise Conflict(f"dispatch {dispatch_id} is {dispatch.status}; only a failed dispatch can be resumed")
+    plan = session.get(Plan, dispatch.plan_id)
+    assert plan is not None  # plans.id is referenced ON DELETE RESTRICT
+    try:
+        mission_plan(session, plan)
+    except (InvalidInput, ValueError) as exc:
+        raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
+    busy = session.scalar(
+        select(Dispatch.id).where(
+            Dispatch.vehicle_id == dispatch.vehicle_id,
+            Dispatch.status.in_(ACTIVE),
+            Dispatch.id != dispatch_id,
+        )
+    )
+    if busy is not None:
+        raise Conflict(f"vehicle {dispatch.vehicle_id} is flying dispatch {busy}")
+    dispatch.status, dispatch.error, dispatch.runner = "pending", None, replica
+    session.commit()
+    runner.start(dispatch.id)
+    return dispatch
+
+
 def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -> Dispatch:
     dispatch = get_dispatch(session, dispatch_id)
     if dispatch.status not in ACTIVE:

@@ -145,6 +145,48 @@ def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockA
     assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
 
 
+def test_a_failed_dispatch_resumes_and_flies_only_the_sorties_it_left(
+    api: Api, vehicle: MockAutopilot
+) -> None:
+    """The vehicle goes away after sortie 1: the dispatch fails and its last telemetry is no longer live.
+    Resumed on the vehicle that came back, it flies sorties 2 and 3 only and ends done; only a failed
+    dispatch can be resumed (409)."""
+    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "done")
+    vehicle.stop()  # sortie 1 done; every sortie of the test plan departs from and returns to HOME
+    failed = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+    assert failed["status"] == "failed", failed
+    assert failed["state"]["steps"][0] == "done" and failed["state"]["steps"][2] == "pending"
+    assert failed["telemetry"] is not None and failed["telemetry"]["live"] is False
+    assert api.post(f"/dispatches/{dispatch_id}/resume", "planner").status_code == 403
+
+    back = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=500, swap_s=30)
+    back.start()
+    try:
+        url = f"udpout://127.0.0.1:{back.address[1]}"
+        patched = api.patch(f"/vehicles/{vehicle_id}", "dispatcher", json={"connection_url": url})
+        assert patched.status_code == 200, patched.text
+        resumed = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
+        assert resumed.status_code == 202, resumed.text
+        assert resumed.json()["status"] == "pending" and resumed.json()["error"] is None
+        again = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
+        assert again.status_code == 409 and "only a failed dispatch" in again.json()["detail"]
+        done = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+    finally:
+        back.stop()
+    assert done["status"] == "done", done["error"]
+    assert done["telemetry"]["live"] is False
+    events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    kinds = [e["kind"] for e in events]
+    assert kinds.count("dispatch failed") == 1
+    assert kinds.index("dispatch failed") < kinds.index("dispatch resumed")
+    assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
+    assert len(vehicle.log.missions) + len(back.log.missions) <= 4  # sortie 2 perhaps uploaded twice
+    assert len(back.log.missions) >= 2
+    finished = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
+    assert finished.status_code == 409 and "is done" in finished.json()["detail"]
+
+
 def test_the_vehicles_telemetry_is_stored_while_it_flies(api: Api, vehicle: MockAutopilot) -> None:
     """GET /dispatches/{id} carries the vehicle's latest report: in the air with a draining battery while
     a sortie flies, and at the end on the ground, disarmed, at the last sortie's arrival hangar."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import os
 import re
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,6 +108,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
     keys = make_keys(url)
     service = Service(url)
     service.env["TOWERPATROL_TELEMETRY_INTERVAL_S"] = "0.2"  # the mock flies 400x faster than life
+    service.env["TOWERPATROL_VEHICLE_CONNECT_TIMEOUT_S"] = "3"  # a dispatch to a dead link fails soon
     service.start()
     try:
         with (
@@ -240,7 +242,13 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert kinds[0] == "dispatch done"
     assert kinds.count("tower inspected") == TOWERS
     assert page.locator("#uav-marker").count() == 1
-    assert page.inner_text("#dispatch-position") == f"on ground · hangar {sorties[-1]['to']}"
+    last = page.inner_text("#dispatch-position")  # the dispatch ended: the vehicle's last report
+    assert re.fullmatch(rf"last report \d\d:\d\d:\d\d · on ground · hangar {sorties[-1]['to']}", last), last
+    assert page.locator("#flown tbody tr").count() == len(sorties)  # planned against flown, per sortie
+    assert re.fullmatch(r"S1\t[\d.]+ min\t[\d.]+ min\t[+−][\d.]+ %", page.inner_text("#flown tbody tr")), (
+        page.inner_text("#flown tbody tr")
+    )
+    assert not page.is_visible("#resume-btn")
     assert len(demo.mock.log.missions) == len(sorties)
     shot(page, "4-done")
     SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
@@ -252,6 +260,45 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert qgc.json()["fileType"] == "Plan" and qgc.json()["mission"]["items"]
     assert wpl.text.startswith("QGC WPL 110\n")
     assert "plan-" in wpl.headers["content-disposition"]
+
+
+def test_a_failed_dispatch_is_resumed_from_the_page(browser: Any, demo: Demo) -> None:
+    """A dispatch to a vehicle whose link is wrong fails; the page shows why and offers Resume; with the
+    link mended, Resume flies the plan to done ("dispatch resumed") and tables each sortie's times."""
+    lat, lon = demo.mock.locked(lambda m: (m.flight.lat, m.flight.lon))  # type: ignore[attr-defined]
+    with demo.api("dispatcher") as api, demo.api("planner") as planner:
+        vehicle = api.get(f"/vehicles/{demo.vehicle_id}").json()
+        hangars = api.get("/hangars", params={"line_id": demo.line_id}).json()["data"]
+        start = min(hangars, key=lambda h: (h["lat"] - lat) ** 2 + (h["lon"] - lon) ** 2)  # where it stands
+        body = {"line_id": demo.line_id, "uav_profile_id": vehicle["uav_profile_id"]}
+        body |= {"start_hangar_id": start["id"], "time_limit_s": 1}
+        plan_id = planner.post("/plans", json=body).raise_for_status().json()["id"]
+        for _ in range(600):
+            plan = api.get(f"/plans/{plan_id}").json()
+            if plan["status"] != "queued" and plan["status"] != "running":
+                break
+            time.sleep(0.1)
+        assert plan["status"] == "done", plan
+        api.patch(f"/vehicles/{demo.vehicle_id}", json={"connection_url": "udpout://127.0.0.1:9"})
+        dispatch = {"plan_id": plan_id, "vehicle_id": demo.vehicle_id}
+        api.post("/dispatches", json=dispatch).raise_for_status()
+        page = sign_in(browser, demo, "dispatcher")  # shows the line's newest plan and its dispatch
+        page.wait_for_function(
+            "document.querySelector('#dispatch-status').textContent === 'failed'", timeout=WAIT_MS
+        )
+        assert "no autopilot heard" in page.inner_text("#dispatch-error")
+        assert page.is_visible("#resume-btn")
+        api.patch(f"/vehicles/{demo.vehicle_id}", json={"connection_url": vehicle["connection_url"]})
+    page.click("#resume-btn")
+    page.wait_for_function(
+        "['done', 'aborted'].includes(document.querySelector('#dispatch-status').textContent)",
+        timeout=WAIT_MS,
+    )
+    assert page.inner_text("#dispatch-status") == "done", page.inner_text("#dispatch-error")
+    assert page.inner_text("#dispatch-error") == "" and not page.is_visible("#resume-btn")
+    kinds = page.locator("#events .kind").all_inner_texts()
+    assert kinds[0] == "dispatch done" and "dispatch resumed" in kinds and "dispatch failed" in kinds
+    assert page.locator("#flown tbody tr").count() == len(plan["result"]["sorties"])
 
 
 def test_a_viewer_sees_the_map_but_may_not_plan_or_upload(browser: Any, demo: Demo) -> None:
