@@ -19,6 +19,8 @@ from app.jobs.queue import JobQueue
 from app.jobs.scheduler import Clock, Scheduler, system_clock
 from app.jobs.warmup import KernelLoader, WarmUp
 from app.settings import Settings
+from app.weather import make_provider
+from mission.weather import WeatherLimits
 from planner.warmup import ensure_compiled
 
 DESCRIPTION = """Inspection planning for power-line towers from UAV hangars.
@@ -38,11 +40,16 @@ def create_app(
 ) -> FastAPI:
     """Build the service. Each start (lifespan) checks the schema, starts loading the planner kernels
     (`warm_up`, in the background; None when `solve` needs none), makes the job queue, the dispatch
-    runner and the scheduler, and recovers what a previous run left; each stop ends them."""
+    runner and the scheduler, and recovers what a previous run left; each stop ends them. The weather
+    provider the settings name is made at once, so a missing weather file stops the service here."""
     settings = settings or Settings()
     engine = make_engine(settings.database_url)
     sessions = session_factory(engine)
     kernels = KernelLoader(warm_up)
+    weather = make_provider(settings.weather_provider, settings.weather_file, settings.weather_url)
+    weather_limits = WeatherLimits(
+        settings.weather_max_wind_mps, settings.weather_max_gust_mps, settings.weather_max_precipitation_mm_h
+    )
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -57,6 +64,13 @@ def create_app(
             settings.hangar_swap_s,
             settings.vehicle_connect_timeout_s,
             settings.telemetry_interval_s,
+            weather=weather,
+            weather_limits=weather_limits,
+            weather_poll_s=settings.weather_poll_s,
+            weather_timeout_s=settings.weather_timeout_s,
+            # a saved file is read again at every poll (an operator may have saved a newer one); the API
+            # is asked at most once an hour per hangar
+            weather_cache_s=0.0 if settings.weather_provider == "file" else 3600.0,
         )
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import socket
 from functools import lru_cache
+from pathlib import Path
+from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -24,6 +26,27 @@ class Settings(BaseSettings):
     hangar_swap_s: float = Field(default=0.0, ge=0)
     vehicle_connect_timeout_s: float = Field(default=15.0, gt=0)
     telemetry_interval_s: float = Field(default=1.0, ge=0)
+    # The dispatch's weather gate (app.weather, mission.weather): before each sortie the forecast at the
+    # departure hangar is checked against the limits; worse holds the sortie on the ground. "none" (no
+    # gate) suits tests, the demo and sites without a forecast; "file" reads `weather_file` (Open-Meteo
+    # JSON or CSV) for a site without internet. The limits suit a small quadrotor (about 2 kg).
+    weather_provider: Literal["none", "open-meteo", "file"] = "none"
+    weather_file: Path | None = None
+    weather_url: str = "https://api.open-meteo.com/v1/forecast"
+    weather_max_wind_mps: float = Field(default=10.0, gt=0)
+    weather_max_gust_mps: float = Field(default=15.0, gt=0)
+    weather_max_precipitation_mm_h: float = Field(default=0.5, ge=0)
+    weather_poll_s: float = Field(default=60.0, gt=0)
+    weather_timeout_s: float = Field(default=3600.0, ge=0)
+
+    @model_validator(mode="after")
+    def _weather_file_given(self) -> Settings:
+        if self.weather_provider == "file" and self.weather_file is None:
+            raise ValueError(
+                "TOWERPATROL_WEATHER_PROVIDER=file needs TOWERPATROL_WEATHER_FILE, the forecast file "
+                "(Open-Meteo JSON or CSV)"
+            )
+        return self
 
 
 @lru_cache

@@ -12,11 +12,20 @@ Abort (`request_abort`): a vehicle in the air is sent to land at the nearest han
 uploading a two-item mission (waypoint over the hangar at the current or transit altitude, then a
 precision landing) and restarting the mission from item 0; that works the same on PX4 and the mock and
 keeps the precision landing, unlike RTL (which goes to home, the departure hangar).
+
+Weather (`weather`, a `mission.weather.WeatherSource`): before the pre-flight check of each sortie not
+yet uploaded, the conditions at the departure hangar are checked against `weather_limits`. Bad weather
+(or none known) holds the dispatch on the ground: status HELD, a "weather hold" event with the reason,
+the conditions polled every `weather_poll_s`; once they clear, status RUNNING again ("weather cleared")
+and the sortie flies. A hold longer than `weather_timeout_s` fails the dispatch saying so (it can be
+resumed later); an abort during a hold ends the dispatch aborted without flying. A vehicle in the air
+is never held: a sortie uploaded or flying is followed whatever the weather.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import hashlib
 import json
 import logging
@@ -33,6 +42,7 @@ from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
 from mission.vehicle import Snapshot, Vehicle, VehicleError, VehicleText
+from mission.weather import Conditions, WeatherLimits, WeatherSource, WeatherUnavailable, hold_reason
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +67,20 @@ class SimulatedHangar:
     async def swap_battery(self, hangar_id: str) -> None:
         await asyncio.sleep(self.swap_s)
         self.swaps.append(hangar_id)
+
+
+class HeldTooLong(Exception):
+    """A sortie held on the ground for the weather longer than the dispatcher's `weather_timeout_s`."""
+
+
+def _duration(seconds: float) -> str:
+    """'0.5 s', '45 s', '12 min', '2 h 5 min'."""
+    if seconds < 10:
+        return f"{seconds:.1f} s"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    minutes = round(seconds / 60)
+    return f"{minutes} min" if minutes < 60 else f"{minutes // 60} h {minutes % 60} min"
 
 
 def fingerprint(missions: list[SortieMission]) -> str:
@@ -86,6 +110,10 @@ class Dispatcher:
         takeoff_timeout_s: float = 60.0,
         on_event: Callable[[DispatchEvent], None] | None = None,
         on_telemetry: Callable[[int, Snapshot], None] | None = None,
+        weather: WeatherSource | None = None,
+        weather_limits: WeatherLimits | None = None,
+        weather_poll_s: float = 60.0,
+        weather_timeout_s: float = 3600.0,
     ):
         self.plan = plan
         self.url = vehicle_url
@@ -103,6 +131,15 @@ class Dispatcher:
         self.vehicle_params: VehicleParams | None = None
         self.on_event = on_event
         self.on_telemetry = on_telemetry
+        if not weather_poll_s > 0 or not weather_timeout_s >= 0:
+            raise ValueError(
+                f"weather_poll_s must be > 0 and weather_timeout_s >= 0, got {weather_poll_s} and "
+                f"{weather_timeout_s}"
+            )
+        self.weather = weather
+        self.weather_limits = weather_limits or WeatherLimits()
+        self.weather_poll_s = weather_poll_s
+        self.weather_timeout_s = weather_timeout_s
         self.missions = build_plan(plan, self.options)
         self._abort = asyncio.Event()
 
@@ -246,6 +283,10 @@ class Dispatcher:
         if state.steps[k] in (Step.PENDING, Step.UPLOADED):
             if self._abort.is_set():
                 return
+            if state.steps[k] == Step.PENDING:
+                await self._weather_gate(state, k, mission)
+                if self._abort.is_set():
+                    return
             await self._preflight(vehicle, k, mission)
             report = await vehicle.upload(mission.raw(), self.upload_attempts)
             self._set(state, k, Step.UPLOADED, attempts=report.attempts, verified=report.verified_by_download)
@@ -257,6 +298,63 @@ class Dispatcher:
             if k + 1 < len(self.missions):
                 await self.hangar.swap_battery(mission.sortie.to_hangar.id)
             self._set(state, k, Step.DONE, hangar=mission.sortie.to_hangar.id)
+
+    async def _conditions(self, hangar: GeoHangar) -> tuple[Conditions | None, str | None]:
+        """The weather at `hangar` and why it holds a sortie (None: fly); unknown weather holds too."""
+        assert self.weather is not None
+        try:
+            conditions = await self.weather.conditions(hangar.lat_deg, hangar.lon_deg)
+        except WeatherUnavailable as exc:
+            return None, f"weather unknown: {exc}"
+        return conditions, hold_reason(conditions, self.weather_limits)
+
+    def _weather_detail(self, hangar: GeoHangar, conditions: Conditions | None) -> dict[str, object]:
+        if conditions is None:
+            return {"hangar": hangar.id}
+        c = conditions.to_dict()
+        return {"hangar": hangar.id, "weather_time": c.pop("time"), **c}
+
+    async def _weather_gate(self, state: DispatchState, k: int, mission: SortieMission) -> None:
+        """Hold sortie `k` on the ground while the weather at its departure hangar is not fit to fly;
+        returns when it is, or at an abort request (the status stays HELD: the caller ends the dispatch
+        aborted); raises `HeldTooLong` after `weather_timeout_s` of holding."""
+        if self.weather is None:
+            return
+        hangar = mission.sortie.from_hangar
+        loop = asyncio.get_running_loop()
+        held_at: float | None = None
+        while True:
+            conditions, reason = await self._conditions(hangar)
+            now = loop.time()
+            if reason is None:
+                assert conditions is not None
+                if held_at is None:
+                    self._event("weather ok", k, **self._weather_detail(hangar, conditions))
+                else:
+                    state.status = Status.RUNNING
+                    self.store.save(state)
+                    self._event(
+                        "weather cleared",
+                        k,
+                        held_s=round(now - held_at, 1),
+                        **self._weather_detail(hangar, conditions),
+                    )
+                return
+            if held_at is None:
+                held_at = now
+                state.status = Status.HELD
+                self.store.save(state)
+                self._event("weather hold", k, reason=reason, **self._weather_detail(hangar, conditions))
+            elif now - held_at >= self.weather_timeout_s:
+                raise HeldTooLong(
+                    f"sortie {k + 1}: held {_duration(now - held_at)} at hangar '{hangar.id}' for weather "
+                    f"({reason}) and gave up"
+                )
+            wait = min(self.weather_poll_s, max(0.0, held_at + self.weather_timeout_s - now))
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._abort.wait(), wait)
+            if self._abort.is_set():
+                return
 
     async def _reconcile(
         self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission

@@ -28,7 +28,11 @@ class Step(StrEnum):
 
 
 class Status(StrEnum):
+    """A dispatch's state: RUNNING, HELD (a sortie waits on the ground for the weather; the vehicle is
+    still the dispatch's), or ended DONE, FAILED (with the error; it can be resumed) or ABORTED."""
+
     RUNNING = "running"
+    HELD = "held"
     DONE = "done"
     FAILED = "failed"
     ABORTED = "aborted"

@@ -2,7 +2,9 @@
 its state, events and the vehicle's latest telemetry in the database, resumed after a restart.
 
 Hangars are simulated (`mission.dispatch.SimulatedHangar`, a battery swap takes `swap_s`): the service
-has no hangar integration yet."""
+has no hangar integration yet. With a weather provider (`app.weather`), every dispatch holds a sortie on
+the ground while the forecast at its departure hangar is outside `weather_limits`; the forecasts are
+shared by all dispatches of the runner (`app.weather.ForecastSource`)."""
 
 from __future__ import annotations
 
@@ -19,10 +21,12 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
 from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
+from app.weather import ForecastSource, WeatherProvider
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import Status
 from mission.vehicle import Snapshot
+from mission.weather import WeatherLimits
 
 log = logging.getLogger(__name__)
 
@@ -76,10 +80,22 @@ class InProcessDispatchRunner:
         swap_s: float = 0.0,
         connect_timeout_s: float = 15.0,
         telemetry_interval_s: float = 1.0,
+        *,
+        weather: WeatherProvider | None = None,
+        weather_limits: WeatherLimits | None = None,
+        weather_poll_s: float = 60.0,
+        weather_timeout_s: float = 3600.0,
+        weather_cache_s: float = 3600.0,
     ):
+        """`weather` (None: no weather gate) is asked for a forecast per hangar at most every
+        `weather_cache_s` seconds; a held sortie polls it every `weather_poll_s` and its dispatch fails
+        after `weather_timeout_s` of holding."""
         self.sessions, self.replica = sessions, replica
         self.swap_s, self.connect_timeout_s = swap_s, connect_timeout_s
         self.telemetry_interval_s = telemetry_interval_s
+        self.weather = None if weather is None else ForecastSource(weather, cache_s=weather_cache_s)
+        self.weather_limits = weather_limits or WeatherLimits()
+        self.weather_poll_s, self.weather_timeout_s = weather_poll_s, weather_timeout_s
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
         self._thread.start()
@@ -104,6 +120,10 @@ class InProcessDispatchRunner:
             SimulatedHangar(self.swap_s),
             connect_timeout_s=self.connect_timeout_s,
             on_telemetry=TelemetryRecorder(self.sessions, dispatch_id, self.telemetry_interval_s),
+            weather=self.weather,
+            weather_limits=self.weather_limits,
+            weather_poll_s=self.weather_poll_s,
+            weather_timeout_s=self.weather_timeout_s,
         )
 
     def _fail(self, dispatch_id: int, error: str) -> None:

@@ -9,7 +9,8 @@ from pydantic import model_validator
 
 from app.schemas.common import Id, Input, Output, Page
 
-DispatchStatus = Literal["pending", "running", "done", "failed", "aborted"]
+DispatchStatus = Literal["pending", "running", "held", "done", "failed", "aborted"]
+"""`held`: a sortie waits on the ground for the weather (the vehicle stays the dispatch's)."""
 
 
 class DispatchCreate(Input):

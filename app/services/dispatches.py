@@ -20,7 +20,7 @@ from mission.plan import UavProfile as MissionUav
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import DispatchState
 
-ACTIVE = ("pending", "running")
+ACTIVE = ("pending", "running", "held")  # the vehicle is the dispatch's: held waits for the weather
 
 
 class DispatchRunner(Protocol):
