@@ -9,7 +9,21 @@ from typing import Annotated
 
 import typer
 
-from app.cli import apikey, compare, db, demo, mission, plan, risk, run, serve, siting, warmup, worker
+from app.cli import (
+    apikey,
+    compare,
+    db,
+    demo,
+    mission,
+    plan,
+    risk,
+    run,
+    serve,
+    siting,
+    terrain,
+    warmup,
+    worker,
+)
 
 HELP = """towerpatrol: inspection planning and flight for power-line towers from hangars.
 
@@ -40,7 +54,7 @@ def _root(
     _debug = debug
 
 
-for module in (plan, compare, risk, siting, mission, db, serve, apikey, demo, run, worker, warmup):
+for module in (plan, compare, risk, siting, mission, db, serve, apikey, demo, terrain, run, worker, warmup):
     module.register(cli)
 
 

@@ -9,6 +9,7 @@ from app.models.line import Line, Tower
 from app.models.plan import PLAN_STATUSES, Plan, PlanSortie
 from app.models.risk import RiskAssessment, RiskModel, RiskRecord
 from app.models.schedule import Schedule, ScheduleRun
+from app.models.terrain import TerrainRaster
 
 __all__ = [
     "PLAN_STATUSES",
@@ -27,6 +28,7 @@ __all__ = [
     "RiskRecord",
     "Schedule",
     "ScheduleRun",
+    "TerrainRaster",
     "Tower",
     "UavProfile",
     "Vehicle",

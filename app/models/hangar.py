@@ -11,7 +11,8 @@ from app.models.base import Base
 class Hangar(Base):
     """`battery_sets` bounds how often a plan may leave the hangar (the paper's max departures);
     `landing_target` says it has a marker or beacon for precision landing (missions ask for precision
-    landing only there: without a target PX4 searches for one before touching down)."""
+    landing only there: without a target PX4 searches for one before touching down); `elevation_source` says
+    where `elevation_m` came from (`app.models.terrain`)."""
 
     __tablename__ = "hangars"
 
@@ -21,6 +22,7 @@ class Hangar(Base):
     lat: Mapped[float] = mapped_column(Float)
     lon: Mapped[float] = mapped_column(Float)
     elevation_m: Mapped[float] = mapped_column(Float, default=0.0)
+    elevation_source: Mapped[str | None] = mapped_column(String(20))
     battery_sets: Mapped[int] = mapped_column(Integer, default=4)
     landing_target: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     status: Mapped[str] = mapped_column(String(20), default="active")

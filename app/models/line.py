@@ -22,7 +22,8 @@ class Line(Base):
 
 
 class Tower(Base):
-    """A steel tower; `number` is its order on the line, `inspect_s` overrides the UAV profile's time."""
+    """A steel tower; `number` is its order on the line, `inspect_s` overrides the UAV profile's time;
+    `ground_elevation_source` says where `ground_elevation_m` came from (`app.models.terrain`)."""
 
     __tablename__ = "towers"
     __table_args__ = (UniqueConstraint("line_id", "number"),)
@@ -35,5 +36,6 @@ class Tower(Base):
     lat: Mapped[float] = mapped_column(Float)
     lon: Mapped[float] = mapped_column(Float)
     ground_elevation_m: Mapped[float] = mapped_column(Float, default=0.0)
+    ground_elevation_source: Mapped[str | None] = mapped_column(String(20))
     height_m: Mapped[float] = mapped_column(Float, default=40.0)
     inspect_s: Mapped[float | None] = mapped_column(Float)

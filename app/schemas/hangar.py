@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, computed_field
 
 from app.schemas.common import Id, Input, Lat, Lon, Name, Output, Page, Patch
+from app.schemas.line import ElevationSource
 
 HangarStatus = Literal["active", "maintenance", "offline"]
 Elevation = Annotated[float, Field(ge=-500, le=9000)]
@@ -24,8 +25,17 @@ class HangarCreate(Input):
     """A precision-landing marker or beacon on the pad."""
     status: HangarStatus = "active"
 
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def elevation_source(self) -> ElevationSource | None:
+        """Where `elevation_m` came from: "manual" when the request gave it (a client never sends this
+        field)."""
+        return "manual" if "elevation_m" in self.model_fields_set else None
+
 
 class HangarUpdate(Patch):
+    """A change; a new `elevation_m` is marked "manual"."""
+
     nullable = frozenset({"line_id"})
 
     name: Name | None = None
@@ -37,6 +47,12 @@ class HangarUpdate(Patch):
     landing_target: bool | None = None
     status: HangarStatus | None = None
 
+    def changes(self) -> dict[str, Any]:
+        changes = super().changes()
+        if "elevation_m" in changes:
+            changes["elevation_source"] = "manual"
+        return changes
+
 
 class HangarPublic(Output):
     id: int
@@ -45,6 +61,9 @@ class HangarPublic(Output):
     lat: float
     lon: float
     elevation_m: float
+    elevation_source: ElevationSource | None
+    """where `elevation_m` came from: "manual" (a request), "dem" (the line's terrain rasters),
+    "interpolated" (from the nearest towers' elevations); null: not recorded (the default 0 m)"""
     battery_sets: int
     landing_target: bool
     status: str

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, computed_field
 
 from app.schemas.common import Input, Lat, Lon, Name, Output, Page, Patch, Storable
 
@@ -15,6 +15,8 @@ Metres = Annotated[float, Field(ge=-500, le=9000)]
 Height = Annotated[float, Field(gt=0, le=500)]
 Seconds = Annotated[float, Field(ge=0, le=86_400)]
 ExternalId = Annotated[str, Field(max_length=100), Storable]
+# Where an elevation came from (app/models/terrain.py); None: not recorded (the default 0 m).
+ElevationSource = Literal["import", "manual", "dem", "interpolated"]
 
 
 class LineCreate(Input):
@@ -60,8 +62,27 @@ class TowerCreate(Input):
     height_m: Height = 40.0
     inspect_s: Seconds | None = None
 
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def ground_elevation_source(self) -> ElevationSource | None:
+        """Where `ground_elevation_m` came from: "manual" when the request gave it (a client never sends
+        this field)."""
+        return "manual" if "ground_elevation_m" in self.model_fields_set else None
+
+
+class TowerImported(TowerCreate):
+    """A tower read from a tower file (`app.services.tower_import`)."""
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def ground_elevation_source(self) -> ElevationSource | None:
+        """Marked "import" when the file's row gave `ground_elevation_m`; a terrain import keeps it."""
+        return "import" if "ground_elevation_m" in self.model_fields_set else None
+
 
 class TowerUpdate(Patch):
+    """A change; a new `ground_elevation_m` is marked "manual"."""
+
     nullable = frozenset({"external_id", "inspect_s"})
 
     number: Number | None = None
@@ -73,6 +94,12 @@ class TowerUpdate(Patch):
     height_m: Height | None = None
     inspect_s: Seconds | None = None
 
+    def changes(self) -> dict[str, Any]:
+        changes = super().changes()
+        if "ground_elevation_m" in changes:
+            changes["ground_elevation_source"] = "manual"
+        return changes
+
 
 class TowerPublic(Output):
     id: int
@@ -83,6 +110,9 @@ class TowerPublic(Output):
     lat: float
     lon: float
     ground_elevation_m: float
+    ground_elevation_source: ElevationSource | None
+    """where `ground_elevation_m` came from: "import" (the tower file), "manual" (a request), "dem" (the
+    line's terrain rasters); null: not recorded (the default 0 m)"""
     height_m: float
     inspect_s: float | None
 

@@ -1,11 +1,14 @@
 """Demo data for `make run`: the paper's 20 towers placed on a real map, the real 499-tower
-Santivañez–Palca line with sited hangars and SYNTHETIC risk, the paper's UAV and one simulated vehicle.
+Santivañez–Palca line with its towers' ground elevations, sited hangars and SYNTHETIC risk, the paper's UAV
+and one simulated vehicle.
 
 Each dataset is written in one transaction through the ordinary service functions (`OneTransaction` turns
 their commits into flushes) and is skipped when it exists already, so loading twice changes nothing."""
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import time
 from collections.abc import Callable
@@ -28,7 +31,7 @@ from app.schemas.siting import SitingRequest
 from app.services import fleet, lines, plans, risk, risk_records, siting, tower_import
 from mission.plan import place_instance
 from planner import read_instance
-from planner.geo import to_wgs84
+from planner.geo import centroid, to_local, to_wgs84
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED_ENV = "TOWERPATROL_SHARED_DIR"
@@ -44,6 +47,8 @@ DEFAULT_VEHICLE_URL = "udpout://127.0.0.1:14600"
 # k-means with 10 hangars serves every tower of the real line (bench/README.md, "Hangar siting").
 REAL_LINE_HANGARS = 10
 REAL_LINE_BATTERY_SETS = 60
+# A sited hangar's elevation: inverse-distance weighting (1/d²) of its nearest towers' elevations.
+HANGAR_IDW_TOWERS = 3
 
 
 class DemoDataMissing(RuntimeError):
@@ -148,18 +153,70 @@ def _synthetic_table(numbers: list[int]) -> bytes:
     return ("\n".join(out) + "\n").encode()
 
 
+def _real_line_csv(shared: Path) -> bytes:
+    """The line's towers (`seq,osm_node_id,lat,lon`) with each one's ground elevation joined on `seq`
+    from `santivanez_palca_230kv_elevation.csv` (SRTM30_PLUS, coarse: see its README)."""
+    folder = shared / "data" / "lines"
+    path = folder / "santivanez_palca_230kv_elevation.csv"
+    if not path.is_file():
+        raise DemoDataMissing(f"demo data not found: {path} (the ground elevations of {REAL_LINE})")
+    with path.open(encoding="utf-8", newline="") as f:
+        elevation = {row["seq"]: row["ground_elevation_m"] for row in csv.DictReader(f)}
+    with (folder / "santivanez_palca_230kv.csv").open(encoding="utf-8", newline="") as f:
+        towers = list(csv.DictReader(f))
+    missing = [t["seq"] for t in towers if not elevation.get(t["seq"])]
+    if missing:
+        raise DemoDataMissing(f"{path.name} has no elevation for tower(s) {', '.join(missing[:10])}")
+    out = io.StringIO()
+    writer = csv.DictWriter(
+        out, ["seq", "osm_node_id", "lat", "lon", "ground_elevation_m"], lineterminator="\n"
+    )
+    writer.writeheader()
+    writer.writerows({**t, "ground_elevation_m": elevation[t["seq"]]} for t in towers)
+    return out.getvalue().encode()
+
+
+def _interpolate_hangars(session: Session, line_id: int) -> None:
+    """Give the line's hangars that have no elevation of their own one from the towers: the
+    inverse-distance weighting (weights 1/d², d on a local plane) of the `HANGAR_IDW_TOWERS` nearest
+    towers' ground elevations; a hangar on a tower takes that tower's. Marked "interpolated": a DEM import
+    replaces it."""
+    towers = lines.line_towers(session, line_id)
+    hangars = session.scalars(select(Hangar).where(Hangar.line_id == line_id)).all()
+    todo = [h for h in hangars if h.elevation_source is None]
+    if not towers or not todo:
+        return
+    t_lat = np.array([t.lat for t in towers])
+    t_lon = np.array([t.lon for t in towers])
+    ground = np.array([t.ground_elevation_m for t in towers])
+    origin = centroid(t_lat, t_lon)
+    t_xy = to_local(t_lat, t_lon, origin)
+    h_xy = to_local(np.array([h.lat for h in todo]), np.array([h.lon for h in todo]), origin)
+    k = min(HANGAR_IDW_TOWERS, len(towers))
+    for hangar, xy in zip(todo, h_xy, strict=True):
+        d = np.hypot(*(t_xy - xy).T)
+        near = np.argsort(d)[:k]
+        if d[near[0]] < 1e-6:
+            z = float(ground[near[0]])
+        else:
+            w = 1.0 / d[near] ** 2
+            z = float(np.sum(w * ground[near]) / np.sum(w))
+        hangar.elevation_m, hangar.elevation_source = round(z, 2), "interpolated"
+
+
 def _real_line(session: Session, shared: Path) -> None:
-    """The OSM line's 499 towers, SYNTHETIC risk records, a model trained on them and the towers
-    assessed with it, and hangars sited by k-means."""
-    path = shared / "data" / "lines" / "santivanez_palca_230kv.csv"
+    """The OSM line's 499 towers with their ground elevations (source "import"), SYNTHETIC risk records,
+    a model trained on them and the towers assessed with it, and hangars sited by k-means at elevations
+    interpolated from the towers."""
     data = {
         "name": REAL_LINE,
         "voltage_kv": 230,
-        "source": "OpenStreetMap way 758630749 (Bolivia); risk records SYNTHETIC (planner/risk/synthetic.py)",
+        "source": "OpenStreetMap way 758630749 (Bolivia); ground elevations SRTM30_PLUS (coarse); "
+        "risk records SYNTHETIC (planner/risk/synthetic.py)",
         "attribution": OSM,
     }
     line = lines.create_line(session, LineCreate.model_validate(data))
-    towers = tower_import.parse_towers(path.read_bytes(), "csv", line.id, 0)
+    towers = tower_import.parse_towers(_real_line_csv(shared), "csv", line.id, 0)
     lines.add_towers(session, line.id, towers)
     risk_records.import_records(session, line.id, _synthetic_table([t.number for t in towers]))
     model, _ = risk.train_model(session, TrainRequest(line_id=line.id))
@@ -174,6 +231,7 @@ def _real_line(session: Session, shared: Path) -> None:
         battery_sets=REAL_LINE_BATTERY_SETS,
     )
     siting.site_line(session, line.id, request)
+    _interpolate_hangars(session, line.id)
 
 
 def _vehicle(session: Session, url: str) -> None:

@@ -3,7 +3,9 @@
 CSV needs `lat` and `lon` columns; `number` (or `seq`) orders the towers along the line, `name`,
 `external_id` (or `osm_node_id`), `ground_elevation_m`, `height_m` and `inspect_s` are optional. GeoJSON is a
 FeatureCollection of Points (`[lon, lat]` or `[lon, lat, ground elevation]`) with those keys as properties.
-Without a number, towers are numbered in file order after the line's highest number."""
+Without a number, towers are numbered in file order after the line's highest number. A row that gives
+`ground_elevation_m` marks it as from the import (`ground_elevation_source` "import"), which a later
+terrain (DEM) import keeps."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from typing import Any, Literal
 from pydantic import ValidationError
 
 from app.errors import InvalidInput
-from app.schemas.line import TowerCreate
+from app.schemas.line import TowerCreate, TowerImported
 
 ImportFormat = Literal["csv", "geojson"]
 MAX_TOWERS = 100_000
@@ -55,7 +57,7 @@ def parse_towers(raw: bytes, fmt: ImportFormat, line_id: int, first_number: int)
                 fields[key] = str(fields[key])
         fields.setdefault("number", first_number + k)
         try:
-            towers.append(TowerCreate.model_validate({**fields, "line_id": line_id}))
+            towers.append(TowerImported.model_validate({**fields, "line_id": line_id}))
         except ValidationError as exc:
             for e in exc.errors():
                 field = ".".join(str(p) for p in e["loc"])
