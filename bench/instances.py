@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from planner.flight import Flight
 from planner.generate import corridor, hangars_along, lat_lon_to_xy, line_instance, synthetic_risk
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,6 +25,25 @@ def real_line_xy() -> np.ndarray:
     lat = np.array([float(r["lat"]) for r in rows])
     lon = np.array([float(r["lon"]) for r in rows])
     return lat_lon_to_xy(lat, lon)
+
+
+def with_flight(data: dict[str, Any], wind: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The instance flown in 3-D (`planner.flight.Flight`'s defaults): towers 40 m tall on ground that
+    climbs and falls like a mountain line (a random walk from 3000 m, 30 m a span), hangars at their
+    nearest tower's ground, and optionally a wind (speed, from)."""
+    rng = np.random.default_rng(7)
+    towers, hangars = data["towers"], data["hangars"]
+    ground = 3000 + np.cumsum(rng.normal(0, 30, len(towers)))
+    txy = np.array([[t["x"], t["y"]] for t in towers])
+    for t, g in zip(towers, ground, strict=True):
+        t["ground_elevation_m"], t["height_m"] = float(g), 40.0
+    for h in hangars:
+        nearest = int(np.argmin(np.hypot(txy[:, 0] - h["x"], txy[:, 1] - h["y"])))
+        h["elevation_m"] = float(ground[nearest])
+    data["flight"] = asdict(Flight())
+    if wind is not None:
+        data["wind"] = {"speed_mps": wind[0], "from_deg": wind[1]}
+    return data
 
 
 def build(name: str, extra_uav: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -4,7 +4,7 @@ best, peak memory and how far the run overshoots its time limit.
 Each instance runs in its own process so that peak RSS is that instance's. The clock starts before the
 instance is built and parsed, as `towerpatrol plan --time-limit` counts it; the kernels are loaded first
 (`ensure_compiled`, reported as "load s", outside the budget). Usage:
-    python bench/planner_scale.py [--seeds 3] [--only corridor10000 ...] [--budget paper20=1 ...]
+    python bench/planner_scale.py [--seeds 3] [--only corridor10000 ...] [--budget paper20=1 ...] [--flight]
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.instances import build
+from bench.instances import build, with_flight
 from planner import Weights, parse_instance
 from planner.search import Stop
 from planner.solve import solve
@@ -38,11 +38,13 @@ BUDGETS = {
 }
 
 
-def one(name: str, budget: float, seed: int) -> dict[str, object]:
-    """Plan one instance (distance objective) and measure it."""
+def one(name: str, budget: float, seed: int, flight: bool = False) -> dict[str, object]:
+    """Plan one instance (distance objective) and measure it; `flight`: in 3-D (`with_flight`, a 5 m/s
+    wind from the west)."""
     load_s = ensure_compiled()
     started = time.perf_counter()
-    inst = parse_instance(build(name))
+    data = build(name)
+    inst = parse_instance(with_flight(data, (5.0, 270.0)) if flight else data)
     result = solve(inst, Weights(), Stop(time_limit_s=budget), seed=seed, started=started)
     total = time.perf_counter() - started
     ev = result.evaluation
@@ -79,6 +81,7 @@ def main() -> None:
     parser.add_argument("--one", help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--flight", action="store_true", help="plan in 3-D with terrain and wind")
     parser.add_argument("--only", nargs="*", default=[], help="instance names to run (default: all)")
     parser.add_argument("--budget", nargs="*", default=[], help="NAME=SECONDS overrides")
     args = parser.parse_args()
@@ -87,14 +90,14 @@ def main() -> None:
         key, value = item.split("=")
         budgets[key] = float(value)
     if args.one:
-        print(json.dumps(one(args.one, budgets[args.one], args.seed)))
+        print(json.dumps(one(args.one, budgets[args.one], args.seed, args.flight)))
         return
     print(f"# {platform.processor() or platform.machine()}, {platform.python_version()}")
     print("| " + " | ".join(c.replace("_", " ") for c in COLUMNS) + " |")
     print("|" + "---|" * len(COLUMNS))
     for name in args.only or budgets:
         for seed in range(args.seeds):
-            cmd = [sys.executable, __file__, "--one", name, "--seed", str(seed),
+            cmd = [sys.executable, __file__, "--one", name, "--seed", str(seed), *["--flight"] * args.flight,
                    "--budget", *[f"{k}={v}" for k, v in budgets.items()]]  # fmt: skip
             row = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
             print("| " + " | ".join(str(row[c]) for c in COLUMNS) + " |", flush=True)

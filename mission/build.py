@@ -1,19 +1,22 @@
 """One mission per sortie: take off at the departure hangar, inspect each tower, transit, land.
 
-For each tower: point the gimbal at the tower's mid-height, fly to an approach point `standoff_m` from the
-tower (on the side the UAV arrives from) at tower top + `clearance_m`, start photos, hold for its
-inspection time, stop photos. (No orbit: a PX4 multicopter hovers at a NAV_LOITER_TIME's centre, over the
-tower top, whatever its radius.) The landing asks for precision landing only where the arrival hangar has
-a landing target: without one PX4 searches for it before touching down. Altitudes are AMSL (see
-`mission.items`), from each tower's own ground elevation, so hangars and towers may stand at different
-heights.
+The geometry is the plan's flight model (`MissionPlan.flight`, `planner.flight.Flight`), the one the
+planner priced the sorties with: the take-off climbs over the departure hangar's pad to its working
+altitude (pad + `transit_height_m`); for each tower: point the gimbal at its mid-height, fly to its
+approach point (`standoff_m` from the tower on `standoff_bearing_deg`, at its top + `clearance_m`),
+start photos, hold for its inspection time, stop photos; then fly to over the arrival hangar at its
+working altitude and land. Each leg climbs or descends as it goes (PX4 flies both at once). (No orbit:
+a PX4 multicopter hovers at a NAV_LOITER_TIME's centre, over the tower top, whatever its radius.) The
+landing asks for precision landing only where the arrival hangar has a landing target: without one PX4
+searches for it before touching down. Altitudes are AMSL (see `mission.items`), from each tower's own
+ground elevation and each hangar's pad, so hangars and towers may stand at different heights.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mission.geodesy import bearing_deg, distance_m, offset
+from mission.geodesy import offset
 from mission.items import (
     ChangeSpeed,
     GimbalNeutral,
@@ -28,28 +31,20 @@ from mission.items import (
     to_raw,
 )
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, UavProfile
+from planner.flight import Flight
 
 
 @dataclass(frozen=True)
 class MissionOptions:
-    """How sorties become missions; heights in metres."""
+    """How sorties become missions beyond their flight geometry (which is the plan's `Flight`)."""
 
-    transit_height_m: float = 60.0
-    """Transit altitude above the higher of the two hangars (raised to clear every tower top)."""
-    clearance_m: float = 10.0
-    """Approach altitude above the tower top."""
-    standoff_m: float = 15.0
-    """Horizontal distance of the approach point from the tower."""
     photo_interval_s: float = 2.0
     precision_landing: bool = True
     """Precision landing at hangars that have a landing target (off: never)."""
 
     def __post_init__(self) -> None:
-        for name in ("transit_height_m", "clearance_m", "photo_interval_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"mission option {name} must be > 0, got {getattr(self, name)}")
-        if not self.standoff_m >= 0:
-            raise ValueError(f"mission option standoff_m must be >= 0, got {self.standoff_m}")
+        if not self.photo_interval_s > 0:
+            raise ValueError(f"mission option photo_interval_s must be > 0, got {self.photo_interval_s}")
 
 
 @dataclass(frozen=True)
@@ -68,56 +63,58 @@ class SortieMission:
     sortie: GeoSortie
     items: tuple[MissionItem, ...]
     inspections: tuple[Inspection, ...]
-    transit_altitude_amsl_m: float
+    takeoff_altitude_amsl_m: float
 
     def raw(self) -> list[RawItem]:
         return to_raw(self.items)
 
 
-def transit_altitude(sortie: GeoSortie, options: MissionOptions) -> float:
-    """Transit altitude AMSL: above both hangars by `transit_height_m`, and above every tower top."""
-    hangars = max(sortie.from_hangar.elevation_m, sortie.to_hangar.elevation_m) + options.transit_height_m
-    tops = [t.top_amsl_m + options.clearance_m for t in sortie.towers]
-    return max([hangars, *tops])
+def working_altitude(hangar: GeoHangar, flight: Flight) -> float:
+    """A hangar's working altitude AMSL: where the take-off climbs to and the landing descends from."""
+    return hangar.elevation_m + flight.transit_height_m
+
+
+def approach_point(tower: GeoTower, flight: Flight) -> tuple[float, float]:
+    """Where the UAV holds to inspect `tower`: `standoff_m` from it on `standoff_bearing_deg`."""
+    here = (tower.lat_deg, tower.lon_deg)
+    return offset(*here, flight.standoff_bearing_deg, flight.standoff_m) if flight.standoff_m > 0 else here
 
 
 def build_sortie(
-    sortie: GeoSortie, uav: UavProfile, options: MissionOptions, number: int = 1
+    sortie: GeoSortie, uav: UavProfile, flight: Flight, options: MissionOptions, number: int = 1
 ) -> SortieMission:
     """The mission of `sortie` (typed items), ending in a landing at its arrival hangar."""
     start, end = sortie.from_hangar, sortie.to_hangar
-    transit = transit_altitude(sortie, options)
+    takeoff = working_altitude(start, flight)
     items: list[MissionItem] = [
-        Takeoff(start.lat_deg, start.lon_deg, transit),
+        Takeoff(start.lat_deg, start.lon_deg, takeoff),
         ChangeSpeed(uav.cruise_speed_mps),
     ]
     inspections: list[Inspection] = []
-    prev = (start.lat_deg, start.lon_deg)
     for tower in sortie.towers:
-        here = (tower.lat_deg, tower.lon_deg)
-        toward_prev = bearing_deg(*here, *prev) if distance_m(*here, *prev) > 0.5 else 0.0
-        approach = offset(*here, toward_prev, options.standoff_m) if options.standoff_m > 0 else here
-        altitude = tower.top_amsl_m + options.clearance_m
-        items.append(PointGimbalAt(*here, tower.ground_elevation_m + tower.height_m / 2))
+        approach = approach_point(tower, flight)
+        altitude = tower.top_amsl_m + flight.clearance_m
+        items.append(
+            PointGimbalAt(tower.lat_deg, tower.lon_deg, tower.ground_elevation_m + tower.height_m / 2)
+        )
         items.append(Waypoint(*approach, altitude))
         items.append(StartPhotos(options.photo_interval_s))
         inspections.append(Inspection(tower, len(items)))
         items.append(Waypoint(*approach, altitude, hold_s=tower.inspect_s))
         items.append(StopPhotos())
-        prev = approach
     if sortie.towers:
         items.append(GimbalNeutral())
-    items.append(Waypoint(end.lat_deg, end.lon_deg, transit))
+    items.append(Waypoint(end.lat_deg, end.lon_deg, working_altitude(end, flight)))
     items.append(
         Land(end.lat_deg, end.lon_deg, end.elevation_m, options.precision_landing and end.landing_target)
     )
-    return SortieMission(number, sortie, tuple(items), tuple(inspections), transit)
+    return SortieMission(number, sortie, tuple(items), tuple(inspections), takeoff)
 
 
 def build_plan(plan: MissionPlan, options: MissionOptions | None = None) -> list[SortieMission]:
     """One mission per sortie of `plan`, numbered from 1."""
     opts = options or MissionOptions()
-    return [build_sortie(s, plan.uav, opts, k) for k, s in enumerate(plan.sorties, 1)]
+    return [build_sortie(s, plan.uav, plan.flight, opts, k) for k, s in enumerate(plan.sorties, 1)]
 
 
 def land_at(hangar: GeoHangar, altitude_amsl_m: float) -> list[MissionItem]:

@@ -1,7 +1,8 @@
 """Checks run on every mission before anything is sent: altitude limits, energy with reserve, geofence.
 
-The energy check recomputes the flight from the mission's own items (`mission.energy`), not from the
-planner's sortie figures, so a mission that climbs higher or detours further than planned is caught.
+The energy check prices the mission's own items with the plan's flight model (`mission.flight.legs`,
+the functions the planner priced the sortie with), not the planner's sortie figures, so a mission that
+climbs higher or detours further than planned is caught.
 """
 
 from __future__ import annotations
@@ -12,9 +13,14 @@ from dataclasses import dataclass
 from shapely.geometry import LineString, Point, Polygon
 
 from mission.build import SortieMission
-from mission.energy import mission_legs
+from mission.flight import Leg, legs
+from mission.geodesy import distance_m
 from mission.items import Land, MissionItem, PointGimbalAt, Takeoff, Waypoint
-from mission.plan import UavProfile
+from mission.plan import MissionPlan
+
+PROJECTION_TOLERANCE = 1e-4
+"""The planner measures legs on a local plane (azimuthal equidistant), the check on the ellipsoid: over
+a line of a few hundred kilometres they differ by less than 1e-5 of a sortie's time."""
 
 
 class MissionCheckError(ValueError):
@@ -27,8 +33,10 @@ class MissionCheckError(ValueError):
 
 @dataclass(frozen=True)
 class Limits:
-    """`max_height_m` above the lowest ground of the sortie; `min_clearance_m` over each tower top;
-    `geofence` a polygon of (lat, lon) vertices the whole flight path must stay inside."""
+    """`max_height_m` above the ground below each waypoint (the nearest hangar's pad or tower's ground:
+    lines climb mountains, so a ceiling over the sortie's lowest ground would ground them);
+    `min_clearance_m` over each tower top; `geofence` a polygon of (lat, lon) vertices the whole flight
+    path must stay inside."""
 
     max_height_m: float = 120.0
     min_clearance_m: float = 5.0
@@ -48,18 +56,30 @@ def _describe(mission: SortieMission, index: int) -> str:
     return f"item {index} ({type(mission.items[index]).__name__})"
 
 
-def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
-    """Every flown item below the ceiling; every inspection at least `min_clearance_m` over its tower."""
+def _ground_below(mission: SortieMission, lat: float, lon: float) -> float:
+    """The ground under a point of the sortie: that of the nearest of its hangars and towers."""
     s = mission.sortie
-    grounds = [s.from_hangar.elevation_m, s.to_hangar.elevation_m, *(t.ground_elevation_m for t in s.towers)]
-    ceiling = min(grounds) + limits.max_height_m
+    points = [
+        (s.from_hangar.lat_deg, s.from_hangar.lon_deg, s.from_hangar.elevation_m),
+        (s.to_hangar.lat_deg, s.to_hangar.lon_deg, s.to_hangar.elevation_m),
+        *((t.lat_deg, t.lon_deg, t.ground_elevation_m) for t in s.towers),
+    ]
+    return min(points, key=lambda p: distance_m(lat, lon, p[0], p[1]))[2]
+
+
+def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
+    """Every flown item below the ceiling over its ground; every inspection at least `min_clearance_m`
+    over its tower."""
     problems = []
     for k, item in enumerate(mission.items):
-        if isinstance(item, Takeoff | Waypoint) and item.altitude_amsl_m > ceiling + 1e-6:
+        if not isinstance(item, Takeoff | Waypoint):
+            continue
+        ceiling = _ground_below(mission, item.latitude_deg, item.longitude_deg) + limits.max_height_m
+        if item.altitude_amsl_m > ceiling + 1e-6:
             problems.append(
                 f"sortie {mission.number} {_describe(mission, k)}: altitude "
                 f"{item.altitude_amsl_m:.1f} m AMSL is above the ceiling {ceiling:.1f} m "
-                f"({limits.max_height_m:.0f} m over the lowest ground)"
+                f"({limits.max_height_m:.0f} m over the ground below)"
             )
     for ins in mission.inspections:
         item = mission.items[ins.item_index]
@@ -73,12 +93,18 @@ def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
     return problems
 
 
-def check_energy(mission: SortieMission, uav: UavProfile) -> list[str]:
-    """The whole mission, leg by leg, within the battery with the reserve left on landing."""
+def mission_time_s(mission: SortieMission, plan: MissionPlan) -> list[Leg]:
+    """The mission's legs priced with the plan's flight model, speed and wind."""
     h = mission.sortie.from_hangar
-    legs = mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), uav)
-    for leg in legs:
-        if leg.cumulative_s > uav.usable_s + 1e-6:
+    start = (h.lat_deg, h.lon_deg, h.elevation_m)
+    return legs(mission.items, start, plan.flight, plan.uav.cruise_speed_mps, wind=plan.wind)
+
+
+def check_energy(mission: SortieMission, plan: MissionPlan) -> list[str]:
+    """The whole mission, leg by leg, within the battery with the reserve left on landing."""
+    uav = plan.uav
+    for leg in mission_time_s(mission, plan):
+        if leg.cumulative_s > uav.usable_s * (1 + PROJECTION_TOLERANCE):
             return [
                 f"sortie {mission.number} {_describe(mission, leg.item_index)}: {leg.cumulative_s:.1f} s in "
                 f"the air by its end, more than the {uav.usable_s:.1f} s usable before the "
@@ -116,14 +142,16 @@ def check_geofence(mission: SortieMission, limits: Limits) -> list[str]:
     return problems
 
 
-def check_mission(mission: SortieMission, uav: UavProfile, limits: Limits | None = None) -> list[str]:
-    """Every problem of one mission (empty when it may be sent)."""
+def check_mission(mission: SortieMission, plan: MissionPlan, limits: Limits | None = None) -> list[str]:
+    """Every problem of one mission of `plan` (empty when it may be sent)."""
     lim = limits or Limits()
-    return check_altitudes(mission, lim) + check_energy(mission, uav) + check_geofence(mission, lim)
+    return check_altitudes(mission, lim) + check_energy(mission, plan) + check_geofence(mission, lim)
 
 
-def check_missions(missions: Sequence[SortieMission], uav: UavProfile, limits: Limits | None = None) -> None:
+def check_missions(
+    missions: Sequence[SortieMission], plan: MissionPlan, limits: Limits | None = None
+) -> None:
     """Raise `MissionCheckError` listing every problem of every mission, or return when all may fly."""
-    problems = [p for m in missions for p in check_mission(m, uav, limits)]
+    problems = [p for m in missions for p in check_mission(m, plan, limits)]
     if problems:
         raise MissionCheckError(problems)

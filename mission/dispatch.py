@@ -35,8 +35,7 @@ from dataclasses import astuple
 from typing import Protocol
 
 from mission.build import MissionOptions, SortieMission, build_plan, land_at
-from mission.checks import Limits, MissionCheckError, check_missions
-from mission.energy import mission_legs
+from mission.checks import Limits, MissionCheckError, check_missions, mission_time_s
 from mission.flight import VehicleParams, legs
 from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
@@ -110,6 +109,7 @@ class Dispatcher:
         takeoff_timeout_s: float = 60.0,
         on_event: Callable[[DispatchEvent], None] | None = None,
         on_telemetry: Callable[[int, Snapshot], None] | None = None,
+        on_params: Callable[[VehicleParams], None] | None = None,
         weather: WeatherSource | None = None,
         weather_limits: WeatherLimits | None = None,
         weather_poll_s: float = 60.0,
@@ -131,6 +131,7 @@ class Dispatcher:
         self.vehicle_params: VehicleParams | None = None
         self.on_event = on_event
         self.on_telemetry = on_telemetry
+        self.on_params = on_params
         if not weather_poll_s > 0 or not weather_timeout_s >= 0:
             raise ValueError(
                 f"weather_poll_s must be > 0 and weather_timeout_s >= 0, got {weather_poll_s} and "
@@ -165,7 +166,7 @@ class Dispatcher:
         if state.status == Status.DONE:
             return state
         try:
-            check_missions(self.missions, self.plan.uav, self.limits)
+            check_missions(self.missions, self.plan, self.limits)
         except MissionCheckError as exc:
             return self._fail(state, str(exc))
         state.status, state.error = Status.RUNNING, None
@@ -188,6 +189,8 @@ class Dispatcher:
             return self._fail(
                 state, f"sortie {state.current + 1 if state.current is not None else '-'}: {exc}"
             )
+        except HeldTooLong as exc:
+            return self._fail(state, str(exc))
         state.status = Status.DONE
         self.store.save(state)
         self._event("dispatch done")
@@ -242,6 +245,8 @@ class Dispatcher:
         """Read the parameters the vehicle flies by: from here on missions are priced with them."""
         params, missing = await vehicle.params()
         self.vehicle_params = params
+        if self.on_params is not None:
+            self.on_params(params)
         cruise = self.plan.uav.cruise_speed_mps
         self._event(
             "vehicle parameters",
@@ -262,20 +267,23 @@ class Dispatcher:
 
     def _profile_s(self, mission: SortieMission) -> float:
         """The mission's time in the air by the plan's profile (what the plan was made with)."""
-        h = mission.sortie.from_hangar
-        return mission_legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.plan.uav)[
-            -1
-        ].cumulative_s
+        return mission_time_s(mission, self.plan)[-1].cumulative_s
 
     def _energy_s(self, mission: SortieMission) -> float:
         """The mission's time in the air: as the vehicle flies it once its parameters are known (arming
         to disarmed), else by the plan's profile."""
         if self.vehicle_params is None:
             return self._profile_s(mission)
-        h = mission.sortie.from_hangar
-        return legs(mission.items, (h.lat_deg, h.lon_deg, h.elevation_m), self.vehicle_params)[
-            -1
-        ].cumulative_s
+        h, params = mission.sortie.from_hangar, self.vehicle_params
+        flown = legs(
+            mission.items,
+            (h.lat_deg, h.lon_deg, h.elevation_m),
+            params.flight(self.plan.flight),
+            params.MPC_XY_CRUISE,
+            max_speed_mps=params.MPC_XY_VEL_MAX,
+            wind=self.plan.wind,
+        )
+        return flown[-1].cumulative_s
 
     async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         if state.steps[k] in (Step.UPLOADED, Step.STARTED, Step.AIRBORNE):
@@ -445,7 +453,7 @@ class Dispatcher:
                 f"than {self.home_tolerance_m:.0f} m): the mission's altitudes do not fit; correct the "
                 "hangar's elevation",
             )
-        take_off = mission.transit_altitude_amsl_m
+        take_off = mission.takeoff_altitude_amsl_m
         if take_off <= home_alt:
             raise VehicleError(
                 "pre-flight",
@@ -521,7 +529,7 @@ class Dispatcher:
         s = await vehicle.snapshot()
         if s.in_air or s.armed:
             hangar = min(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
-            altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.options.transit_height_m)
+            altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.plan.flight.transit_height_m)
             self._event(
                 "abort: landing at the nearest hangar",
                 state.current,

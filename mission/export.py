@@ -109,7 +109,7 @@ def to_geojson(plan: MissionPlan, missions: Sequence[SortieMission]) -> dict[str
                     "from": s.from_hangar.id,
                     "to": s.to_hangar.id,
                     "towers": [t.id for t in s.towers],
-                    "transit_altitude_amsl_m": m.transit_altitude_amsl_m,
+                    "takeoff_altitude_amsl_m": m.takeoff_altitude_amsl_m,
                 },
             }
         )

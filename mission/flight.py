@@ -1,30 +1,22 @@
-"""How a PX4 multicopter flies a mission, from its own parameters: the time of each leg as it flies it.
+"""Mission items priced by the one flight model (`planner.flight`), and the PX4 parameters it reads.
 
-The planner's profile (`UavProfile`: one cruise speed, climb and descent rates added) is what a plan
-assumes; the vehicle flies what its parameters allow. `VehicleParams.read` takes them from the vehicle
-(MAVSDK's param plugin); `legs` prices a mission with them, the way PX4 flies it:
-
-- horizontally at the commanded speed (DO_CHANGE_SPEED, else `MPC_XY_CRUISE`) capped at `MPC_XY_VEL_MAX`,
-  stopping at every positional item; each stop costs `v / a` with `a` half `MPC_ACC_HOR` (PX4's
-  jerk-limited S-curve and its slow-down into the acceptance radius, measured on PX4 SITL: 6 s at 8 m/s,
-  7 s at 10.4 m/s);
-- a climbing or descending leg takes the longer of its horizontal and vertical times, vertically at
-  `MPC_Z_V_AUTO_UP` / `MPC_Z_V_AUTO_DN`;
-- take-off: spool-up and PX4's take-off ramp (`TAKEOFF_OVERHEAD_S`), then the climb at `MPC_Z_V_AUTO_UP`;
-- landing: a precision landing without a landing target searches `PLD_SRCH_TOUT` s; the descent runs at
-  `MPC_Z_V_AUTO_DN` to `MPC_LAND_ALT1` above the ground, slows linearly to `MPC_LAND_SPEED` at
-  `MPC_LAND_ALT2` and lands at that speed; touch-down detection and `COM_DISARM_LAND` follow
-  (`LAND_DETECT_S`, measured);
+The plan's missions are priced with the plan's own `Flight` (what the planner assumed, so the pre-upload
+check and the planner agree); once the vehicle's parameters are read (`VehicleParams.read`, MAVSDK's
+param plugin) the same functions price them as that vehicle flies them: `VehicleParams.flight` maps
+PX4's climb and descent rates, acceleration, acceptance radius and landing profile onto a `Flight`, and
+the commanded speed (DO_CHANGE_SPEED, else `MPC_XY_CRUISE`) is capped at `MPC_XY_VEL_MAX`. The
+constants below are measured on PX4 SITL: spool-up and take-off ramp, and touch-down detection.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
-from mission.geodesy import distance_m
+from mission.geodesy import bearing_deg, distance_m
 from mission.items import ChangeSpeed, Land, MissionItem, Takeoff, Waypoint
+from planner.flight import Flight, descent_s, leg_s, level_s
 
 TAKEOFF_OVERHEAD_S = 12.0
 """Arming to the take-off climb at full rate (spool-up, PX4's take-off ramp); PX4 SITL: 11-14 s."""
@@ -74,29 +66,21 @@ class VehicleParams:
         want = self.MPC_XY_CRUISE if commanded is None or commanded <= 0 else commanded
         return max(min(want, self.MPC_XY_VEL_MAX), 0.1)
 
-    def level_s(self, ground_m: float, speed: float) -> float:
-        """A stop-to-stop leg of `ground_m` at `speed`: cruise plus the cost of stopping and starting."""
-        if ground_m <= self.NAV_ACC_RAD:
-            return ground_m / speed
-        a = max(self.MPC_ACC_HOR / 2, 0.1)
-        ramp_m = speed * speed / a  # accelerating and braking, together
-        if ground_m >= ramp_m:
-            return ground_m / speed + speed / a
-        return 2 * math.sqrt(ground_m / a)  # never reaches `speed`: a triangle
-
-    def descent_s(self, height_m: float) -> float:
-        """Descending `height_m` to the ground: the auto rate, slowing between LAND_ALT1 and LAND_ALT2."""
-        v_auto, v_land = self.descent_mps, max(self.MPC_LAND_SPEED, 0.05)
-        alt1 = max(self.MPC_LAND_ALT1, self.MPC_LAND_ALT2)
-        alt2 = min(self.MPC_LAND_ALT2, alt1)
-        h = max(height_m, 0.0)
-        t = max(h - alt1, 0.0) / v_auto
-        band = min(h, alt1) - min(h, alt2)  # the part of [alt2, alt1] flown
-        if band > 0:  # speed linear in height between alt1 (v_auto) and alt2 (v_land)
-            top = min(h, alt1)
-            v_top = v_land + (v_auto - v_land) * (top - alt2) / max(alt1 - alt2, 1e-9)
-            t += band * math.log(v_top / v_land) / (v_top - v_land) if v_top != v_land else band / v_land
-        return t + min(h, alt2) / v_land
+    def flight(self, base: Flight) -> Flight:
+        """`base` (the plan's mission geometry) flown with this vehicle's rates and landing profile."""
+        return replace(
+            base,
+            climb_mps=self.climb_mps,
+            descent_mps=self.descent_mps,
+            acceleration_mps2=self.MPC_ACC_HOR,
+            accept_radius_m=self.NAV_ACC_RAD,
+            takeoff_overhead_s=TAKEOFF_OVERHEAD_S,
+            land_alt1_m=self.MPC_LAND_ALT1,
+            land_alt2_m=self.MPC_LAND_ALT2,
+            land_speed_mps=max(self.MPC_LAND_SPEED, 0.05),
+            land_detect_s=LAND_DETECT_S + self.COM_DISARM_LAND,
+            precision_search_s=self.PLD_SRCH_TOUT,
+        )
 
 
 @dataclass(frozen=True)
@@ -109,37 +93,41 @@ class Leg:
 
 
 def legs(
-    items: Sequence[MissionItem], start: tuple[float, float, float], vehicle: VehicleParams
+    items: Sequence[MissionItem],
+    start: tuple[float, float, float],
+    flight: Flight,
+    cruise_mps: float,
+    *,
+    max_speed_mps: float = math.inf,
+    wind: tuple[float, float] = (0.0, 0.0),
 ) -> list[Leg]:
-    """Legs of `items` flown by a PX4 multicopter with `vehicle`'s parameters from `start` (lat, lon,
-    altitude AMSL of the pad), from arming to disarmed after the landing."""
+    """Legs of `items` flown from `start` (lat, lon, altitude AMSL of the pad) with `flight`, arming to
+    disarmed: at `cruise_mps` until a DO_CHANGE_SPEED, capped at `max_speed_mps`, in `wind` (east,
+    north, m/s). Each leg is `planner.flight.leg_s` on its geodesic length and bearing; the take-off adds
+    its overhead to the climb, the landing its descent profile, detection and any precision search."""
     lat, lon, alt = start
-    commanded: float | None = None
+    speed = min(cruise_mps, max_speed_mps)
     total = 0.0
     out: list[Leg] = []
     for k, item in enumerate(items):
         if isinstance(item, ChangeSpeed):
-            commanded = item.speed_mps if item.speed_mps > 0 else commanded
+            if item.speed_mps > 0:
+                speed = min(item.speed_mps, max_speed_mps)
             continue
         if not isinstance(item, Takeoff | Waypoint | Land):
             continue
-        speed = vehicle.speed_mps(commanded)
+        fm = flight.vector(speed, wind)
         ground = distance_m(lat, lon, item.latitude_deg, item.longitude_deg)
-        dz = item.altitude_amsl_m - alt
+        b = math.radians(bearing_deg(lat, lon, item.latitude_deg, item.longitude_deg)) if ground > 0 else 0.0
+        dx, dy, dz = ground * math.sin(b), ground * math.cos(b), item.altitude_amsl_m - alt
         if isinstance(item, Takeoff):
-            time = TAKEOFF_OVERHEAD_S + max(dz, 0.0) / vehicle.climb_mps + vehicle.level_s(ground, speed)
+            time = flight.takeoff_overhead_s + float(leg_s(fm, dx, dy, dz))
         elif isinstance(item, Land):
-            search = vehicle.PLD_SRCH_TOUT if item.precision else 0.0
-            time = (
-                vehicle.level_s(ground, speed)
-                + search
-                + vehicle.descent_s(-dz)
-                + LAND_DETECT_S
-                + vehicle.COM_DISARM_LAND
-            )
+            search = flight.precision_search_s if item.precision else 0.0
+            level = float(level_s(fm, ground, speed)) if ground > 0 else 0.0
+            time = level + search + descent_s(flight, -dz) + flight.land_detect_s
         else:
-            vertical = dz / vehicle.climb_mps if dz > 0 else -dz / vehicle.descent_mps
-            time = max(vehicle.level_s(ground, speed), vertical) + item.hold_s
+            time = float(leg_s(fm, dx, dy, dz)) + item.hold_s
         total += time
         out.append(Leg(k, time, total))
         lat, lon, alt = item.latitude_deg, item.longitude_deg, item.altitude_amsl_m

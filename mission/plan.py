@@ -9,16 +9,15 @@ documented defaults apply: a 40 m tower on flat ground at elevation 0 m AMSL (or
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from planner import Evaluation, Instance, instance_to_dict, parse_instance
+from planner.flight import Flight, wind_vector
 from planner.geo import to_wgs84
 
 DEFAULT_TOWER_HEIGHT_M = 40.0
-DEFAULT_CLIMB_RATE_MPS = 3.0
-DEFAULT_DESCENT_RATE_MPS = 2.0
 
 
 def _check_lat_lon(what: str, lat: float, lon: float) -> None:
@@ -39,8 +38,8 @@ class GeoTower:
 
     def __post_init__(self) -> None:
         _check_lat_lon(f"tower '{self.id}'", self.lat_deg, self.lon_deg)
-        if not (math.isfinite(self.height_m) and self.height_m > 0):
-            raise ValueError(f"tower '{self.id}': height_m must be > 0, got {self.height_m}")
+        if not (math.isfinite(self.height_m) and self.height_m >= 0):
+            raise ValueError(f"tower '{self.id}': height_m must be >= 0, got {self.height_m}")
         if not (math.isfinite(self.inspect_s) and self.inspect_s >= 0):
             raise ValueError(f"tower '{self.id}': inspect_s must be >= 0, got {self.inspect_s}")
         if not math.isfinite(self.ground_elevation_m):
@@ -79,16 +78,15 @@ class GeoSortie:
 
 @dataclass(frozen=True)
 class UavProfile:
-    """What the mission checks and the mock autopilot assume of the UAV; energy is time in the air."""
+    """The UAV's speed and battery, as the plan assumed them; energy is time in the air (how it climbs,
+    descends and lands is the plan's `Flight`)."""
 
     cruise_speed_mps: float
     endurance_s: float
     reserve_fraction: float
-    climb_rate_mps: float = DEFAULT_CLIMB_RATE_MPS
-    descent_rate_mps: float = DEFAULT_DESCENT_RATE_MPS
 
     def __post_init__(self) -> None:
-        for name in ("cruise_speed_mps", "endurance_s", "climb_rate_mps", "descent_rate_mps"):
+        for name in ("cruise_speed_mps", "endurance_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"uav.{name} must be > 0, got {value}")
@@ -106,12 +104,16 @@ class UavProfile:
 
 @dataclass(frozen=True)
 class MissionPlan:
-    """A plan ready to fly: its sorties in order, every hangar it may use, and the UAV."""
+    """A plan ready to fly: its sorties in order, every hangar it may use, the UAV, and the flight model
+    and wind (east, north, m/s) the planner priced its sorties with, so the missions are built and
+    checked with them."""
 
     name: str
     sorties: tuple[GeoSortie, ...]
     hangars: tuple[GeoHangar, ...]
     uav: UavProfile
+    flight: Flight = field(default_factory=Flight)
+    wind: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not self.sorties:
@@ -158,11 +160,11 @@ def from_evaluation(
     *,
     tower_height_m: float = DEFAULT_TOWER_HEIGHT_M,
     ground_elevation_m: float = 0.0,
-    climb_rate_mps: float = DEFAULT_CLIMB_RATE_MPS,
-    descent_rate_mps: float = DEFAULT_DESCENT_RATE_MPS,
 ) -> MissionPlan:
-    """The `MissionPlan` of a scored route on a WGS84 instance: every tower `tower_height_m` tall, and
-    towers and hangars all on flat ground at `ground_elevation_m` AMSL (the planner knows no heights)."""
+    """The `MissionPlan` of a scored route on a WGS84 instance, flown with the instance's flight model
+    and wind. Elevations, heights and landing targets come from the instance; an instance without a
+    flight model (the paper's) knows none, so its towers are `tower_height_m` tall and everything stands
+    at `ground_elevation_m` AMSL, flown with the default `Flight`."""
     if instance.crs != "wgs84" or instance.origin_lat_lon is None:
         raise ValueError(
             f"instance '{instance.name}' is in crs {instance.crs}; flying needs crs wgs84 "
@@ -171,31 +173,40 @@ def from_evaluation(
     if not evaluation.feasible:
         raise ValueError("the route is not feasible: " + "; ".join(evaluation.violations))
     latlon = to_wgs84(np.asarray(instance.xy, float), instance.origin_lat_lon)
-    n = instance.num_towers
+    n, m = instance.num_towers, instance.num_hangars
+    flat = instance.flight is None
+    elevation = (
+        np.full(n + m, ground_elevation_m)
+        if flat or instance.elevation_m is None
+        else np.asarray(instance.elevation_m)
+    )
+    height = (
+        np.full(n, tower_height_m) if flat or instance.height_m is None else np.asarray(instance.height_m)
+    )
+    target = np.zeros(m, bool) if instance.landing_target is None else instance.landing_target
     towers = {
         tid: GeoTower(
             tid,
             float(latlon[i, 0]),
             float(latlon[i, 1]),
-            ground_elevation_m,
-            tower_height_m,
+            float(elevation[i]),
+            float(height[i]),
             float(instance.inspect_s[i]),
         )
         for i, tid in enumerate(instance.tower_ids)
     }
     hangars = {
-        hid: GeoHangar(hid, float(latlon[n + j, 0]), float(latlon[n + j, 1]), ground_elevation_m)
+        hid: GeoHangar(
+            hid, float(latlon[n + j, 0]), float(latlon[n + j, 1]), float(elevation[n + j]), bool(target[j])
+        )
         for j, hid in enumerate(instance.hangar_ids)
     }
     sorties = tuple(
         GeoSortie(hangars[s.from_hangar], hangars[s.to_hangar], tuple(towers[t] for t in s.towers))
         for s in evaluation.sorties
     )
-    uav = UavProfile(
-        instance.uav.cruise_speed_mps,
-        instance.uav.endurance_s,
-        instance.uav.reserve_fraction,
-        climb_rate_mps,
-        descent_rate_mps,
+    uav = UavProfile(instance.uav.cruise_speed_mps, instance.uav.endurance_s, instance.uav.reserve_fraction)
+    wind = wind_vector(instance.wind_speed_mps, instance.wind_from_deg)
+    return MissionPlan(
+        instance.name, sorties, tuple(hangars.values()), uav, instance.flight or Flight(), wind
     )
-    return MissionPlan(instance.name, sorties, tuple(hangars.values()), uav)

@@ -4,7 +4,10 @@ Positions are only read through k-d trees, Delaunay edges and sparse graphs (no 
 than 2000 points), so both run on lines of 50 000 towers and 6 000 hangars. Each bound is a proof:
 `infeasibility` never reports an instance that some route flies, and `distance_lower_bound` never
 exceeds the distance of a feasible route. Energies are compared with `TOL_S`, ten times the evaluator's
-tolerance, so that rounding never turns a feasible route into a proof.
+tolerance, so that rounding never turns a feasible route into a proof. Energy is bounded from below
+through the flight model: a leg takes at least its length over the fastest ground speed (cruise plus a
+tailwind), climbs and stops cost no less than nothing, and a sortie's take-off and landing at least the
+cheapest hangar's (`Instance.fastest_mps`, `Instance.least_fixed_s`).
 """
 
 from __future__ import annotations
@@ -75,8 +78,8 @@ class _Reach:
     def of(cls, instance: Instance) -> _Reach:
         n, uav = instance.num_towers, instance.uav
         near_m, near_hangar = cKDTree(instance.xy[n:]).query(instance.xy[:n])
-        spare = uav.usable_s + TOL_S - uav.fixed_s - instance.inspect_s
-        return cls(np.asarray(near_m), np.asarray(near_hangar), spare * uav.cruise_speed_mps)
+        spare = uav.usable_s + TOL_S - instance.least_fixed_s - instance.inspect_s
+        return cls(np.asarray(near_m), np.asarray(near_hangar), spare * instance.fastest_mps)
 
 
 def _quoted(names: Sequence[str]) -> str:
@@ -99,9 +102,9 @@ def _span(values: np.ndarray, unit: str = "") -> str:
 def _unservable(instance: Instance, reach: _Reach) -> list[str]:
     """Towers no single battery can serve from any hangar: a sortie a -> ... t ... -> b flies at least
     d(a, t) + d(t, b) >= 2 * d(t, nearest hangar), besides t's inspection and the fixed take-off/landing."""
-    uav, speed = instance.uav, instance.uav.cruise_speed_mps
+    uav, speed = instance.uav, instance.fastest_mps
     bad = np.flatnonzero(2 * reach.near_m > reach.radius)
-    need = 2 * reach.near_m / speed + instance.inspect_s + uav.fixed_s
+    need = 2 * reach.near_m / speed + instance.inspect_s + instance.least_fixed_s
     problems = [
         f"tower '{instance.tower_ids[t]}': no hangar can serve it within one battery: the best sortie "
         f"(from and back to hangar '{instance.hangar_ids[reach.near_hangar[t]]}') needs {need[t]:.0f} s, "
@@ -129,7 +132,7 @@ def _reachable(instance: Instance) -> np.ndarray:
     if instance.max_departures[instance.start] < 1:
         return out
     i, j, length = euclidean_mst(instance.xy[n + departable])
-    near = length <= (uav.usable_s + TOL_S - uav.fixed_s) * uav.cruise_speed_mps
+    near = length <= (uav.usable_s + TOL_S - instance.least_fixed_s) * instance.fastest_mps
     size = len(departable)
     links = coo_matrix((np.ones(int(near.sum())), (i[near], j[near])), shape=(size, size))
     _, label = connected_components(links, directed=False)
@@ -168,9 +171,10 @@ def _towers_per_sortie(instance: Instance, first_m: np.ndarray, last_m: float) -
     xy = instance.xy[:n]
     spans = np.sort(cKDTree(xy).query(xy, k=2)[0][:, 1]) if n > 1 else np.zeros(0)
     need = np.cumsum(np.sort(instance.inspect_s)) + np.concatenate([[0.0], np.cumsum(spans[: n - 1])]) / (
-        uav.cruise_speed_mps
+        instance.fastest_mps
     )
-    budget = uav.usable_s + TOL_S - uav.fixed_s - (np.asarray(first_m) + last_m) / uav.cruise_speed_mps
+    away = (np.asarray(first_m) + last_m) / instance.fastest_mps
+    budget = uav.usable_s + TOL_S - instance.least_fixed_s - away
     most = np.searchsorted(need, budget, side="right")
     return np.minimum(most, uav.max_towers_per_sortie or n)
 
@@ -206,8 +210,8 @@ def _too_few_departures(instance: Instance, reach: _Reach, hangars: np.ndarray) 
             f"{spans[0]:.0f} s each" if spans.min() == spans.max() else f"inspections of {_span(spans, ' s')}"
         )
         why += f", {uav.usable_s:.0f} s usable"
-        if uav.fixed_s:
-            why += f" of which take-off and landing take {uav.fixed_s:.0f} s"
+        if instance.least_fixed_s:
+            why += f" of which take-off and landing take at least {instance.least_fixed_s:.0f} s"
     return [f"at most {most} of {n} towers can be served: {where} and one sortie inspects {sortie} ({why})"]
 
 
@@ -275,7 +279,7 @@ def distance_lower_bound(instance: Instance) -> float:
     K <= the departures allowed: the bound is the least L_K over the K that pass.
     """
     n, uav = instance.num_towers, instance.uav
-    per_sortie = uav.usable_s + TOL_S - uav.fixed_s
+    per_sortie = uav.usable_s + TOL_S - instance.least_fixed_s
     if per_sortie <= 0:
         return 0.0
     reach = _Reach.of(instance)
@@ -292,6 +296,6 @@ def distance_lower_bound(instance: Instance) -> float:
     paths = np.maximum(mst - cut, 0.0) + np.maximum(near[1:], float(start_m) + near[:-1])
     total = np.maximum(mst + lowest - saved, paths) + near[1:]  # index K - 1
     k = np.arange(1, n + 1)
-    ok = (k * per_sortie >= instance.inspect_s.sum() + total / uav.cruise_speed_mps) & (k >= fewest)
+    ok = (k * per_sortie >= instance.inspect_s.sum() + total / instance.fastest_mps) & (k >= fewest)
     ok &= k <= allowed
     return float(total[ok].min()) if ok.any() else 0.0

@@ -104,7 +104,8 @@ def evaluate(instance: Instance, route: Sequence[str], weights: Weights | None =
 
 def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -> Evaluation:
     """Score a route given as node numbers (towers 0..n-1, hangars n..n+m-1)."""
-    n, uav, leg = instance.num_towers, instance.uav, instance.leg_m
+    n, uav, leg, leg_s = instance.num_towers, instance.uav, instance.leg_m, instance.leg_s
+    up, down = instance.up_s, instance.down_s
     ident = instance.node_id
     violations: list[str] = []
     if nodes[0] != instance.start_node:
@@ -129,12 +130,13 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
         legs = 0.0
         prev = start
         towers: list[int] = []
-        energy = uav.takeoff_s
-        clock += uav.takeoff_s
+        energy = float(up[start - n]) if start >= n else uav.takeoff_s
+        clock += energy
         while j < len(nodes) and nodes[j] < n:
-            step = leg(prev, nodes[j])
-            legs += step
-            clock += step / uav.cruise_speed_mps
+            legs += leg(prev, nodes[j])
+            step_s = leg_s(prev, nodes[j])
+            clock += step_s
+            energy += step_s
             arrival.setdefault(nodes[j], clock)
             clock += instance.inspect_s[nodes[j]]
             energy += instance.inspect_s[nodes[j]]
@@ -142,10 +144,10 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
             prev = nodes[j]
             j += 1
         end = nodes[j] if j < len(nodes) else prev
-        last = leg(prev, end)
-        legs += last
-        clock += last / uav.cruise_speed_mps + uav.landing_s
-        energy += legs / uav.cruise_speed_mps + uav.landing_s
+        legs += leg(prev, end)
+        last_s = leg_s(prev, end) + (float(down[end - n]) if end >= n else uav.landing_s)
+        clock += last_s
+        energy += last_s
         number = len(sorties) + 1
         from_id = ident(start)
         to_id = ident(end) if end >= n else "(none)"

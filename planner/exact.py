@@ -440,6 +440,11 @@ def solve_exact(
             f"the exact solver handles risk_term 'ratio' only (got '{weights.risk_term}'): "
             "the latency term is not linear in the route's arcs"
         )
+    if inst.flight is not None:
+        raise ValueError(
+            "the exact solver prices the paper's flat model only (level legs at cruise speed); this "
+            "instance has a 3-D flight model (its 'flight' object): use the solver 'hgs'"
+        )
     if inst.num_towers > MAX_TOWERS or inst.num_hangars > MAX_HANGARS:
         raise ValueError(
             f"the exact solver takes at most {MAX_TOWERS} towers and {MAX_HANGARS} hangars; "

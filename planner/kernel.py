@@ -46,22 +46,26 @@ class KernelData:
 
     `near_hangars[t]` lists the hangars by distance from tower t (at most `hangar_candidates`) and
     `near_hangar_m[t]` their distances: a sortie may only start or end at one of the candidates of its
-    first or last tower. With few hangars the list holds all of them and the split is exact.
+    first or last tower. With few hangars the list holds all of them and the split is exact. Distances
+    are measured between `xy`; energy is priced by the flight model `fm` between the working points
+    (`wxy`, `z`), plus each hangar's take-off `up_s` and landing `down_s` (`planner.flight`).
     """
 
     n: int
     m: int
     xy: np.ndarray
+    wxy: np.ndarray
+    z: np.ndarray
+    fm: np.ndarray
+    up_s: np.ndarray
+    down_s: np.ndarray
     risk: np.ndarray
     inspect_s: np.ndarray
     near_hangars: np.ndarray
     near_hangar_m: np.ndarray
     limits: np.ndarray
     start: int
-    speed: float
     usable_s: float
-    takeoff_s: float
-    fixed_s: float
     max_towers: int
     coef_distance: float
     coef_ratio: float
@@ -77,16 +81,18 @@ class KernelData:
             n=n,
             m=m,
             xy=np.ascontiguousarray(instance.xy, dtype=np.float64),
+            wxy=np.ascontiguousarray(instance.wxy, dtype=np.float64),
+            z=np.ascontiguousarray(instance.z, dtype=np.float64),
+            fm=np.ascontiguousarray(instance.fm, dtype=np.float64),
+            up_s=np.ascontiguousarray(instance.up_s, dtype=np.float64),
+            down_s=np.ascontiguousarray(instance.down_s, dtype=np.float64),
             risk=np.ascontiguousarray(instance.risk),
             inspect_s=np.ascontiguousarray(instance.inspect_s),
             near_hangars=near,
             near_hangar_m=near_m,
             limits=np.minimum(instance.max_departures, n + 1).astype(np.int64),
             start=instance.start,
-            speed=uav.cruise_speed_mps,
             usable_s=uav.usable_s,
-            takeoff_s=uav.takeoff_s,
-            fixed_s=uav.fixed_s,
             max_towers=uav.max_towers_per_sortie or n,
             coef_distance=a,
             coef_ratio=b if weights.risk_term == "ratio" else 0.0,

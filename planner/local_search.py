@@ -14,15 +14,17 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
+from planner.flight import node_leg_s
 from planner.kernel import CLOCK_EVERY, KernelData, clock_s, leg_m
 
 INF = 1e300
 
 
 @njit(cache=True, nogil=True)
-def _sortie(buf, length, a, b, xy, risk, insp, n, speed, takeoff, fixed):
+def _sortie(buf, length, a, b, xy, wxy, z, risk, insp, n, fm, up, down):
     """Distance, duration (= energy), internal latency and risk sum of one sortie's content."""
     d = leg_m(xy, n + a, buf[0])
+    clock = up[a] + node_leg_s(fm, wxy, z, n + a, buf[0])  # arming to arrival at the first tower
     lat = 0.0
     psum = 0.0
     inspsum = 0.0
@@ -30,11 +32,13 @@ def _sortie(buf, length, a, b, xy, risk, insp, n, speed, takeoff, fixed):
         t = buf[k]
         if k > 0:
             d += leg_m(xy, buf[k - 1], t)
-        lat += risk[t] * (takeoff + d / speed + inspsum)
+            clock += node_leg_s(fm, wxy, z, buf[k - 1], t)
+        lat += risk[t] * (clock + inspsum)
         psum += risk[t]
         inspsum += insp[t]
     d += leg_m(xy, buf[length - 1], n + b)
-    return d, fixed + inspsum + d / speed, lat, psum
+    clock += node_leg_s(fm, wxy, z, buf[length - 1], n + b) + down[b]
+    return d, clock + inspsum, lat, psum
 
 
 @njit(cache=True, nogil=True)
@@ -54,7 +58,7 @@ def _ratio_window(before, b1, l1, b2, l2, after, risk):
 
 @njit(cache=True, nogil=True)
 def _refresh(
-    order, st, hs, xy, risk, insp, n, speed, takeoff, fixed, pos, sid, sd, sdur, slat, sp, pbefore, tstart
+    order, st, hs, xy, wxy, z, risk, insp, n, fm, up, down, pos, sid, sd, sdur, slat, sp, pbefore, tstart
 ):
     """Recompute per-tower positions and per-sortie aggregates after a move."""
     ks = st.shape[0] - 1
@@ -63,7 +67,7 @@ def _refresh(
     for k in range(ks):
         length = st[k + 1] - st[k]
         seg = order[st[k] : st[k + 1]]
-        d, dur, lat, ps = _sortie(seg, length, hs[k], hs[k + 1], xy, risk, insp, n, speed, takeoff, fixed)
+        d, dur, lat, ps = _sortie(seg, length, hs[k], hs[k + 1], xy, wxy, z, risk, insp, n, fm, up, down)
         sd[k] = d
         sdur[k] = dur
         slat[k] = lat
@@ -90,13 +94,15 @@ def _delta(
     st,
     hs,
     xy,
+    wxy,
+    z,
     risk,
     insp,
     n,
-    speed,
+    fm,
     usable,
-    takeoff,
-    fixed,
+    up,
+    down,
     maxt,
     cd,
     cr,
@@ -111,7 +117,7 @@ def _delta(
     """Change of the objective if sortie x (and y > x, or y < 0 for none) get the new contents."""
     if lx < 1 or lx > maxt:
         return INF
-    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, risk, insp, n, speed, takeoff, fixed)
+    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, wxy, z, risk, insp, n, fm, up, down)
     if durx > usable + 1e-9:
         return INF
     total_p = pbefore[st.shape[0] - 1]
@@ -131,7 +137,7 @@ def _delta(
         return delta + cl * lat_delta
     if ly < 1 or ly > maxt:
         return INF
-    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, risk, insp, n, speed, takeoff, fixed)
+    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, wxy, z, risk, insp, n, fm, up, down)
     if dury > usable + 1e-9:
         return INF
     shift_y = dury - sdur[y]
@@ -230,13 +236,15 @@ def local_search_kernel(
     visit,
     neighbours,
     xy,
+    wxy,
+    z,
     risk,
     insp,
     n,
-    speed,
+    fm,
     usable,
-    takeoff,
-    fixed,
+    up,
+    down,
     maxt,
     cd,
     cr,
@@ -263,12 +271,14 @@ def local_search_kernel(
         st,
         hs,
         xy,
+        wxy,
+        z,
         risk,
         insp,
         n,
-        speed,
-        takeoff,
-        fixed,
+        fm,
+        up,
+        down,
         pos,
         sid,
         sd,
@@ -339,13 +349,15 @@ def local_search_kernel(
                                 st,
                                 hs,
                                 xy,
+                                wxy,
+                                z,
                                 risk,
                                 insp,
                                 n,
-                                speed,
+                                fm,
                                 usable,
-                                takeoff,
-                                fixed,
+                                up,
+                                down,
                                 maxt,
                                 cd,
                                 cr,
@@ -388,13 +400,15 @@ def local_search_kernel(
                         st,
                         hs,
                         xy,
+                        wxy,
+                        z,
                         risk,
                         insp,
                         n,
-                        speed,
+                        fm,
                         usable,
-                        takeoff,
-                        fixed,
+                        up,
+                        down,
                         maxt,
                         cd,
                         cr,
@@ -429,13 +443,15 @@ def local_search_kernel(
                             st,
                             hs,
                             xy,
+                            wxy,
+                            z,
                             risk,
                             insp,
                             n,
-                            speed,
+                            fm,
                             usable,
-                            takeoff,
-                            fixed,
+                            up,
+                            down,
                             maxt,
                             cd,
                             cr,
@@ -458,12 +474,14 @@ def local_search_kernel(
                         st,
                         hs,
                         xy,
+                        wxy,
+                        z,
                         risk,
                         insp,
                         n,
-                        speed,
-                        takeoff,
-                        fixed,
+                        fm,
+                        up,
+                        down,
                         pos,
                         sid,
                         sd,
@@ -504,13 +522,15 @@ def local_search(
         visit,
         neighbours,
         data.xy,
+        data.wxy,
+        data.z,
         data.risk,
         data.inspect_s,
         data.n,
-        data.speed,
+        data.fm,
         data.usable_s,
-        data.takeoff_s,
-        data.fixed_s,
+        data.up_s,
+        data.down_s,
         data.max_towers,
         data.coef_distance,
         data.coef_ratio,

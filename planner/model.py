@@ -1,7 +1,11 @@
-"""Immutable problem data for the planner: towers, hangars, one UAV, and their distance matrix.
+"""Immutable problem data for the planner: towers, hangars, one UAV, how it flies, and the legs' costs.
 
 Nodes are numbered towers first (0..n-1), then hangars (n..n+m-1), so that numba kernels can work on
 plain arrays. Build an `Instance` from the JSON contract with `planner.schema.parse_instance`.
+
+Distances (the objective's) are between the nodes' positions; energy (time in the air) is priced by the
+flight model (`planner.flight`) between the nodes' working points, which with a `Flight` lie in three
+dimensions: over each hangar's pad, and at each tower's approach point above its top.
 """
 
 from __future__ import annotations
@@ -10,6 +14,8 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+
+from planner.flight import Flight, flat_vector, node_leg_s, wind_vector
 
 UNLIMITED_DEPARTURES = 1_000_000
 
@@ -67,6 +73,17 @@ class Instance:
     start: int
     crs: str = "local"
     origin_lat_lon: tuple[float, float] | None = None
+    flight: Flight | None = None
+    """None: the paper's flat model (level legs at cruise speed, fixed take-off and landing times)."""
+    elevation_m: np.ndarray | None = None
+    """Per node: each tower's ground and each hangar's pad elevation, metres AMSL (None: all 0)."""
+    height_m: np.ndarray | None = None
+    """Per tower: its height above the ground (None: all 0)."""
+    landing_target: np.ndarray | None = None
+    """Per hangar: whether it asks for a precision landing (None: none does)."""
+    wind_speed_mps: float = 0.0
+    wind_from_deg: float = 0.0
+    """A constant wind over the line (where it blows from, clockwise from north)."""
 
     def __post_init__(self) -> None:
         n, m = len(self.tower_ids), len(self.hangar_ids)
@@ -78,8 +95,83 @@ class Instance:
             raise ValueError("risk and inspect_s need one value per tower, max_departures one per hangar")
         if not 0 <= self.start < m:
             raise ValueError(f"start must index a hangar, got {self.start}")
-        for name in ("xy", "risk", "inspect_s", "max_departures"):
-            getattr(self, name).setflags(write=False)
+        if not (0 <= self.wind_speed_mps < np.inf and np.isfinite(self.wind_from_deg)):
+            raise ValueError("wind: speed_mps must be finite and >= 0, from_deg finite")
+        for name, size in (("elevation_m", n + m), ("height_m", n), ("landing_target", m)):
+            value = getattr(self, name)
+            if value is not None and value.shape != (size,):
+                raise ValueError(f"{name} needs {size} values, got shape {value.shape}")
+        arrays = ("xy", "risk", "inspect_s", "max_departures", "elevation_m", "height_m", "landing_target")
+        for name in arrays:
+            if getattr(self, name) is not None:
+                getattr(self, name).setflags(write=False)
+
+    @cached_property
+    def fm(self) -> np.ndarray:
+        """The flight model as the kernels take it (`planner.flight`)."""
+        cruise, wind = self.uav.cruise_speed_mps, wind_vector(self.wind_speed_mps, self.wind_from_deg)
+        return flat_vector(cruise, wind) if self.flight is None else self.flight.vector(cruise, wind)
+
+    @cached_property
+    def wxy(self) -> np.ndarray:
+        """Each node's working point on the plane: a tower's approach point, a hangar's pad."""
+        out = np.array(self.xy, dtype=np.float64)
+        if self.flight is not None:
+            out[: self.num_towers] += self.flight.standoff_xy()
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def z(self) -> np.ndarray:
+        """Each node's working altitude (AMSL): tower top plus clearance, hangar pad plus transit height;
+        all 0 in the flat model."""
+        n = self.num_towers
+        out = np.zeros(n + self.num_hangars)
+        if self.flight is not None:
+            if self.elevation_m is not None:
+                out += self.elevation_m
+            if self.height_m is not None:
+                out[:n] += self.height_m
+            out[:n] += self.flight.clearance_m
+            out[n:] += self.flight.transit_height_m
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def up_s(self) -> np.ndarray:
+        """Per hangar: arming to its working point (the take-off)."""
+        extra = 0.0 if self.flight is None else self.flight.takeoff_s()
+        out = np.full(self.num_hangars, self.uav.takeoff_s + extra)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def down_s(self) -> np.ndarray:
+        """Per hangar: its working point to disarmed on the pad (the landing)."""
+        m = self.num_hangars
+        target = np.zeros(m, np.bool_) if self.landing_target is None else self.landing_target
+        if self.flight is None:
+            out = np.full(m, self.uav.landing_s)
+        else:
+            f = self.flight
+            out = np.array([self.uav.landing_s + f.landing_s(bool(t)) for t in target])
+        out.setflags(write=False)
+        return out
+
+    @property
+    def fastest_mps(self) -> float:
+        """The fastest ground speed of any leg (cruise air speed plus the wind): legs take at least their
+        length over it (for bounds)."""
+        return self.uav.cruise_speed_mps + self.wind_speed_mps
+
+    @property
+    def least_fixed_s(self) -> float:
+        """The least any sortie spends taking off and landing (for bounds)."""
+        return float(self.up_s.min() + self.down_s.min())
+
+    def leg_s(self, p: int, q: int) -> float:
+        """Time of the leg from node p's working point to node q's (flight model)."""
+        return float(node_leg_s(self.fm, self.wxy, self.z, p, q))
 
     @cached_property
     def dist(self) -> np.ndarray:

@@ -8,6 +8,7 @@ check structure only; `planner.bounds.infeasibility` says when the UAV cannot se
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Literal
 
@@ -15,6 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic_core import ErrorDetails
 
+from planner.flight import Flight
 from planner.geo import centroid, to_local
 from planner.model import UAV, UNLIMITED_DEPARTURES, Instance
 
@@ -44,10 +46,38 @@ class _Point(_Strict):
 class TowerIn(_Point):
     risk: float = Field(gt=0, le=1)
     inspect_s: float = Field(default=DEFAULT_INSPECT_S, ge=0)
+    ground_elevation_m: float = Field(default=0.0, ge=-500, le=9000)
+    height_m: float = Field(default=0.0, ge=0, le=500)
 
 
 class HangarIn(_Point):
     max_departures: int | None = Field(default=None, ge=1)
+    elevation_m: float = Field(default=0.0, ge=-500, le=9000)
+    landing_target: bool = False
+
+
+class FlightIn(_Strict):
+    """`planner.flight.Flight`: how the UAV flies in three dimensions; every field has a default."""
+
+    climb_mps: float = Field(default=Flight.climb_mps, gt=0, le=20)
+    descent_mps: float = Field(default=Flight.descent_mps, gt=0, le=20)
+    acceleration_mps2: float = Field(default=Flight.acceleration_mps2, ge=0, le=50)
+    accept_radius_m: float = Field(default=Flight.accept_radius_m, ge=0, le=100)
+    takeoff_overhead_s: float = Field(default=Flight.takeoff_overhead_s, ge=0, le=600)
+    land_alt1_m: float = Field(default=Flight.land_alt1_m, ge=0, le=500)
+    land_alt2_m: float = Field(default=Flight.land_alt2_m, ge=0, le=500)
+    land_speed_mps: float = Field(default=Flight.land_speed_mps, gt=0, le=20)
+    land_detect_s: float = Field(default=Flight.land_detect_s, ge=0, le=600)
+    precision_search_s: float = Field(default=Flight.precision_search_s, ge=0, le=600)
+    transit_height_m: float = Field(default=Flight.transit_height_m, gt=0, le=500)
+    clearance_m: float = Field(default=Flight.clearance_m, ge=0, le=500)
+    standoff_m: float = Field(default=Flight.standoff_m, ge=0, le=500)
+    standoff_bearing_deg: float = Field(default=Flight.standoff_bearing_deg, ge=0, lt=360)
+
+
+class WindIn(_Strict):
+    speed_mps: float = Field(ge=0, le=60)
+    from_deg: float = Field(ge=0, lt=360)
 
 
 class UAVIn(_Strict):
@@ -66,6 +96,8 @@ class InstanceIn(_Strict):
     hangars: list[HangarIn] = Field(min_length=1)
     uav: UAVIn
     start_hangar: str
+    flight: FlightIn | None = None
+    wind: WindIn | None = None
 
     @model_validator(mode="after")
     def _coordinates_match_crs(self) -> InstanceIn:
@@ -150,6 +182,14 @@ def parse_instance(data: Any) -> Instance:
         start=[h.id for h in spec.hangars].index(spec.start_hangar),
         crs=spec.crs,
         origin_lat_lon=origin,
+        flight=None if spec.flight is None else Flight(**spec.flight.model_dump()),
+        elevation_m=np.array(
+            [t.ground_elevation_m for t in spec.towers] + [h.elevation_m for h in spec.hangars], dtype=float
+        ),
+        height_m=np.array([t.height_m for t in spec.towers], dtype=float),
+        landing_target=np.array([h.landing_target for h in spec.hangars], dtype=np.bool_),
+        wind_speed_mps=0.0 if spec.wind is None else spec.wind.speed_mps,
+        wind_from_deg=0.0 if spec.wind is None else spec.wind.from_deg,
     )
 
 
@@ -183,26 +223,41 @@ def instance_to_dict(instance: Instance) -> dict[str, Any]:
     """The JSON contract form of an instance (local coordinates), e.g. to write a sited instance."""
     n = instance.num_towers
     uav_out = uav_to_dict(instance.uav)
+    elevation = instance.elevation_m
     hangars = []
     for j, hid in enumerate(instance.hangar_ids):
         h: dict[str, Any] = {"id": hid, "x": float(instance.xy[n + j, 0]), "y": float(instance.xy[n + j, 1])}
         if instance.max_departures[j] < UNLIMITED_DEPARTURES:
             h["max_departures"] = int(instance.max_departures[j])
+        if elevation is not None and elevation[n + j]:
+            h["elevation_m"] = float(elevation[n + j])
+        if instance.landing_target is not None and instance.landing_target[j]:
+            h["landing_target"] = True
         hangars.append(h)
-    return {
+    towers = []
+    for i, tid in enumerate(instance.tower_ids):
+        t: dict[str, Any] = {
+            "id": tid,
+            "x": float(instance.xy[i, 0]),
+            "y": float(instance.xy[i, 1]),
+            "risk": float(instance.risk[i]),
+            "inspect_s": float(instance.inspect_s[i]),
+        }
+        if elevation is not None and elevation[i]:
+            t["ground_elevation_m"] = float(elevation[i])
+        if instance.height_m is not None and instance.height_m[i]:
+            t["height_m"] = float(instance.height_m[i])
+        towers.append(t)
+    out: dict[str, Any] = {
         "name": instance.name,
         "crs": "local",
-        "towers": [
-            {
-                "id": tid,
-                "x": float(instance.xy[i, 0]),
-                "y": float(instance.xy[i, 1]),
-                "risk": float(instance.risk[i]),
-                "inspect_s": float(instance.inspect_s[i]),
-            }
-            for i, tid in enumerate(instance.tower_ids)
-        ],
+        "towers": towers,
         "hangars": hangars,
         "uav": uav_out,
         "start_hangar": instance.hangar_ids[instance.start],
     }
+    if instance.flight is not None:
+        out["flight"] = asdict(instance.flight)
+    if instance.wind_speed_mps:
+        out["wind"] = {"speed_mps": instance.wind_speed_mps, "from_deg": instance.wind_from_deg}
+    return out

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from planner.flight import node_leg_s
 from planner.kernel import KernelData, leg_m
 
 INF = np.inf
@@ -53,15 +54,17 @@ NO_SPLIT = SplitResult(INF, np.zeros(0, np.int64), np.zeros(0, np.int64))
 def split_kernel(
     order,
     xy,
+    wxy,
+    z,
+    fm,
+    up,
+    down,
     risk,
     insp,
     near,
     n,
     start,
-    speed,
     usable,
-    takeoff,
-    fixed,
     maxt,
     cd,
     cl,
@@ -91,6 +94,7 @@ def split_kernel(
             if limit[a] <= 0:
                 continue
             da = leg_m(xy, n + a, ti)
+            ta = up[a] + node_leg_s(fm, wxy, z, n + a, ti)  # arming to arrival at the first tower
             for code in range(codes):
                 base = f[i, s, code]
                 if base == INF:
@@ -102,6 +106,7 @@ def split_kernel(
                         continue
                     new_code = code + radix[a]
                 inner = 0.0
+                tin = 0.0
                 inspsum = 0.0
                 g = 0.0
                 pseg = 0.0
@@ -110,21 +115,23 @@ def split_kernel(
                     tj = order[j]
                     if j > i:
                         inner += leg_m(xy, prev, tj)
-                    g += risk[tj] * (inner / speed + inspsum)
+                        tin += node_leg_s(fm, wxy, z, prev, tj)
+                    g += risk[tj] * (tin + inspsum)
                     pseg += risk[tj]
                     inspsum += insp[tj]
                     prev = tj
-                    e0 = fixed + inspsum + (da + inner) / speed
+                    e0 = ta + tin + inspsum
                     if e0 > usable + 1e-9:
                         break
                     for bi in range(kh):
-                        db = leg_m(xy, tj, n + near[tj, bi])
-                        e = e0 + db / speed
+                        b = near[tj, bi]
+                        e = e0 + node_leg_s(fm, wxy, z, tj, n + b) + down[b]
                         if e > usable + 1e-9:
-                            break
+                            continue  # a farther hangar may be cheaper to reach (wind, altitudes)
+                        db = leg_m(xy, tj, n + b)
                         cost = base + cd * (da + inner + db) + penalty[a]
                         if cl != 0.0:
-                            cost += cl * (pseg * (takeoff + da / speed) + g + e * suffix[j + 1])
+                            cost += cl * (pseg * ta + g + e * suffix[j + 1])
                         if cost < f[j + 1, bi, new_code]:
                             f[j + 1, bi, new_code] = cost
                             pred_i[j + 1, bi, new_code] = i
@@ -186,14 +193,14 @@ def exact_fits(n: int, candidates: int, codes: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def split_cost(order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
+def split_cost(order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, limits,
                radix, exact):  # fmt: skip
     """`split(...).cost` for one order inside numba loops: the plain split, then, if it over-uses a
     hangar, the exact one with departures counted (`radix`). INF when no split flies the order; NaN when
     the exact split would be too big (`exact` False) and the caller must run the full `split`."""
     m = limits.shape[0]
     cost, _, hangars = split_kernel(
-        order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
+        order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
         np.zeros(m, np.int64), limits,
     )  # fmt: skip
     if cost == INF:
@@ -206,7 +213,7 @@ def split_cost(order, xy, risk, insp, near, n, start, speed, usable, takeoff, fi
     if not exact:
         return np.nan
     cost, _, _ = split_kernel(
-        order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, np.zeros(m),
+        order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
         radix, limits,
     )  # fmt: skip
     return cost
@@ -241,15 +248,17 @@ def split(
         cost, starts, hangars = split_kernel(
             order,
             data.xy,
+            data.wxy,
+            data.z,
+            data.fm,
+            data.up_s,
+            data.down_s,
             data.risk,
             data.inspect_s,
             data.near_hangars,
             data.n,
             data.start,
-            data.speed,
             data.usable_s,
-            data.takeoff_s,
-            data.fixed_s,
             data.max_towers,
             data.coef_distance,
             data.coef_latency,

@@ -79,7 +79,7 @@ def export_cmd(
     plan = mission_plan(instance, route, origin, tower_height_m, ground_elevation_m)
     missions = build_plan(plan)
     try:
-        check_missions(missions, plan.uav)
+        check_missions(missions, plan)
     except MissionCheckError as exc:
         raise fail(str(exc)) from None
     for path in write_exports(plan, missions, out, cast(Format, fmt)):

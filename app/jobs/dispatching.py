@@ -13,6 +13,7 @@ import logging
 import math
 import threading
 import time
+from dataclasses import asdict
 from typing import Any
 
 from sqlalchemy import select, update
@@ -23,6 +24,7 @@ from app.models.base import utcnow
 from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
 from app.weather import ForecastSource, WeatherProvider
 from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.flight import VehicleParams
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import Status
 from mission.vehicle import Snapshot
@@ -111,7 +113,7 @@ class InProcessDispatchRunner:
             if plan is None or vehicle is None:
                 raise ValueError("its plan or vehicle was deleted")
             flyable = mission_plan(session, plan)
-            url = vehicle.connection_url
+            url, vehicle_id = vehicle.connection_url, vehicle.id
         store = DbDispatchStore(self.sessions, dispatch_id)
         return Dispatcher(
             flyable,
@@ -120,11 +122,22 @@ class InProcessDispatchRunner:
             SimulatedHangar(self.swap_s),
             connect_timeout_s=self.connect_timeout_s,
             on_telemetry=TelemetryRecorder(self.sessions, dispatch_id, self.telemetry_interval_s),
+            on_params=lambda params: self._store_params(vehicle_id, params),
             weather=self.weather,
             weather_limits=self.weather_limits,
             weather_poll_s=self.weather_poll_s,
             weather_timeout_s=self.weather_timeout_s,
         )
+
+    def _store_params(self, vehicle_id: int, params: VehicleParams) -> None:
+        """Keep the PX4 parameters the vehicle reported, so plans made for it are priced at them."""
+        with self.sessions() as session:
+            session.execute(
+                update(Vehicle)
+                .where(Vehicle.id == vehicle_id)
+                .values(flight_params={**asdict(params), "read_at": utcnow().isoformat()})
+            )
+            session.commit()
 
     def _fail(self, dispatch_id: int, error: str) -> None:
         """End a dispatch its `Dispatcher` could not fly (its plan changed, an unexpected error): failed

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from sqlalchemy import Float, ForeignKey, Integer, String
+from typing import Any
+
+from sqlalchemy import JSON, Float, ForeignKey, Integer, String
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base
@@ -34,3 +36,6 @@ class Vehicle(Base):
     home_hangar_id: Mapped[int | None] = mapped_column(
         ForeignKey("hangars.id", ondelete="SET NULL"), index=True
     )
+    flight_params: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    """The PX4 parameters the vehicle last reported (`mission.flight.VehicleParams`, and `read_at`):
+    a plan for this vehicle is priced at them."""

@@ -36,8 +36,8 @@ class DispatchTelemetry(Output):
     mission_current: int
     mission_total: int
     live: bool = False
-    """True while the dispatch runs (the service follows the vehicle); false once it is done, failed or
-    aborted, or before a resumed dispatch runs."""
+    """True while the dispatch runs or is held (the service follows the vehicle); false once it is done,
+    failed or aborted, or before a resumed dispatch runs."""
 
 
 class DispatchPublic(Output):
@@ -54,7 +54,7 @@ class DispatchPublic(Output):
     @model_validator(mode="after")
     def _live(self) -> DispatchPublic:
         if self.telemetry is not None:
-            self.telemetry.live = self.status == "running"
+            self.telemetry.live = self.status in ("running", "held")
         return self
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import Field
 
@@ -79,6 +79,9 @@ class VehiclePublic(Output):
     connection_url: str
     uav_profile_id: int
     home_hangar_id: int | None
+    flight_params: dict[str, Any] | None
+    """The PX4 parameters the vehicle reported when a dispatch last connected (and `read_at`): plans
+    made for it (`POST /plans` with `vehicle_id`) are priced at them."""
 
 
 class VehiclesPublic(Page[VehiclePublic]):

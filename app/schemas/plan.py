@@ -36,13 +36,25 @@ class WeightsIn(Input):
         return self
 
 
+class WindIn(Input):
+    """A constant wind over the line: speed and where it blows from (clockwise from north)."""
+
+    speed_mps: Annotated[float, Field(ge=0, le=60)]
+    from_deg: Annotated[float, Field(ge=0, lt=360)]
+
+
 class PlanCreate(SolverSettings, WeightsIn):
-    """Plan a line's towers from its active hangars (or the ones named) with one UAV profile."""
+    """Plan a line's towers from its active hangars (or the ones named) with one UAV profile, in calm
+    air or in `wind` (headwind legs cost more: ground speeds from the wind triangle)."""
 
     line_id: Id
     uav_profile_id: Id
     start_hangar_id: Id | None = None
     hangar_ids: HangarIds | None = None
+    wind: WindIn | None = None
+    vehicle_id: Id | None = None
+    """The vehicle that will fly it: the plan is priced at the PX4 parameters it last reported (its
+    speed cap, climb and descent rates, landing profile) and starts at its home hangar by default."""
 
 
 class RouteEvaluate(WeightsIn):

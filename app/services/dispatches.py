@@ -11,7 +11,7 @@ from sqlalchemy import select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.errors import Conflict, InvalidInput
-from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, UavProfile, Vehicle
+from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.models.base import utcnow
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
@@ -19,6 +19,8 @@ from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan
 from mission.plan import UavProfile as MissionUav
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import DispatchState
+from planner import parse_instance
+from planner.flight import Flight, wind_vector
 
 ACTIVE = ("pending", "running", "held")  # the vehicle is the dispatch's: held waits for the weather
 
@@ -77,7 +79,6 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         )
     if not plan.result.get("feasible"):
         raise InvalidInput(f"plan_id: plan {plan.id} is not feasible", "plan_id")
-    profile = crud.get_or_404(session, UavProfile, plan.uav_profile_id, "UAV profile")
     towers_db = {
         str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == plan.line_id))
     }
@@ -106,8 +107,11 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         GeoSortie(hangars[s["from"]], hangars[s["to"]], tuple(towers[t] for t in s["towers"]))
         for s in plan.result["sorties"]
     )
-    uav = MissionUav(profile.cruise_speed_mps, profile.endurance_s, profile.reserve_fraction)
-    return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav)
+    instance = parse_instance(plan.instance)  # the flight model and wind the planner priced it with
+    uav = MissionUav(instance.uav.cruise_speed_mps, instance.uav.endurance_s, instance.uav.reserve_fraction)
+    wind = wind_vector(instance.wind_speed_mps, instance.wind_from_deg)
+    flight = instance.flight or Flight()
+    return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind)
 
 
 def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:

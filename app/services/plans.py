@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import asdict
 from typing import Any
 
 from sqlalchemy import select, update
@@ -16,12 +17,14 @@ from sqlalchemy.orm import Session, defer
 
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
-from app.models import Hangar, Line, Plan, PlanSortie, Tower, UavProfile
+from app.models import Hangar, Line, Plan, PlanSortie, Tower, UavProfile, Vehicle
 from app.models.base import utcnow
 from app.schemas.plan import PlanCreate, RouteEvaluate
 from app.services import crud
 from app.services import lines as line_service
+from mission.flight import VehicleParams
 from planner import InstanceError, RouteError, Weights, evaluate, parse_instance, parse_route
+from planner.flight import Flight
 from planner.solve import SOLVERS
 
 UNASSESSED_RISK = 1.0
@@ -61,6 +64,8 @@ def tower_nodes(session: Session, line: Line, profile: UavProfile) -> tuple[list
             "lon": t.lon,
             "risk": max(MIN_RISK, risk[t.id].p_high) if t.id in risk else UNASSESSED_RISK,
             "inspect_s": t.inspect_s if t.inspect_s is not None else profile.inspect_s,
+            "ground_elevation_m": t.ground_elevation_m,
+            "height_m": t.height_m,
         }
         for t in towers
     ]
@@ -98,10 +103,19 @@ def build_instance(
         "crs": "wgs84",
         "towers": towers,
         "hangars": [
-            {"id": h.name, "lat": h.lat, "lon": h.lon, "max_departures": h.battery_sets} for h in hangars
+            {
+                "id": h.name,
+                "lat": h.lat,
+                "lon": h.lon,
+                "max_departures": h.battery_sets,
+                "elevation_m": h.elevation_m,
+                "landing_target": h.landing_target,
+            }
+            for h in hangars
         ],
         "uav": uav_of(profile),
         "start_hangar": start.name,
+        "flight": asdict(Flight()),  # the missions fly in 3-D: priced as they fly (planner.flight)
     }
     try:
         parse_instance(instance)
@@ -157,12 +171,45 @@ def line_instance(
     return instance, chosen, unassessed
 
 
+def vehicle_for(session: Session, vehicle_id: int, uav_profile_id: int) -> Vehicle:
+    """The vehicle a plan is made for; it must fly the plan's UAV profile."""
+    vehicle = session.get(Vehicle, vehicle_id)
+    if vehicle is None:
+        raise InvalidInput(f"vehicle_id: vehicle {vehicle_id} does not exist", "vehicle_id")
+    if vehicle.uav_profile_id != uav_profile_id:
+        raise InvalidInput(
+            f"vehicle_id: vehicle {vehicle_id} flies UAV profile {vehicle.uav_profile_id}, not "
+            f"{uav_profile_id}",
+            "vehicle_id",
+        )
+    return vehicle
+
+
+def price_for_vehicle(instance: dict[str, Any], flight_params: dict[str, Any]) -> None:
+    """Price `instance` as the vehicle flies: its rates and landing profile (`VehicleParams.flight`) and
+    the cruise speed capped at its `MPC_XY_VEL_MAX` (the missions command the profile's speed)."""
+    names = VehicleParams.names()
+    params = VehicleParams(**{k: float(v) for k, v in flight_params.items() if k in names})
+    base = Flight(**instance["flight"]) if "flight" in instance else Flight()
+    instance["flight"] = asdict(params.flight(base))
+    uav = instance["uav"]
+    uav["cruise_speed_mps"] = params.speed_mps(uav["cruise_speed_mps"])
+
+
 def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str) -> Plan:
     """Validate the request against the database, store the plan with its instance, queue its job."""
     check_solver(data.solver)
+    vehicle = None if data.vehicle_id is None else vehicle_for(session, data.vehicle_id, data.uav_profile_id)
+    start_id = data.start_hangar_id
+    if start_id is None and vehicle is not None and vehicle.home_hangar_id is not None:
+        start_id = vehicle.home_hangar_id
     instance, start, unassessed = line_instance(
-        session, data.line_id, data.uav_profile_id, data.hangar_ids, data.start_hangar_id
+        session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id
     )
+    if data.wind is not None and data.wind.speed_mps > 0:
+        instance["wind"] = data.wind.model_dump()
+    if vehicle is not None and vehicle.flight_params:
+        price_for_vehicle(instance, vehicle.flight_params)
     plan = Plan(
         line_id=data.line_id,
         uav_profile_id=data.uav_profile_id,

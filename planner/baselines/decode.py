@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
+from planner.flight import node_leg_s
 from planner.kernel import KernelData, leg_m
 from planner.model import Instance
 from planner.objective import Weights
@@ -41,45 +42,45 @@ _EPS = 1e-6  # the evaluator's tolerance on the reserve
 
 
 @njit(cache=True, nogil=True)
-def _greedy(order, xy, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt, limits, route):
+def _greedy(order, xy, wxy, z, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits, route):
     """The paper's decoding of `order` into `route` (node numbers); returns the route length, distance,
-    ratio sum, latency and the number of violations."""
+    ratio sum, latency and the number of violations. Energy and time follow the flight model."""
     m = limits.shape[0]
-    fixed = takeoff + landing
     departures = np.zeros(m, np.int64)
     cur = n + start
     departures[start] += 1
     route[0] = cur
     length = 1
-    energy = fixed
+    energy = up[start]
     count = 0
-    clock = takeoff
+    clock = up[start]
     distance = 0.0
     latency = 0.0
     violations = 0
     for k in range(order.shape[0]):
         t = order[k]
-        back = leg_m(xy, t, n + nearest[t]) / speed
-        need = energy + leg_m(xy, cur, t) / speed + insp[t] + back
+        home = nearest[t]
+        back = node_leg_s(fm, wxy, z, t, n + home) + down[home]
+        need = energy + node_leg_s(fm, wxy, z, cur, t) + insp[t] + back
         if count > 0 and (need > usable + _EPS or count >= maxt):
-            h = n + nearest[cur]
-            distance += leg_m(xy, cur, h)
-            clock += leg_m(xy, cur, h) / speed + landing + takeoff
-            route[length] = h
+            h = nearest[cur]
+            distance += leg_m(xy, cur, n + h)
+            clock += node_leg_s(fm, wxy, z, cur, n + h) + down[h] + up[h]
+            route[length] = n + h
             length += 1
-            departures[h - n] += 1
-            cur = h
-            energy = fixed
+            departures[h] += 1
+            cur = n + h
+            energy = up[h]
             count = 0
-            need = energy + leg_m(xy, cur, t) / speed + insp[t] + back
+            need = energy + node_leg_s(fm, wxy, z, cur, t) + insp[t] + back
         if need > usable + _EPS:
             violations += 1
-        leg = leg_m(xy, cur, t)
-        distance += leg
-        clock += leg / speed
+        leg = node_leg_s(fm, wxy, z, cur, t)
+        distance += leg_m(xy, cur, t)
+        clock += leg
         latency += risk[t] * clock
         clock += insp[t]
-        energy += leg / speed + insp[t]
+        energy += leg + insp[t]
         cur = t
         count += 1
         route[length] = t
@@ -98,22 +99,21 @@ def _greedy(order, xy, risk, insp, nearest, n, start, speed, usable, takeoff, la
 
 
 @njit(cache=True, nogil=True)
-def _paper_costs(orders, xy, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt,
-                 limits, cd, cr, cl):  # fmt: skip
+def _paper_costs(orders, xy, wxy, z, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
+                 cd, cr, cl):  # fmt: skip
     """Penalised objective of each row of `orders` under the paper's decoding."""
     out = np.empty(orders.shape[0])
     route = np.empty(2 * n + 2, np.int64)
     for r in range(orders.shape[0]):
         _, distance, ratio, latency, bad = _greedy(
-            orders[r], xy, risk, insp, nearest, n, start, speed, usable, takeoff, landing, maxt, limits,
-            route,
+            orders[r], xy, wxy, z, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits, route,
         )  # fmt: skip
         out[r] = cd * distance + cr * ratio + cl * latency + PENALTY * bad
     return out
 
 
 @njit(cache=True, nogil=True)
-def _split_costs(orders, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cr, cl,
+def _split_costs(orders, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cr, cl,
                  limits, radix, exact):  # fmt: skip
     """Split cost plus ratio term of each row of `orders`; inf when the split cannot fly it, NaN when it
     needs the Lagrangian split (done by the caller)."""
@@ -121,8 +121,8 @@ def _split_costs(orders, xy, risk, insp, near, n, start, speed, usable, takeoff,
     for r in range(orders.shape[0]):
         order = orders[r]
         cost = split_cost(
-            order, xy, risk, insp, near, n, start, speed, usable, takeoff, fixed, maxt, cd, cl, limits,
-            radix, exact,
+            order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, limits, radix,
+            exact,
         )  # fmt: skip
         if np.isnan(cost) or cost >= INF:
             out[r] = np.nan if np.isnan(cost) else np.inf
@@ -139,16 +139,15 @@ class Decoder:
             raise ValueError(f"unknown decoder '{name}'; choose one of {', '.join(DECODERS)}")
         self.data, self.name = data, name
         d = data
-        landing = d.fixed_s - d.takeoff_s
         nearest = np.ascontiguousarray(d.near_hangars[:, 0])
-        self._walk = (d.xy, d.risk, d.inspect_s, nearest, d.n, d.start, d.speed, d.usable_s, d.takeoff_s,
-                      landing, d.max_towers, d.limits)  # fmt: skip
+        model = (d.xy, d.wxy, d.z, d.fm, d.up_s, d.down_s)
+        self._walk = (*model, d.risk, d.inspect_s, nearest, d.n, d.start, d.usable_s, d.max_towers, d.limits)
         self._coefs = (d.coef_distance, d.coef_ratio, d.coef_latency)
         radix, codes = departure_radix(d.limits, d.n)
         self._memo: dict[bytes, float] = {}
-        self._split = (d.xy, d.risk, d.inspect_s, d.near_hangars, d.n, d.start, d.speed, d.usable_s,
-                       d.takeoff_s, d.fixed_s, d.max_towers, *self._coefs, d.limits, radix,
-                       exact_fits(d.n, d.near_hangars.shape[1], codes))  # fmt: skip
+        exact = exact_fits(d.n, d.near_hangars.shape[1], codes)
+        self._split = (*model, d.risk, d.inspect_s, d.near_hangars, d.n, d.start, d.usable_s, d.max_towers,
+                       *self._coefs, d.limits, radix, exact)  # fmt: skip
 
     @classmethod
     def of(cls, instance: Instance, weights: Weights, name: DecoderName) -> Decoder:

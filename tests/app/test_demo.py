@@ -112,3 +112,64 @@ def _alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+def test_the_demo_line_planned_with_defaults_dispatches_without_a_mission_check_failure(
+    tmp_path: Path,
+) -> None:
+    """The Santivañez–Palca demo line (499 towers, 2,500-4,500 m AMSL) planned through the API with the
+    defaults: every sortie of the plan passes the pre-upload checks (the dispatch uploads sortie 1, which
+    it does only after checking all), at altitudes over the towers' real ground; then it is aborted."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.models import UavProfile
+    from mission.mock.autopilot import MockAutopilot
+    from mission.plan import UavProfile as MockUav
+    from tests.app.conftest import Api, make_keys, service_settings
+
+    url = f"sqlite:///{tmp_path / 'demo.db'}"
+    db.upgrade(url)
+    load_demo(db.make_engine(url), SHARED)
+    with db.session_factory(db.make_engine(url))() as s:
+        line_id = s.scalar(select(Line.id).where(Line.name == REAL_LINE))
+        profile = s.scalars(select(UavProfile)).one()
+        uav = MockUav(profile.cruise_speed_mps, profile.endurance_s, profile.reserve_fraction)
+    keys = make_keys(url)
+    with TestClient(create_app(service_settings(url))) as client:
+        api = Api(client, keys)
+        body = {"line_id": line_id, "uav_profile_id": profile.id, "time_limit_s": 5}
+        plan_id = api.post("/plans", "planner", json=body).json()["id"]
+        deadline = time.monotonic() + 120
+        while (plan := api.get(f"/plans/{plan_id}").json())["status"] in ("queued", "running"):
+            assert time.monotonic() < deadline, plan
+            time.sleep(0.2)
+        assert plan["status"] == "done" and plan["result"]["feasible"], plan
+        start = next(h for h in api.get("/hangars", params={"limit": 1000}).json()["data"]
+                     if h["id"] == plan["start_hangar_id"])  # fmt: skip
+        assert start["elevation_m"] > 2000  # the hangars stand on the line's real ground
+        mock = MockAutopilot("udpin://127.0.0.1:0", (start["lat"], start["lon"], start["elevation_m"]), uav,
+                             speedup=50)  # fmt: skip
+        mock.start()
+        try:
+            vehicle = {"name": "quad", "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
+                       "uav_profile_id": profile.id}  # fmt: skip
+            vehicle_id = api.post("/vehicles", "dispatcher", json=vehicle).json()["id"]
+            dispatch = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+            dispatch_id = api.post("/dispatches", "dispatcher", json=dispatch).json()["id"]
+            deadline = time.monotonic() + 60
+            while True:
+                d = api.get(f"/dispatches/{dispatch_id}").json()
+                kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
+                if "uploaded" in kinds or d["status"] not in ("pending", "running"):
+                    break
+                assert time.monotonic() < deadline, (d, kinds)
+                time.sleep(0.1)
+            assert d["status"] == "running" and "uploaded" in kinds, d["error"]
+            api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher")
+            while api.get(f"/dispatches/{dispatch_id}").json()["status"] == "running":
+                time.sleep(0.1)
+            takeoff = mock.log.missions[0][0]
+            assert takeoff.z == pytest.approx(start["elevation_m"] + 60.0, abs=0.5)  # AMSL over its pad
+        finally:
+            mock.stop()

@@ -80,6 +80,33 @@ def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: Moc
     assert api.get("/dispatches", params={"vehicle_id": vehicle_id, "status": "done"}).json()["count"] == 1
 
 
+def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicle: MockAutopilot) -> None:
+    """A dispatch stores the PX4 parameters the vehicle reports; a plan made for that vehicle is priced
+    at them (the profile's 15 m/s capped at its MPC_XY_VEL_MAX, its climb and landing speeds) and starts
+    at its home hangar; a vehicle of another profile is a 422 naming vehicle_id."""
+    made, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=2)
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    done = _wait(api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"})
+    assert done["status"] == "done", done["error"]
+    params = api.get(f"/vehicles/{vehicle_id}").json()["flight_params"]
+    assert params["MPC_XY_VEL_MAX"] == vehicle.params.get("MPC_XY_VEL_MAX") and "read_at" in params
+    home = made["hangar_ids"][1]
+    api.patch(f"/vehicles/{vehicle_id}", "dispatcher", json={"home_hangar_id": home})
+    slow = {"MPC_XY_VEL_MAX": 9.0, "MPC_Z_V_AUTO_UP": 2.0, "MPC_Z_VEL_MAX_UP": 2.0}
+    vehicle.locked(lambda m: [m.params.set(k, v) for k, v in slow.items()])
+    again = _wait(api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"})
+    assert again["status"] == "done", again["error"]  # and the vehicle reported its new parameters
+    priced = post_plan(api, made, vehicle_id=vehicle_id).json()["id"]
+    plan = wait_for(api, priced, {"done", "failed"})
+    instance = api.get(f"/plans/{priced}/instance").json()
+    assert instance["uav"]["cruise_speed_mps"] == 9.0 and instance["flight"]["climb_mps"] == 2.0
+    assert plan["start_hangar_id"] == home
+    profile = {"name": "other", "cruise_speed_mps": 10, "endurance_s": 900, "reserve_fraction": 0.2}
+    other = api.post("/uav-profiles", "dispatcher", json=profile)
+    wrong = post_plan(api, {**made, "uav_profile_id": other.json()["id"]}, vehicle_id=vehicle_id)
+    assert wrong.status_code == 422 and wrong.json()["errors"][0]["field"] == "vehicle_id"
+
+
 def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot) -> None:
     """While a dispatch flies the vehicle takes no other (409); aborting it ends it aborted."""
     _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)

@@ -53,6 +53,23 @@ def test_plan_is_accepted_run_and_stored(api: Api) -> None:
     assert [p["id"] for p in listed["data"]] == [body["id"]]
 
 
+def test_a_plan_in_wind_is_priced_in_that_wind(api: Api) -> None:
+    """A plan asked for in a 12 m/s wind stores the wind and the 3-D flight model with its instance, and
+    the same sorties cost more energy than in calm air; a bad wind is a 422 naming the field."""
+    made = small_line(api, towers=4)
+    calm = wait_for(api, post_plan(api, made).json()["id"], {"done", "failed"})
+    windy_id = post_plan(api, made, wind={"speed_mps": 12.0, "from_deg": 0.0}).json()["id"]
+    windy = wait_for(api, windy_id, {"done", "failed"})
+    windy_instance = api.get(f"/plans/{windy_id}/instance").json()
+    calm_instance = api.get(f"/plans/{calm['id']}/instance").json()
+    assert windy_instance["wind"] == {"speed_mps": 12.0, "from_deg": 0.0} and "wind" not in calm_instance
+    assert windy_instance["flight"]["transit_height_m"] == 60.0
+    energy = [[s["energy_s"] for s in p["result"]["sorties"]] for p in (calm, windy)]
+    assert len(energy[0]) == len(energy[1]) and all(w > c for c, w in zip(*energy, strict=True))
+    bad = post_plan(api, made, wind={"speed_mps": -1, "from_deg": 0})
+    assert bad.status_code == 422 and "wind" in bad.text
+
+
 def test_instance_snapshot_uses_latest_assessment_and_overrides(api: Api, db_url: str) -> None:
     """The stored instance takes each tower's newest P_H (1.0 if none), its own inspection time, and
     the hangars' battery sets as departures."""

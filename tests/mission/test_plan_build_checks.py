@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 from mission.build import MissionOptions, build_plan, build_sortie
-from mission.checks import Limits, MissionCheckError, check_mission, check_missions
-from mission.energy import mission_legs
-from mission.geodesy import distance_m, offset
+from mission.checks import Limits, MissionCheckError, check_mission, check_missions, mission_time_s
+from mission.geodesy import bearing_deg, distance_m, offset
 from mission.items import (
     GimbalNeutral,
     Land,
@@ -32,6 +31,7 @@ from mission.plan import (
     place_instance,
 )
 from planner import Instance, evaluate
+from planner.flight import Flight
 from tests.mission.conftest import LINARES_B1, PAPER_ROUTE
 
 UAV = UavProfile(20.0, 2280.0, 0.2)
@@ -76,8 +76,8 @@ def test_records_validate_their_fields() -> None:
 def test_every_sortie_takes_off_inspects_and_lands_where_planned(paper_plan: MissionPlan) -> None:
     """Each mission: take-off at the departure hangar, per tower gimbal, approach, photos, hold, then a
     precision landing at the arrival hangar."""
-    opts = MissionOptions()
-    for m in build_plan(paper_plan, opts):
+    flight = paper_plan.flight
+    for m in build_plan(paper_plan):
         s = m.sortie
         first, last = m.items[0], m.items[-1]
         assert isinstance(first, Takeoff) and (first.latitude_deg, first.longitude_deg) == (
@@ -91,9 +91,14 @@ def test_every_sortie_takes_off_inspects_and_lands_where_planned(paper_plan: Mis
             t, k = ins.tower, ins.item_index
             hold = m.items[k]
             assert isinstance(hold, Waypoint) and hold.hold_s == t.inspect_s
-            assert hold.altitude_amsl_m == pytest.approx(t.ground_elevation_m + t.height_m + opts.clearance_m)
+            assert hold.altitude_amsl_m == pytest.approx(
+                t.ground_elevation_m + t.height_m + flight.clearance_m
+            )
             assert distance_m(hold.latitude_deg, hold.longitude_deg, t.lat_deg, t.lon_deg) == pytest.approx(
-                opts.standoff_m, abs=0.01
+                flight.standoff_m, abs=0.01
+            )
+            assert bearing_deg(t.lat_deg, t.lon_deg, hold.latitude_deg, hold.longitude_deg) % 360 == (
+                pytest.approx(flight.standoff_bearing_deg, abs=0.01)
             )
             roi = m.items[k - 3]
             assert isinstance(roi, PointGimbalAt) and (roi.latitude_deg, roi.longitude_deg) == (
@@ -102,7 +107,9 @@ def test_every_sortie_takes_off_inspects_and_lands_where_planned(paper_plan: Mis
             )
             assert isinstance(m.items[k - 1], StartPhotos) and isinstance(m.items[k + 1], StopPhotos)
         assert any(isinstance(i, GimbalNeutral) for i in m.items)
-        assert m.transit_altitude_amsl_m >= max(t.top_amsl_m for t in s.towers) + opts.clearance_m
+        assert m.takeoff_altitude_amsl_m == s.from_hangar.elevation_m + flight.transit_height_m
+        over = m.items[-2]
+        assert isinstance(over, Waypoint) and over.altitude_amsl_m == s.to_hangar.elevation_m + 60.0
 
 
 def _hilly_sortie() -> GeoSortie:
@@ -113,45 +120,51 @@ def _hilly_sortie() -> GeoSortie:
 
 
 def test_altitudes_follow_each_tower_and_hangar_elevation() -> None:
-    """With the hangars at 100 m and 400 m and a tower on a 350 m hill, every altitude is right AMSL."""
-    m = build_sortie(_hilly_sortie(), UAV, MissionOptions(transit_height_m=60, clearance_m=10))
-    assert m.transit_altitude_amsl_m == 460.0
+    """With the hangars at 100 m and 400 m and a tower on a 350 m hill, every altitude is right AMSL: the
+    take-off climbs to 60 m over its pad, the inspection holds 10 m over the tower top, the landing
+    descends from 60 m over the arrival pad, and each is within 120 m of the ground below it."""
+    flight = Flight(transit_height_m=60, clearance_m=10)
+    m = build_sortie(_hilly_sortie(), UAV, flight, MissionOptions())
+    assert m.takeoff_altitude_amsl_m == 160.0
     hold = m.items[m.inspections[0].item_index]
     assert isinstance(hold, Waypoint) and hold.altitude_amsl_m == 400.0
-    land = m.items[-1]
+    over, land = m.items[-2], m.items[-1]
+    assert isinstance(over, Waypoint) and over.altitude_amsl_m == 460.0
     assert isinstance(land, Land) and land.altitude_amsl_m == 400.0
-    assert check_mission(m, UAV, Limits(max_height_m=400)) == []
+    s = _hilly_sortie()
+    plan = MissionPlan("hilly", (s,), (s.from_hangar, s.to_hangar), UAV, flight)
+    assert check_mission(m, plan, Limits(max_height_m=120)) == []
 
 
 def test_precision_landing_is_asked_only_where_the_hangar_has_a_target() -> None:
     """Without a landing target PX4 searches for one before touching down: ask only where there is one."""
     s = _hilly_sortie()
-    plain = build_sortie(s, UAV, MissionOptions()).items[-1]
+    plain = build_sortie(s, UAV, Flight(), MissionOptions()).items[-1]
     assert isinstance(plain, Land) and not plain.precision
     marked = replace(s, to_hangar=replace(s.to_hangar, landing_target=True))
-    land = build_sortie(marked, UAV, MissionOptions()).items[-1]
+    land = build_sortie(marked, UAV, Flight(), MissionOptions()).items[-1]
     assert isinstance(land, Land) and land.precision
-    off = build_sortie(marked, UAV, MissionOptions(precision_landing=False)).items[-1]
+    off = build_sortie(marked, UAV, Flight(), MissionOptions(precision_landing=False)).items[-1]
     assert isinstance(off, Land) and not off.precision
 
 
 def test_the_paper_plan_passes_every_check(paper_plan: MissionPlan) -> None:
     """The paper's alpha = 1 route flies within the battery with the 20 % reserve, under 120 m."""
-    check_missions(build_plan(paper_plan), paper_plan.uav)
+    check_missions(build_plan(paper_plan), paper_plan)
 
 
 def test_energy_is_recomputed_from_the_mission_itself(paper_plan: MissionPlan) -> None:
     """A mission that climbs far higher than planned fails the energy check though the plan is feasible."""
-    missions = build_plan(paper_plan, MissionOptions(transit_height_m=900))
+    high = replace(paper_plan, flight=Flight(transit_height_m=900))
     with pytest.raises(MissionCheckError) as info:
-        check_missions(missions, paper_plan.uav, Limits(max_height_m=2000))
+        check_missions(build_plan(high), high, Limits(max_height_m=2000))
     assert any("usable before the 20% reserve" in p for p in info.value.problems)
     assert all(p.startswith("sortie ") for p in info.value.problems)
 
 
 def test_a_weaker_battery_fails_naming_the_item(paper_plan: MissionPlan) -> None:
     """With a 25-minute battery the first leg beyond the usable energy is named, per sortie."""
-    weak = replace(paper_plan.uav, endurance_s=1500.0)
+    weak = replace(paper_plan, uav=replace(paper_plan.uav, endurance_s=1500.0))
     problems = [p for m in build_plan(paper_plan) for p in check_mission(m, weak)]
     assert [p.split()[1] for p in problems] == [str(k) for k in range(1, len(paper_plan.sorties) + 1)]
     assert all(re.match(r"sortie \d item \d+ \(\w+", p) and "usable before" in p for p in problems)
@@ -160,8 +173,7 @@ def test_a_weaker_battery_fails_naming_the_item(paper_plan: MissionPlan) -> None
 def test_energy_legs_add_up_and_grow(paper_plan: MissionPlan) -> None:
     """Cumulative energy grows leg by leg, and exceeds the planner's flat sortie energy (climbs count)."""
     m = build_plan(paper_plan)[0]
-    h = m.sortie.from_hangar
-    legs = mission_legs(m.items, (h.lat_deg, h.lon_deg, h.elevation_m), paper_plan.uav)
+    legs = mission_time_s(m, paper_plan)
     assert all(b.cumulative_s >= a.cumulative_s for a, b in itertools.pairwise(legs))
     assert legs[-1].cumulative_s == pytest.approx(sum(leg.time_s for leg in legs))
     holds = sum(t.inspect_s for t in m.sortie.towers)
@@ -170,8 +182,9 @@ def test_energy_legs_add_up_and_grow(paper_plan: MissionPlan) -> None:
 
 def test_ceiling_and_clearance_limits(paper_plan: MissionPlan) -> None:
     """A transit above the ceiling and an approach too close to the tower top are both reported."""
-    m = build_plan(paper_plan, MissionOptions(transit_height_m=150, clearance_m=2))[0]
-    problems = check_mission(m, paper_plan.uav, Limits(max_height_m=120, min_clearance_m=5))
+    high = replace(paper_plan, flight=Flight(transit_height_m=150, clearance_m=2))
+    m = build_plan(high)[0]
+    problems = check_mission(m, high, Limits(max_height_m=120, min_clearance_m=5))
     assert any("above the ceiling" in p for p in problems)
     assert sum("below tower top + clearance" in p for p in problems) == len(m.sortie.towers)
 
@@ -186,11 +199,11 @@ def test_geofence(paper_plan: MissionPlan) -> None:
     box = ((min(lats) - pad, min(lons) - pad), (min(lats) - pad, max(lons) + pad),
            (max(lats) + pad, max(lons) + pad), (max(lats) + pad, min(lons) - pad))  # fmt: skip
     missions = build_plan(paper_plan)
-    check_missions(missions, paper_plan.uav, Limits(geofence=box))
+    check_missions(missions, paper_plan, Limits(geofence=box))
     m = missions[0]
     h = m.sortie.from_hangar
     around_hangar = tuple(offset(h.lat_deg, h.lon_deg, b, 50.0) for b in (45, 135, 225, 315))
-    problems = check_mission(m, paper_plan.uav, Limits(geofence=around_hangar))
+    problems = check_mission(m, paper_plan, Limits(geofence=around_hangar))
     first = m.inspections[0]
     assert f"sortie 1 item {first.item_index} (inspection of tower '{first.tower.id}'): outside" in "\n".join(
         problems
