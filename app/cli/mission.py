@@ -136,6 +136,12 @@ def mock_cmd(
         float,
         typer.Option("--cruise-speed-mps", help="the vehicle's MPC_XY_CRUISE (MPC_XY_VEL_MAX raised to it)"),
     ] = 20.0,
+    climb_mps: Annotated[
+        float, typer.Option("--climb-mps", help="the vehicle's MPC_Z_V_AUTO_UP (and MPC_Z_VEL_MAX_UP)")
+    ] = PX4_FLOATS["MPC_Z_V_AUTO_UP"],
+    descent_mps: Annotated[
+        float, typer.Option("--descent-mps", help="the vehicle's MPC_Z_V_AUTO_DN (and MPC_Z_VEL_MAX_DN)")
+    ] = PX4_FLOATS["MPC_Z_V_AUTO_DN"],
     endurance_s: Annotated[
         float, typer.Option("--endurance-s", help="flight time of a full battery")
     ] = 2280.0,
@@ -170,6 +176,10 @@ def mock_cmd(
         speeds = {
             "MPC_XY_CRUISE": cruise_speed_mps,
             "MPC_XY_VEL_MAX": max(PX4_FLOATS["MPC_XY_VEL_MAX"], cruise_speed_mps),
+            "MPC_Z_V_AUTO_UP": climb_mps,
+            "MPC_Z_VEL_MAX_UP": climb_mps,
+            "MPC_Z_V_AUTO_DN": descent_mps,
+            "MPC_Z_VEL_MAX_DN": descent_mps,
         }
         mock = MockAutopilot(
             listen, (lat, lon, alt), uav, speedup=speedup, swap_s=swap_s, faults=faults, params=speeds

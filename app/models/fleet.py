@@ -22,6 +22,9 @@ class UavProfile(Base):
     landing_s: Mapped[float] = mapped_column(Float, default=0.0)
     max_towers_per_sortie: Mapped[int | None] = mapped_column(Integer)
     inspect_s: Mapped[float] = mapped_column(Float, default=360.0)
+    climb_rate_mps: Mapped[float] = mapped_column(Float, default=3.0)
+    descent_rate_mps: Mapped[float] = mapped_column(Float, default=1.5)
+    """Climb and descent rates flown between altitudes (PX4's defaults; a mountain line wants more)."""
 
 
 class Vehicle(Base):

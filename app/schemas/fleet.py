@@ -7,8 +7,11 @@ from typing import Annotated, Any
 from pydantic import Field
 
 from app.schemas.common import Id, Input, Name, Output, Page, Patch, Storable
+from planner.flight import Flight
 
 Speed = Annotated[float, Field(gt=0, le=200)]
+Rate = Annotated[float, Field(gt=0, le=20)]
+"""A climb or descent rate, m/s (PX4's MPC_Z_V_AUTO_UP / _DN)."""
 Endurance = Annotated[float, Field(gt=0, le=86_400)]
 Reserve = Annotated[float, Field(ge=0, lt=1)]
 Seconds = Annotated[float, Field(ge=0, le=3600)]
@@ -26,6 +29,8 @@ class UavProfileCreate(Input):
     landing_s: Seconds = 0.0
     max_towers_per_sortie: MaxTowers | None = None
     inspect_s: Inspect = 360.0
+    climb_rate_mps: Rate = Flight.climb_mps
+    descent_rate_mps: Rate = Flight.descent_mps
 
 
 class UavProfileUpdate(Patch):
@@ -39,6 +44,8 @@ class UavProfileUpdate(Patch):
     landing_s: Seconds | None = None
     max_towers_per_sortie: MaxTowers | None = None
     inspect_s: Inspect | None = None
+    climb_rate_mps: Rate | None = None
+    descent_rate_mps: Rate | None = None
 
 
 class UavProfilePublic(Output):
@@ -51,6 +58,8 @@ class UavProfilePublic(Output):
     landing_s: float
     max_towers_per_sortie: int | None
     inspect_s: float
+    climb_rate_mps: float
+    descent_rate_mps: float
 
 
 class UavProfilesPublic(Page[UavProfilePublic]):

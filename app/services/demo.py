@@ -96,6 +96,12 @@ def _first_station(shared: Path) -> tuple[float, float]:
     return float(lat), float(lon)
 
 
+# The paper's UAV flown as a PX4 tuned for mountain lines (MPC_Z_V_AUTO_UP 5, MPC_Z_V_AUTO_DN 3): at PX4's
+# defaults (3 and 1.5 m/s) the planner finds no flyable plan of the Santivañez–Palca line in 30 s, its
+# towers at 1,300-4,700 m and the demo's ten hangars far apart in height.
+DEMO_CLIMB_MPS, DEMO_DESCENT_MPS = 5.0, 3.0
+
+
 def _paper_profile(session: Session) -> UavProfile:
     inst = read_instance(PAPER20)
     return fleet.create_profile(
@@ -106,6 +112,8 @@ def _paper_profile(session: Session) -> UavProfile:
             endurance_s=inst.uav.endurance_s,
             reserve_fraction=inst.uav.reserve_fraction,
             inspect_s=float(inst.inspect_s[0]),
+            climb_rate_mps=DEMO_CLIMB_MPS,
+            descent_rate_mps=DEMO_DESCENT_MPS,
         ),
     )
 
@@ -317,6 +325,8 @@ class SimVehicle:
     home: tuple[float, float, float]
     cruise_speed_mps: float
     endurance_s: float
+    climb_mps: float
+    descent_mps: float
 
 
 def point_vehicle(session: Session, url: str) -> SimVehicle:
@@ -329,6 +339,12 @@ def point_vehicle(session: Session, url: str) -> SimVehicle:
     hangar = session.get(Hangar, vehicle.home_hangar_id) if vehicle.home_hangar_id else None
     if hangar is None:
         raise DemoDataMissing(f"vehicle {VEHICLE_NAME} has no home hangar: give it one")
+    home = (hangar.lat, hangar.lon, hangar.elevation_m)
     return SimVehicle(
-        url, (hangar.lat, hangar.lon, hangar.elevation_m), profile.cruise_speed_mps, profile.endurance_s
+        url,
+        home,
+        profile.cruise_speed_mps,
+        profile.endurance_s,
+        profile.climb_rate_mps,
+        profile.descent_rate_mps,
     )

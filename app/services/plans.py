@@ -115,7 +115,8 @@ def build_instance(
         ],
         "uav": uav_of(profile),
         "start_hangar": start.name,
-        "flight": asdict(Flight()),  # the missions fly in 3-D: priced as they fly (planner.flight)
+        # the missions fly in 3-D: priced as they fly (planner.flight), at the profile's vertical rates
+        "flight": asdict(Flight(climb_mps=profile.climb_rate_mps, descent_mps=profile.descent_rate_mps)),
     }
     try:
         parse_instance(instance)

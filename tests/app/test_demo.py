@@ -144,12 +144,15 @@ def test_the_demo_line_planned_with_defaults_dispatches_without_a_mission_check_
         while (plan := api.get(f"/plans/{plan_id}").json())["status"] in ("queued", "running"):
             assert time.monotonic() < deadline, plan
             time.sleep(0.2)
-        assert plan["status"] == "done" and plan["result"]["feasible"], plan
+        assert plan["status"] == "done" and plan["result"]["feasible"], plan["status_reason"]
         start = next(h for h in api.get("/hangars", params={"limit": 1000}).json()["data"]
                      if h["id"] == plan["start_hangar_id"])  # fmt: skip
         assert start["elevation_m"] > 2000  # the hangars stand on the line's real ground
-        mock = MockAutopilot("udpin://127.0.0.1:0", (start["lat"], start["lon"], start["elevation_m"]), uav,
-                             speedup=50)  # fmt: skip
+        rates = {"MPC_Z_V_AUTO_UP": profile.climb_rate_mps, "MPC_Z_VEL_MAX_UP": profile.climb_rate_mps,
+                 "MPC_Z_V_AUTO_DN": profile.descent_rate_mps, "MPC_Z_VEL_MAX_DN": profile.descent_rate_mps,
+                 "MPC_XY_VEL_MAX": profile.cruise_speed_mps}  # fmt: skip
+        home = (start["lat"], start["lon"], start["elevation_m"])
+        mock = MockAutopilot("udpin://127.0.0.1:0", home, uav, speedup=50, params=rates)
         mock.start()
         try:
             vehicle = {"name": "quad", "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
@@ -166,6 +169,7 @@ def test_the_demo_line_planned_with_defaults_dispatches_without_a_mission_check_
                 assert time.monotonic() < deadline, (d, kinds)
                 time.sleep(0.1)
             assert d["status"] == "running" and "uploaded" in kinds, d["error"]
+            assert "longer than the battery as the vehicle flies it" not in kinds  # the same model
             api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher")
             while api.get(f"/dispatches/{dispatch_id}").json()["status"] == "running":
                 time.sleep(0.1)

@@ -176,8 +176,8 @@ def test_a_failed_dispatch_resumes_and_flies_only_the_sorties_it_left(
     api: Api, vehicle: MockAutopilot
 ) -> None:
     """The vehicle goes away after sortie 1: the dispatch fails and its last telemetry is no longer live.
-    Resumed on the vehicle that came back, it flies sorties 2 and 3 only and ends done; only a failed
-    dispatch can be resumed (409)."""
+    Resumed on the vehicle that came back, it flies only the sorties it left (each sortie lands once)
+    and ends done; only a failed dispatch can be resumed (409)."""
     _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
     dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "done")
     vehicle.stop()  # sortie 1 done; every sortie of the test plan departs from and returns to HOME
@@ -208,8 +208,8 @@ def test_a_failed_dispatch_resumes_and_flies_only_the_sorties_it_left(
     assert kinds.count("dispatch failed") == 1
     assert kinds.index("dispatch failed") < kinds.index("dispatch resumed")
     assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
-    assert len(vehicle.log.missions) + len(back.log.missions) <= 4  # sortie 2 perhaps uploaded twice
-    assert len(back.log.missions) >= 2
+    # the vehicle went away during sortie 2 or before it: that one perhaps uploaded to both, none twice
+    assert len(vehicle.log.missions) + len(back.log.missions) <= 4 and len(back.log.missions) >= 1
     finished = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
     assert finished.status_code == 409 and "is done" in finished.json()["detail"]
 
