@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
+import numpy as np
 from shapely.geometry import LineString, Point, Polygon
 
 from mission.build import SortieMission
@@ -31,20 +33,31 @@ class MissionCheckError(ValueError):
         self.problems = problems
 
 
+class GroundProfile(Protocol):
+    """Ground elevations (AMSL) sampled along a straight leg, both ends included (`app.dem.Dem`)."""
+
+    def profile(
+        self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float = ...
+    ) -> np.ndarray: ...
+
+
 @dataclass(frozen=True)
 class Limits:
     """`max_height_m` above the ground below each waypoint (the nearest hangar's pad or tower's ground:
     lines climb mountains, so a ceiling over the sortie's lowest ground would ground them);
     `min_clearance_m` over each tower top; `geofence` a polygon of (lat, lon) vertices the whole flight
-    path must stay inside."""
+    path must stay inside; with `terrain` (a DEM), every leg at least `terrain_clearance_m` over the
+    ground along it."""
 
     max_height_m: float = 120.0
     min_clearance_m: float = 5.0
     geofence: tuple[tuple[float, float], ...] | None = None
+    terrain: GroundProfile | None = None
+    terrain_clearance_m: float = 20.0
 
     def __post_init__(self) -> None:
-        if not self.max_height_m > 0 or not self.min_clearance_m >= 0:
-            raise ValueError("limits: max_height_m must be > 0 and min_clearance_m >= 0")
+        if not self.max_height_m > 0 or not self.min_clearance_m >= 0 or not self.terrain_clearance_m >= 0:
+            raise ValueError("limits: max_height_m must be > 0, min_clearance_m and terrain_clearance_m >= 0")
         if self.geofence is not None and len(self.geofence) < 3:
             raise ValueError(f"limits: a geofence needs at least 3 vertices, got {len(self.geofence)}")
 
@@ -142,10 +155,50 @@ def check_geofence(mission: SortieMission, limits: Limits) -> list[str]:
     return problems
 
 
+def check_terrain(mission: SortieMission, limits: Limits) -> list[str]:
+    """Each leg between two waypoints (a straight line in 3-D, as PX4 flies it) at least
+    `terrain_clearance_m` over the DEM's ground along it, sampled every 30 m; the take-off and the
+    landing, vertical over their pads, are not legs."""
+    if limits.terrain is None:
+        return []
+    h = mission.sortie.from_hangar
+    here = (h.lat_deg, h.lon_deg, h.elevation_m)
+    problems = []
+    for k, item in enumerate(mission.items):
+        if not isinstance(item, Takeoff | Waypoint | Land):
+            continue
+        there = (item.latitude_deg, item.longitude_deg, item.altitude_amsl_m)
+        length = distance_m(here[0], here[1], there[0], there[1])
+        if length > 1.0 and not isinstance(item, Takeoff | Land):
+            try:
+                ground = limits.terrain.profile(here[0], here[1], there[0], there[1], 30.0)
+            except ValueError as exc:  # off the DEM, or a void in it
+                problems.append(f"sortie {mission.number} leg to {_describe(mission, k)}: no terrain: {exc}")
+                here = there
+                continue
+            flown = np.linspace(here[2], there[2], len(ground))
+            gap = flown - ground
+            worst = int(np.argmin(gap))
+            if gap[worst] < limits.terrain_clearance_m - 1e-6:
+                along = length * worst / max(len(ground) - 1, 1)
+                problems.append(
+                    f"sortie {mission.number} leg to {_describe(mission, k)}: {flown[worst]:.0f} m AMSL "
+                    f"{along:.0f} m along it, {gap[worst]:.0f} m over the ground ({ground[worst]:.0f} m), "
+                    f"less than the {limits.terrain_clearance_m:.0f} m terrain clearance"
+                )
+        here = there
+    return problems
+
+
 def check_mission(mission: SortieMission, plan: MissionPlan, limits: Limits | None = None) -> list[str]:
     """Every problem of one mission of `plan` (empty when it may be sent)."""
     lim = limits or Limits()
-    return check_altitudes(mission, lim) + check_energy(mission, plan) + check_geofence(mission, lim)
+    return (
+        check_altitudes(mission, lim)
+        + check_energy(mission, plan)
+        + check_geofence(mission, lim)
+        + check_terrain(mission, lim)
+    )
 
 
 def check_missions(

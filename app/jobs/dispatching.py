@@ -22,7 +22,9 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
 from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
+from app.services.terrain import line_dem
 from app.weather import ForecastSource, WeatherProvider
+from mission.checks import Limits
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.flight import VehicleParams
 from mission.store import DispatchEvent as MissionEvent
@@ -114,12 +116,14 @@ class InProcessDispatchRunner:
                 raise ValueError("its plan or vehicle was deleted")
             flyable = mission_plan(session, plan)
             url, vehicle_id = vehicle.connection_url, vehicle.id
+            dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
         store = DbDispatchStore(self.sessions, dispatch_id)
         return Dispatcher(
             flyable,
             url,
             store,
             SimulatedHangar(self.swap_s),
+            limits=Limits(terrain=dem),
             connect_timeout_s=self.connect_timeout_s,
             on_telemetry=TelemetryRecorder(self.sessions, dispatch_id, self.telemetry_interval_s),
             on_params=lambda params: self._store_params(vehicle_id, params),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -392,3 +393,33 @@ def test_demo_real_line_has_the_csv_elevations(tmp_path: Path) -> None:
         assert near.min() - 0.01 <= h.elevation_m <= near.max() + 0.01
     assert len({h.elevation_m for h in hangars}) > 1
     assert home[2] == pad.elevation_m
+
+
+@BOTH
+def test_a_dispatch_over_a_ridge_is_refused_before_anything_is_sent(api: Api) -> None:
+    """With the ridge imported, the plan's sorties to the towers beyond it cross the ridge at their
+    altitudes over the towers: the dispatch fails in its mission check naming those legs, before it
+    connects to the vehicle (its link here leads nowhere)."""
+    from tests.app.test_plans import post_plan, wait_for
+
+    land = Terrain()
+    made = small_line(api)
+    assert _upload(api, made["line_id"], ("ridge.tif", land.raster())).status_code == 201
+    plan = wait_for(api, post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"], {"done"})
+    body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+    dispatch_id = api.post(
+        "/dispatches", "dispatcher", json={"plan_id": plan["id"], "vehicle_id": vehicle_id}
+    ).json()["id"]
+    for _ in range(300):
+        dispatch = api.get(f"/dispatches/{dispatch_id}").json()
+        if dispatch["status"] not in ("pending", "running"):
+            break
+        time.sleep(0.05)
+    assert dispatch["status"] == "failed", dispatch
+    error = dispatch["error"]
+    assert error.startswith("mission check failed") and "terrain clearance" in error, error
+    crossing = {int(line.split()[1]) for line in error.splitlines()[1:] if "terrain clearance" in line}
+    beyond = {k + 1 for k, s in enumerate(plan["result"]["sorties"]) if int(s["towers"][0]) >= 3}
+    assert crossing == beyond  # sorties to towers 3-5 cross the ridge, those to 0-2 do not
+    assert "connect" not in error

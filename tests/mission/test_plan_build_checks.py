@@ -211,3 +211,32 @@ def test_geofence(paper_plan: MissionPlan) -> None:
     assert not any("item 0 " in p for p in problems)  # the take-off, over the hangar, is inside
     with pytest.raises(ValueError, match="at least 3 vertices"):
         Limits(geofence=((0.0, 0.0), (1.0, 1.0)))
+
+
+class Ridge:
+    """Ground at `base` m with a `height` m ridge (100 m wide) crossing at `at` of the way east from
+    (38.0, -3.0): a stand-in DEM for the terrain check."""
+
+    def __init__(self, base: float, height: float, east_m: float):
+        self.base, self.height, self.east_m = base, height, east_m
+
+    def profile(
+        self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float = 30.0
+    ) -> np.ndarray:
+        n = max(2, int(distance_m(lat1, lon1, lat2, lon2) / spacing_m) + 1)
+        lon = np.linspace(lon1, lon2, n)
+        east = (lon - -3.0) * 111_320 * np.cos(np.radians(38.0))
+        return self.base + self.height * np.exp(-(((east - self.east_m) / 50.0) ** 2))
+
+
+def test_a_leg_through_a_ridge_is_refused_naming_it() -> None:
+    """Over flat ground the hilly sortie clears the terrain; a 500 m ridge 500 m east of the low hangar
+    (on the leg to the hill tower) is refused naming that leg and how far below the clearance it passes."""
+    s = _hilly_sortie()
+    plan = MissionPlan("hilly", (s,), (s.from_hangar, s.to_hangar), UAV, Flight())
+    m = build_sortie(s, UAV, Flight(), MissionOptions())
+    assert check_mission(m, plan, Limits(terrain=Ridge(100.0, 0.0, 500.0))) == []
+    problems = check_mission(m, plan, Limits(terrain=Ridge(100.0, 500.0, 500.0)))
+    approach = m.inspections[0].item_index - 2
+    assert len(problems) == 1 and problems[0].startswith(f"sortie 1 leg to item {approach} (Waypoint):")
+    assert "less than the 20 m terrain clearance" in problems[0]
