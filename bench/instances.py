@@ -29,11 +29,12 @@ def real_line_xy() -> np.ndarray:
 
 def with_flight(data: dict[str, Any], wind: tuple[float, float] | None = None) -> dict[str, Any]:
     """The instance flown in 3-D (`planner.flight.Flight`'s defaults): towers 40 m tall on ground that
-    climbs and falls like a mountain line (a random walk from 3000 m, 30 m a span), hangars at their
-    nearest tower's ground, and optionally a wind (speed, from)."""
+    climbs and falls like a mountain line (3000 m, +-600 m over about 380 spans, 15 m of noise), hangars
+    at their nearest tower's ground, and optionally a wind (speed, from)."""
     rng = np.random.default_rng(7)
     towers, hangars = data["towers"], data["hangars"]
-    ground = 3000 + np.cumsum(rng.normal(0, 30, len(towers)))
+    k = np.arange(len(towers))
+    ground = 3000 + 600 * np.sin(k / 60) + rng.normal(0, 15, len(towers))
     txy = np.array([[t["x"], t["y"]] for t in towers])
     for t, g in zip(towers, ground, strict=True):
         t["ground_elevation_m"], t["height_m"] = float(g), 40.0

@@ -31,8 +31,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
-# the kernel vector: cruise air speed, climb, descent, effective acceleration, acceptance radius, wind
-CRUISE, CLIMB, DESCENT, ACC, ACCEPT, WIND_E, WIND_N = range(7)
+# the kernel vector: cruise air speed, climb, descent, effective acceleration, acceptance radius, wind,
+# and FLAT (1.0 for the paper's calm flat model, where a leg's time is its length over the cruise speed)
+CRUISE, CLIMB, DESCENT, ACC, ACCEPT, WIND_E, WIND_N, FLAT = range(8)
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,7 @@ class Flight:
                 self.acceleration_mps2 / 2,
                 self.accept_radius_m,
                 *wind,
+                0.0,
             ],
             dtype=np.float64,
         )
@@ -98,7 +100,8 @@ class Flight:
 
 def flat_vector(cruise_mps: float, wind: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """The paper's model as a kernel vector: level legs at cruise speed, stops and climbs cost nothing."""
-    return np.array([cruise_mps, math.inf, math.inf, 0.0, 0.0, *wind], dtype=np.float64)
+    flat = 1.0 if wind == (0.0, 0.0) else 0.0
+    return np.array([cruise_mps, math.inf, math.inf, 0.0, 0.0, *wind, flat], dtype=np.float64)
 
 
 def wind_vector(speed_mps: float, from_deg: float) -> tuple[float, float]:
@@ -128,8 +131,10 @@ def descent_s(flight: Flight, height_m: float) -> float:
 def ground_speed(fm, dx, dy):
     """Speed over the ground along (dx, dy) flying at `fm`'s air speed in its wind; 0 when the wind
     is too strong to make way."""
-    d = math.sqrt(dx * dx + dy * dy)
     v = fm[CRUISE]
+    if fm[WIND_E] == 0.0 and fm[WIND_N] == 0.0:
+        return v
+    d = math.sqrt(dx * dx + dy * dy)
     if d == 0.0:
         return v
     ux = dx / d

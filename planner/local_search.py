@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from planner.flight import node_leg_s
+from planner.flight import CRUISE, FLAT, node_leg_s
 from planner.kernel import CLOCK_EVERY, KernelData, clock_s, leg_m
 
 INF = 1e300
@@ -23,21 +23,27 @@ INF = 1e300
 @njit(cache=True, nogil=True)
 def _sortie(buf, length, a, b, xy, wxy, z, risk, insp, n, fm, up, down):
     """Distance, duration (= energy), internal latency and risk sum of one sortie's content."""
-    d = leg_m(xy, n + a, buf[0])
-    clock = up[a] + node_leg_s(fm, wxy, z, n + a, buf[0])  # arming to arrival at the first tower
+    flat = fm[FLAT] > 0.0
+    step = leg_m(xy, n + a, buf[0])
+    d = step
+    clock = up[a] + (
+        step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, n + a, buf[0])
+    )  # arming to arrival at the first tower
     lat = 0.0
     psum = 0.0
     inspsum = 0.0
     for k in range(length):
         t = buf[k]
         if k > 0:
-            d += leg_m(xy, buf[k - 1], t)
-            clock += node_leg_s(fm, wxy, z, buf[k - 1], t)
+            step = leg_m(xy, buf[k - 1], t)
+            d += step
+            clock += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, buf[k - 1], t)
         lat += risk[t] * (clock + inspsum)
         psum += risk[t]
         inspsum += insp[t]
-    d += leg_m(xy, buf[length - 1], n + b)
-    clock += node_leg_s(fm, wxy, z, buf[length - 1], n + b) + down[b]
+    step = leg_m(xy, buf[length - 1], n + b)
+    d += step
+    clock += (step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, buf[length - 1], n + b)) + down[b]
     return d, clock + inspsum, lat, psum
 
 

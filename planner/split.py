@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from planner.flight import node_leg_s
+from planner.flight import CRUISE, FLAT, node_leg_s
 from planner.kernel import KernelData, leg_m
 
 INF = np.inf
@@ -75,6 +75,8 @@ def split_kernel(
     """DP over (position, landing slot, departure code); returns the cost and the sorties found."""
     m = penalty.shape[0]
     kh = near.shape[1]
+    flat = fm[FLAT] > 0.0
+    nearest_first = flat and np.all(down == down[0])  # landing costs grow along the candidates
     codes = 1
     for h in range(m):
         if radix[h] > 0:
@@ -94,7 +96,9 @@ def split_kernel(
             if limit[a] <= 0:
                 continue
             da = leg_m(xy, n + a, ti)
-            ta = up[a] + node_leg_s(fm, wxy, z, n + a, ti)  # arming to arrival at the first tower
+            ta = up[a] + (
+                da / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, n + a, ti)
+            )  # arming to arrival at the first tower
             for code in range(codes):
                 base = f[i, s, code]
                 if base == INF:
@@ -114,8 +118,9 @@ def split_kernel(
                 for j in range(i, min(n, i + maxt)):
                     tj = order[j]
                     if j > i:
-                        inner += leg_m(xy, prev, tj)
-                        tin += node_leg_s(fm, wxy, z, prev, tj)
+                        step = leg_m(xy, prev, tj)
+                        inner += step
+                        tin += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, prev, tj)
                     g += risk[tj] * (tin + inspsum)
                     pseg += risk[tj]
                     inspsum += insp[tj]
@@ -125,10 +130,12 @@ def split_kernel(
                         break
                     for bi in range(kh):
                         b = near[tj, bi]
-                        e = e0 + node_leg_s(fm, wxy, z, tj, n + b) + down[b]
-                        if e > usable + 1e-9:
-                            continue  # a farther hangar may be cheaper to reach (wind, altitudes)
                         db = leg_m(xy, tj, n + b)
+                        e = e0 + (db / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, tj, n + b)) + down[b]
+                        if e > usable + 1e-9:
+                            if nearest_first:
+                                break  # the candidates come nearest first: the rest cost more
+                            continue  # in 3-D a farther hangar may be cheaper to reach (wind, heights)
                         cost = base + cd * (da + inner + db) + penalty[a]
                         if cl != 0.0:
                             cost += cl * (pseg * ta + g + e * suffix[j + 1])

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from planner.flight import node_leg_s
+from planner.flight import CRUISE, FLAT, node_leg_s
 from planner.kernel import KernelData, leg_m
 from planner.model import Instance
 from planner.objective import Weights
@@ -46,6 +46,7 @@ def _greedy(order, xy, wxy, z, fm, up, down, risk, insp, nearest, n, start, usab
     """The paper's decoding of `order` into `route` (node numbers); returns the route length, distance,
     ratio sum, latency and the number of violations. Energy and time follow the flight model."""
     m = limits.shape[0]
+    flat = fm[FLAT] > 0.0
     departures = np.zeros(m, np.int64)
     cur = n + start
     departures[start] += 1
@@ -60,22 +61,38 @@ def _greedy(order, xy, wxy, z, fm, up, down, risk, insp, nearest, n, start, usab
     for k in range(order.shape[0]):
         t = order[k]
         home = nearest[t]
-        back = node_leg_s(fm, wxy, z, t, n + home) + down[home]
-        need = energy + node_leg_s(fm, wxy, z, cur, t) + insp[t] + back
+        back = (leg_m(xy, t, n + home) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, t, n + home)) + down[
+            home
+        ]
+        need = (
+            energy
+            + (leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, cur, t))
+            + insp[t]
+            + back
+        )
         if count > 0 and (need > usable + _EPS or count >= maxt):
             h = nearest[cur]
             distance += leg_m(xy, cur, n + h)
-            clock += node_leg_s(fm, wxy, z, cur, n + h) + down[h] + up[h]
+            clock += (
+                (leg_m(xy, cur, n + h) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, cur, n + h))
+                + down[h]
+                + up[h]
+            )
             route[length] = n + h
             length += 1
             departures[h] += 1
             cur = n + h
             energy = up[h]
             count = 0
-            need = energy + node_leg_s(fm, wxy, z, cur, t) + insp[t] + back
+            need = (
+                energy
+                + (leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, cur, t))
+                + insp[t]
+                + back
+            )
         if need > usable + _EPS:
             violations += 1
-        leg = node_leg_s(fm, wxy, z, cur, t)
+        leg = leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, cur, t)
         distance += leg_m(xy, cur, t)
         clock += leg
         latency += risk[t] * clock
