@@ -19,7 +19,6 @@ from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan
 from mission.plan import UavProfile as MissionUav
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import DispatchState
-from planner import parse_instance
 from planner.flight import Flight, wind_vector
 
 ACTIVE = ("pending", "running", "held")  # the vehicle is the dispatch's: held waits for the weather
@@ -107,10 +106,11 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         GeoSortie(hangars[s["from"]], hangars[s["to"]], tuple(towers[t] for t in s["towers"]))
         for s in plan.result["sorties"]
     )
-    instance = parse_instance(plan.instance)  # the flight model and wind the planner priced it with
-    uav = MissionUav(instance.uav.cruise_speed_mps, instance.uav.endurance_s, instance.uav.reserve_fraction)
-    wind = wind_vector(instance.wind_speed_mps, instance.wind_from_deg)
-    flight = instance.flight or Flight()
+    # the UAV, flight model and wind the planner priced it with, from its stored (validated) instance
+    u, w = plan.instance["uav"], plan.instance.get("wind") or {"speed_mps": 0.0, "from_deg": 0.0}
+    uav = MissionUav(u["cruise_speed_mps"], u["endurance_s"], u["reserve_fraction"])
+    wind = wind_vector(w["speed_mps"], w["from_deg"])
+    flight = Flight(**plan.instance["flight"]) if "flight" in plan.instance else Flight()
     return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind)
 
 
