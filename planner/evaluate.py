@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from planner.flight import BLOCKED_S
 from planner.model import Instance
 from planner.objective import Scale, Weights
 
@@ -130,11 +131,14 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
         legs = 0.0
         prev = start
         towers: list[int] = []
+        blocked: list[tuple[int, int]] = []
         energy = float(up[start - n]) if start >= n else uav.takeoff_s
         clock += energy
         while j < len(nodes) and nodes[j] < n:
             legs += leg(prev, nodes[j])
             step_s = leg_s(prev, nodes[j])
+            if step_s >= BLOCKED_S:
+                blocked.append((prev, nodes[j]))
             clock += step_s
             energy += step_s
             arrival.setdefault(nodes[j], clock)
@@ -145,6 +149,8 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
             j += 1
         end = nodes[j] if j < len(nodes) else prev
         legs += leg(prev, end)
+        if leg_s(prev, end) >= BLOCKED_S:
+            blocked.append((prev, end))
         last_s = leg_s(prev, end) + (float(down[end - n]) if end >= n else uav.landing_s)
         clock += last_s
         energy += last_s
@@ -154,7 +160,12 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
         if start >= n:
             departures[start] += 1
         reserve_left = uav.endurance_s - energy
-        if reserve_left < uav.reserve_s - _EPS:
+        for a, b in blocked:
+            violations.append(
+                f"sortie {number}: the leg {ident(a)} → {ident(b)} was not surveyed against the terrain "
+                "(too long, off the DEM, or over ground it cannot clear within the height limit)"
+            )
+        if not blocked and reserve_left < uav.reserve_s - _EPS:
             violations.append(
                 f"sortie {number} ({from_id} → {to_id}): needs {energy:.1f} s, leaving {reserve_left:.1f} s; "
                 f"the reserve is {uav.reserve_s:.1f} s"

@@ -15,7 +15,9 @@ stop to stop (a PX4 multicopter stops at every waypoint) between two working poi
 A leg takes the longer of its horizontal and vertical times (PX4 flies both at once). Horizontally it
 runs at the ground speed the wind triangle gives for the air speed `cruise_mps`, plus `v / (a / 2)` for
 stopping and starting (`acceleration_mps2` is PX4's `MPC_ACC_HOR`; its jerk-limited ramps make the
-effective rate about half); vertically at `climb_mps` or `descent_mps`.
+effective rate about half); vertically at `climb_mps` or `descent_mps`. Where a DEM was surveyed
+(`planner.terrain`), a leg that would not clear the ground flies through its via points instead (each
+part a leg as above), and a leg left out of the survey is not flown.
 
 Without a `Flight` (the paper's model) legs are flat straight lines at cruise speed (in the wind, if
 any), take-off and landing cost the UAV's fixed `takeoff_s` and `landing_s`, and no stop costs
@@ -31,9 +33,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+BLOCKED_S = 1e9
+"""The time of a leg that may not be flown: beyond any battery, and finite so that sums stay numbers."""
+
 # the kernel vector: cruise air speed, climb, descent, effective acceleration, acceptance radius, wind,
-# and FLAT (1.0 for the paper's calm flat model, where a leg's time is its length over the cruise speed)
-CRUISE, CLIMB, DESCENT, ACC, ACCEPT, WIND_E, WIND_N, FLAT = range(8)
+# FLAT (1.0 for the paper's calm flat model, where a leg's time is its length over the cruise speed) and
+# TERRAIN (1.0 where the legs were surveyed against a DEM, `planner.terrain`)
+CRUISE, CLIMB, DESCENT, ACC, ACCEPT, WIND_E, WIND_N, FLAT, TERRAIN = range(9)
 
 
 @dataclass(frozen=True)
@@ -79,6 +85,7 @@ class Flight:
                 self.accept_radius_m,
                 *wind,
                 0.0,
+                0.0,
             ],
             dtype=np.float64,
         )
@@ -101,7 +108,7 @@ class Flight:
 def flat_vector(cruise_mps: float, wind: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """The paper's model as a kernel vector: level legs at cruise speed, stops and climbs cost nothing."""
     flat = 1.0 if wind == (0.0, 0.0) else 0.0
-    return np.array([cruise_mps, math.inf, math.inf, 0.0, 0.0, *wind, flat], dtype=np.float64)
+    return np.array([cruise_mps, math.inf, math.inf, 0.0, 0.0, *wind, flat, 0.0], dtype=np.float64)
 
 
 def wind_vector(speed_mps: float, from_deg: float) -> tuple[float, float]:
@@ -179,6 +186,16 @@ def leg_s(fm, dx, dy, dz):
 
 
 @njit(cache=True, nogil=True)
-def node_leg_s(fm, wxy, z, p, q):
-    """The leg from node p's working point to node q's (rows of `wxy`, entries of `z`)."""
+def node_leg_s(fm, wxy, z, lift, p, q):
+    """The leg from node p's working point to node q's (rows of `wxy`, entries of `z`); where the legs
+    were surveyed against terrain, its time from `lift` (`planner.terrain.TerrainLegs.table`), and
+    `BLOCKED_S` if it was not surveyed."""
+    if fm[TERRAIN] != 0.0:
+        for k in range(lift.shape[1]):
+            other = lift[p, k, 0]
+            if other < 0.0:
+                break
+            if other == q:
+                return lift[p, k, 1]
+        return BLOCKED_S
     return leg_s(fm, wxy[q, 0] - wxy[p, 0], wxy[q, 1] - wxy[p, 1], z[q] - z[p])

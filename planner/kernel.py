@@ -48,7 +48,8 @@ class KernelData:
     `near_hangar_m[t]` their distances: a sortie may only start or end at one of the candidates of its
     first or last tower. With few hangars the list holds all of them and the split is exact. Distances
     are measured between `xy`; energy is priced by the flight model `fm` between the working points
-    (`wxy`, `z`), plus each hangar's take-off `up_s` and landing `down_s` (`planner.flight`).
+    (`wxy`, `z`, and over terrain the legs' ceilings `lift`, `planner.terrain`), plus each hangar's
+    take-off `up_s` and landing `down_s` (`planner.flight`).
     """
 
     n: int
@@ -56,6 +57,7 @@ class KernelData:
     xy: np.ndarray
     wxy: np.ndarray
     z: np.ndarray
+    lift: np.ndarray
     fm: np.ndarray
     up_s: np.ndarray
     down_s: np.ndarray
@@ -83,6 +85,7 @@ class KernelData:
             xy=np.ascontiguousarray(instance.xy, dtype=np.float64),
             wxy=np.ascontiguousarray(instance.wxy, dtype=np.float64),
             z=np.ascontiguousarray(instance.z, dtype=np.float64),
+            lift=np.ascontiguousarray(instance.lift, dtype=np.float64),
             fm=np.ascontiguousarray(instance.fm, dtype=np.float64),
             up_s=np.ascontiguousarray(instance.up_s, dtype=np.float64),
             down_s=np.ascontiguousarray(instance.down_s, dtype=np.float64),

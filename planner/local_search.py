@@ -21,13 +21,13 @@ INF = 1e300
 
 
 @njit(cache=True, nogil=True)
-def _sortie(buf, length, a, b, xy, wxy, z, risk, insp, n, fm, up, down):
+def _sortie(buf, length, a, b, xy, wxy, z, lift, risk, insp, n, fm, up, down):
     """Distance, duration (= energy), internal latency and risk sum of one sortie's content."""
     flat = fm[FLAT] > 0.0
     step = leg_m(xy, n + a, buf[0])
     d = step
     clock = up[a] + (
-        step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, n + a, buf[0])
+        step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, n + a, buf[0])
     )  # arming to arrival at the first tower
     lat = 0.0
     psum = 0.0
@@ -37,13 +37,13 @@ def _sortie(buf, length, a, b, xy, wxy, z, risk, insp, n, fm, up, down):
         if k > 0:
             step = leg_m(xy, buf[k - 1], t)
             d += step
-            clock += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, buf[k - 1], t)
+            clock += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, buf[k - 1], t)
         lat += risk[t] * (clock + inspsum)
         psum += risk[t]
         inspsum += insp[t]
     step = leg_m(xy, buf[length - 1], n + b)
     d += step
-    clock += (step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, buf[length - 1], n + b)) + down[b]
+    clock += (step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, buf[length - 1], n + b)) + down[b]
     return d, clock + inspsum, lat, psum
 
 
@@ -64,7 +64,27 @@ def _ratio_window(before, b1, l1, b2, l2, after, risk):
 
 @njit(cache=True, nogil=True)
 def _refresh(
-    order, st, hs, xy, wxy, z, risk, insp, n, fm, up, down, pos, sid, sd, sdur, slat, sp, pbefore, tstart
+    order,
+    st,
+    hs,
+    xy,
+    wxy,
+    z,
+    lift,
+    risk,
+    insp,
+    n,
+    fm,
+    up,
+    down,
+    pos,
+    sid,
+    sd,
+    sdur,
+    slat,
+    sp,
+    pbefore,
+    tstart,
 ):
     """Recompute per-tower positions and per-sortie aggregates after a move."""
     ks = st.shape[0] - 1
@@ -73,7 +93,9 @@ def _refresh(
     for k in range(ks):
         length = st[k + 1] - st[k]
         seg = order[st[k] : st[k + 1]]
-        d, dur, lat, ps = _sortie(seg, length, hs[k], hs[k + 1], xy, wxy, z, risk, insp, n, fm, up, down)
+        d, dur, lat, ps = _sortie(
+            seg, length, hs[k], hs[k + 1], xy, wxy, z, lift, risk, insp, n, fm, up, down
+        )
         sd[k] = d
         sdur[k] = dur
         slat[k] = lat
@@ -102,6 +124,7 @@ def _delta(
     xy,
     wxy,
     z,
+    lift,
     risk,
     insp,
     n,
@@ -123,7 +146,7 @@ def _delta(
     """Change of the objective if sortie x (and y > x, or y < 0 for none) get the new contents."""
     if lx < 1 or lx > maxt:
         return INF
-    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, wxy, z, risk, insp, n, fm, up, down)
+    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, wxy, z, lift, risk, insp, n, fm, up, down)
     if durx > usable + 1e-9:
         return INF
     total_p = pbefore[st.shape[0] - 1]
@@ -143,7 +166,7 @@ def _delta(
         return delta + cl * lat_delta
     if ly < 1 or ly > maxt:
         return INF
-    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, wxy, z, risk, insp, n, fm, up, down)
+    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, wxy, z, lift, risk, insp, n, fm, up, down)
     if dury > usable + 1e-9:
         return INF
     shift_y = dury - sdur[y]
@@ -244,6 +267,7 @@ def local_search_kernel(
     xy,
     wxy,
     z,
+    lift,
     risk,
     insp,
     n,
@@ -279,6 +303,7 @@ def local_search_kernel(
         xy,
         wxy,
         z,
+        lift,
         risk,
         insp,
         n,
@@ -357,6 +382,7 @@ def local_search_kernel(
                                 xy,
                                 wxy,
                                 z,
+                                lift,
                                 risk,
                                 insp,
                                 n,
@@ -408,6 +434,7 @@ def local_search_kernel(
                         xy,
                         wxy,
                         z,
+                        lift,
                         risk,
                         insp,
                         n,
@@ -451,6 +478,7 @@ def local_search_kernel(
                             xy,
                             wxy,
                             z,
+                            lift,
                             risk,
                             insp,
                             n,
@@ -482,6 +510,7 @@ def local_search_kernel(
                         xy,
                         wxy,
                         z,
+                        lift,
                         risk,
                         insp,
                         n,
@@ -530,6 +559,7 @@ def local_search(
         data.xy,
         data.wxy,
         data.z,
+        data.lift,
         data.risk,
         data.inspect_s,
         data.n,

@@ -15,7 +15,8 @@ from functools import cached_property
 
 import numpy as np
 
-from planner.flight import Flight, flat_vector, node_leg_s, wind_vector
+from planner.flight import TERRAIN, Flight, flat_vector, node_leg_s, wind_vector
+from planner.terrain import TerrainLegs
 
 UNLIMITED_DEPARTURES = 1_000_000
 
@@ -84,6 +85,9 @@ class Instance:
     wind_speed_mps: float = 0.0
     wind_from_deg: float = 0.0
     """A constant wind over the line (where it blows from, clockwise from north)."""
+    terrain: TerrainLegs | None = None
+    """The legs surveyed against a DEM and their via points (None: every leg flies straight); needs a
+    `flight`."""
 
     def __post_init__(self) -> None:
         n, m = len(self.tower_ids), len(self.hangar_ids)
@@ -101,6 +105,12 @@ class Instance:
             value = getattr(self, name)
             if value is not None and value.shape != (size,):
                 raise ValueError(f"{name} needs {size} values, got shape {value.shape}")
+        if self.terrain is not None:
+            if self.flight is None:
+                raise ValueError("terrain needs a flight model (the flat model flies no altitudes)")
+            bad = [k for k in self.terrain.paths if not (0 <= k[0] < k[1] < n + m)]
+            if bad:
+                raise ValueError(f"terrain: legs {bad[:3]} do not join two different nodes")
         arrays = ("xy", "risk", "inspect_s", "max_departures", "elevation_m", "height_m", "landing_target")
         for name in arrays:
             if getattr(self, name) is not None:
@@ -110,7 +120,19 @@ class Instance:
     def fm(self) -> np.ndarray:
         """The flight model as the kernels take it (`planner.flight`)."""
         cruise, wind = self.uav.cruise_speed_mps, wind_vector(self.wind_speed_mps, self.wind_from_deg)
-        return flat_vector(cruise, wind) if self.flight is None else self.flight.vector(cruise, wind)
+        fm = flat_vector(cruise, wind) if self.flight is None else self.flight.vector(cruise, wind)
+        fm[TERRAIN] = 0.0 if self.terrain is None else 1.0
+        return fm
+
+    @cached_property
+    def lift(self) -> np.ndarray:
+        """The surveyed legs' times as the kernels take them (`TerrainLegs.table`; rows without entries
+        without terrain)."""
+        nodes = self.num_towers + self.num_hangars
+        t = self.terrain
+        out = np.zeros((nodes, 0, 2)) if t is None else t.table(self.fm, self.wxy, self.z)
+        out.setflags(write=False)
+        return out
 
     @cached_property
     def wxy(self) -> np.ndarray:
@@ -170,8 +192,8 @@ class Instance:
         return float(self.up_s.min() + self.down_s.min())
 
     def leg_s(self, p: int, q: int) -> float:
-        """Time of the leg from node p's working point to node q's (flight model)."""
-        return float(node_leg_s(self.fm, self.wxy, self.z, p, q))
+        """Time of the leg from node p's working point to node q's (flight model, over terrain)."""
+        return float(node_leg_s(self.fm, self.wxy, self.z, self.lift, p, q))
 
     @cached_property
     def dist(self) -> np.ndarray:

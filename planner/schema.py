@@ -8,6 +8,7 @@ check structure only; `planner.bounds.infeasibility` says when the UAV cannot se
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Literal
@@ -19,6 +20,7 @@ from pydantic_core import ErrorDetails
 from planner.flight import Flight
 from planner.geo import centroid, to_local
 from planner.model import UAV, UNLIMITED_DEPARTURES, Instance
+from planner.terrain import TerrainLegs, Via, leg_key
 
 DEFAULT_INSPECT_S = 360.0
 
@@ -80,6 +82,21 @@ class WindIn(_Strict):
     from_deg: float = Field(ge=0, lt=360)
 
 
+class TerrainIn(_Strict):
+    """`planner.terrain.TerrainLegs` by ids: each surveyed leg as [from, to, via], the via points flown
+    from `from` to `to` as [lat, lon, altitude_m] (crs wgs84) or [x, y, altitude_m] (crs local), or null
+    where the straight leg clears the ground; a leg not listed is not flown."""
+
+    legs: list[tuple[str, str, list[tuple[float, float, float]] | None]]
+
+    @model_validator(mode="after")
+    def _altitudes_in_range(self) -> TerrainIn:
+        bad = [leg[:2] for leg in self.legs if any(not -500 <= p[2] <= 9500 for p in leg[2] or ())]
+        if bad:
+            raise ValueError(f"legs {bad[:3]}: via altitudes must be within -500 and 9500 m AMSL")
+        return self
+
+
 class UAVIn(_Strict):
     cruise_speed_mps: float = Field(gt=0)
     endurance_s: float = Field(gt=0)
@@ -98,6 +115,7 @@ class InstanceIn(_Strict):
     start_hangar: str
     flight: FlightIn | None = None
     wind: WindIn | None = None
+    terrain: TerrainIn | None = None
 
     @model_validator(mode="after")
     def _coordinates_match_crs(self) -> InstanceIn:
@@ -121,9 +139,32 @@ class InstanceIn(_Strict):
         problems += [f"id '{i}' is used by a tower and a hangar" for i in sorted(shared)]
         if self.start_hangar not in {h.id for h in self.hangars}:
             problems.append(f"start_hangar '{self.start_hangar}' is not a hangar of this instance")
+        if self.terrain is not None:
+            problems += self._terrain_problems()
         if problems:
             raise ValueError("; ".join(problems))
         return self
+
+    def _terrain_problems(self) -> list[str]:
+        assert self.terrain is not None
+        if self.flight is None:
+            return ["terrain: needs a flight model (the flat model flies no altitudes)"]
+        known = {p.id for p in (*self.towers, *self.hangars)}
+        problems, seen = [], set()
+        for a, b, via in self.terrain.legs:
+            if self.crs == "wgs84" and any(
+                not (-90 <= p[0] <= 90 and -180 <= p[1] <= 180) for p in via or ()
+            ):
+                problems.append(f"terrain leg {a} → {b}: a via point is not a position (lat, lon)")
+            unknown = [x for x in (a, b) if x not in known]
+            if unknown:
+                problems.append(f"terrain leg {a} → {b}: '{unknown[0]}' is no tower or hangar here")
+            elif a == b:
+                problems.append(f"terrain leg {a} → {b}: a leg joins two different nodes")
+            elif frozenset((a, b)) in seen:
+                problems.append(f"terrain leg {a} → {b}: listed twice (a leg is surveyed both ways at once)")
+            seen.add(frozenset((a, b)))
+        return problems[:20]
 
 
 def _describe(error: ErrorDetails, data: Any) -> str:
@@ -190,7 +231,22 @@ def parse_instance(data: Any) -> Instance:
         landing_target=np.array([h.landing_target for h in spec.hangars], dtype=np.bool_),
         wind_speed_mps=0.0 if spec.wind is None else spec.wind.speed_mps,
         wind_from_deg=0.0 if spec.wind is None else spec.wind.from_deg,
+        terrain=None if spec.terrain is None else _terrain(spec.terrain, points, origin),
     )
+
+
+def _terrain(spec: TerrainIn, points: Sequence[_Point], origin: tuple[float, float] | None) -> TerrainLegs:
+    """The survey on the instance's plane, each leg's via points from its lower-numbered node."""
+    index = {p.id: k for k, p in enumerate(points)}
+    paths: dict[tuple[int, int], Via] = {}
+    for a, b, given in spec.legs:
+        via = np.array(given or np.zeros((0, 3)), dtype=float).reshape(-1, 3)
+        if origin is not None and len(via):
+            via[:, :2] = to_local(via[:, 0], via[:, 1], origin)
+        p, q = index[a], index[b]
+        rows = [(float(x), float(y), float(alt)) for x, y, alt in via]
+        paths[leg_key(p, q)] = tuple(rows if p < q else rows[::-1])
+    return TerrainLegs(paths)
 
 
 def read_instance(path: str | Path) -> Instance:
@@ -260,4 +316,11 @@ def instance_to_dict(instance: Instance) -> dict[str, Any]:
         out["flight"] = asdict(instance.flight)
     if instance.wind_speed_mps:
         out["wind"] = {"speed_mps": instance.wind_speed_mps, "from_deg": instance.wind_from_deg}
+    if instance.terrain is not None:
+        ident = instance.node_id
+        legs = [
+            [ident(p), ident(q), [list(v) for v in via] or None]
+            for (p, q), via in instance.terrain.paths.items()
+        ]
+        out["terrain"] = {"legs": legs}
     return out

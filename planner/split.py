@@ -56,6 +56,7 @@ def split_kernel(
     xy,
     wxy,
     z,
+    lift,
     fm,
     up,
     down,
@@ -97,7 +98,7 @@ def split_kernel(
                 continue
             da = leg_m(xy, n + a, ti)
             ta = up[a] + (
-                da / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, n + a, ti)
+                da / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, n + a, ti)
             )  # arming to arrival at the first tower
             for code in range(codes):
                 base = f[i, s, code]
@@ -120,7 +121,7 @@ def split_kernel(
                     if j > i:
                         step = leg_m(xy, prev, tj)
                         inner += step
-                        tin += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, prev, tj)
+                        tin += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, prev, tj)
                     g += risk[tj] * (tin + inspsum)
                     pseg += risk[tj]
                     inspsum += insp[tj]
@@ -131,7 +132,8 @@ def split_kernel(
                     for bi in range(kh):
                         b = near[tj, bi]
                         db = leg_m(xy, tj, n + b)
-                        e = e0 + (db / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, tj, n + b)) + down[b]
+                        back = db / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, tj, n + b)
+                        e = e0 + back + down[b]
                         if e > usable + 1e-9:
                             if nearest_first:
                                 break  # the candidates come nearest first: the rest cost more
@@ -200,14 +202,14 @@ def exact_fits(n: int, candidates: int, codes: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def split_cost(order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, limits,
-               radix, exact):  # fmt: skip
+def split_cost(order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl,
+               limits, radix, exact):  # fmt: skip
     """`split(...).cost` for one order inside numba loops: the plain split, then, if it over-uses a
     hangar, the exact one with departures counted (`radix`). INF when no split flies the order; NaN when
     the exact split would be too big (`exact` False) and the caller must run the full `split`."""
     m = limits.shape[0]
     cost, _, hangars = split_kernel(
-        order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
+        order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
         np.zeros(m, np.int64), limits,
     )  # fmt: skip
     if cost == INF:
@@ -220,7 +222,7 @@ def split_cost(order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usab
     if not exact:
         return np.nan
     cost, _, _ = split_kernel(
-        order, xy, wxy, z, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
+        order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
         radix, limits,
     )  # fmt: skip
     return cost
@@ -257,6 +259,7 @@ def split(
             data.xy,
             data.wxy,
             data.z,
+            data.lift,
             data.fm,
             data.up_s,
             data.down_s,
