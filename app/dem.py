@@ -214,12 +214,26 @@ class Dem:
             raise DemError(f"no elevation for {len(problems)} point(s): {shown}{more}", problems)
         return out.reshape(shape)
 
+    @property
+    def spacing_m(self) -> float:
+        """The profiles' default step: half the finest raster's cell (so the samples see every crest it
+        has), between 1 and 30 m."""
+        cells = []
+        for r in self.rasters:
+            size = min(abs(r.transform.a), abs(r.transform.e))
+            if r.crs.is_geographic:
+                lat = math.radians((r.bounds[1] + r.bounds[3]) / 2)
+                size *= 111_320.0 * max(math.cos(lat), 0.01)
+            cells.append(size)
+        return min(max(min(cells) / 2, 1.0), 30.0)
+
     def profile(
-        self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float = 30.0
+        self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float | None = None
     ) -> np.ndarray:
         """Ground elevations along the geodesic from point 1 to point 2, both ends included, at equal steps
-        of at most `spacing_m`: sample i of n + 1 lies i / n of the way (a spacing below the raster's
-        resolution lets the samples see every crest the raster has)."""
+        of at most `spacing_m` (default `self.spacing_m`): sample i of n + 1 lies i / n of the way."""
+        if spacing_m is None:
+            spacing_m = self.spacing_m
         if not (math.isfinite(spacing_m) and spacing_m > 0):
             raise ValueError(f"spacing_m must be positive, got {spacing_m}")
         distance = _GEOD.inv(lon1, lat1, lon2, lat2)[2]
@@ -231,6 +245,8 @@ class Dem:
         )
         return self.elevations(np.asarray(line.lats, float), np.asarray(line.lons, float))
 
-    def max_along(self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float = 30.0) -> float:
+    def max_along(
+        self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float | None = None
+    ) -> float:
         """The highest ground of `profile` (for terrain clearance on a leg)."""
         return float(np.max(self.profile(lat1, lon1, lat2, lon2, spacing_m)))

@@ -5,7 +5,8 @@ planner priced the sorties with: the take-off climbs over the departure hangar's
 altitude (pad + `transit_height_m`); for each tower: point the gimbal at its mid-height, fly to its
 approach point (`standoff_m` from the tower on `standoff_bearing_deg`, at its top + `clearance_m`),
 start photos, hold for its inspection time, stop photos; then fly to over the arrival hangar at its
-working altitude and land. Each leg climbs or descends as it goes (PX4 flies both at once). (No orbit:
+working altitude and land. Each leg climbs or descends as it goes (PX4 flies both at once); over
+terrain, a leg the plan's survey raised (`mission.terrain`) flies through its via points. (No orbit:
 a PX4 multicopter hovers at a NAV_LOITER_TIME's centre, over the tower top, whatever its radius.) The
 landing asks for precision landing only where the arrival hangar has a landing target: without one PX4
 searches for it before touching down. Altitudes are AMSL (see `mission.items`), from each tower's own
@@ -14,9 +15,9 @@ ground elevation and each hangar's pad, so hangars and towers may stand at diffe
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
-from mission.geodesy import offset
 from mission.items import (
     ChangeSpeed,
     GimbalNeutral,
@@ -30,7 +31,8 @@ from mission.items import (
     Waypoint,
     to_raw,
 )
-from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, UavProfile
+from mission.plan import GeoHangar, GeoSortie, GeoTower, GeoVia, MissionPlan, UavProfile
+from mission.terrain import approach, leg_via
 from planner.flight import Flight
 
 
@@ -76,24 +78,39 @@ def working_altitude(hangar: GeoHangar, flight: Flight) -> float:
 
 def approach_point(tower: GeoTower, flight: Flight) -> tuple[float, float]:
     """Where the UAV holds to inspect `tower`: `standoff_m` from it on `standoff_bearing_deg`."""
-    here = (tower.lat_deg, tower.lon_deg)
-    return offset(*here, flight.standoff_bearing_deg, flight.standoff_m) if flight.standoff_m > 0 else here
+    return approach(tower.lat_deg, tower.lon_deg, flight)
 
 
 def build_sortie(
-    sortie: GeoSortie, uav: UavProfile, flight: Flight, options: MissionOptions, number: int = 1
+    sortie: GeoSortie,
+    uav: UavProfile,
+    flight: Flight,
+    options: MissionOptions,
+    number: int = 1,
+    terrain: Mapping[tuple[str, str], GeoVia] | None = None,
 ) -> SortieMission:
-    """The mission of `sortie` (typed items), ending in a landing at its arrival hangar."""
+    """The mission of `sortie` (typed items), ending in a landing at its arrival hangar; over `terrain`
+    (the plan's surveyed legs, `MissionPlan.terrain`) a leg raised over the ground flies its via points
+    as waypoints."""
     start, end = sortie.from_hangar, sortie.to_hangar
     takeoff = working_altitude(start, flight)
     items: list[MissionItem] = [
         Takeoff(start.lat_deg, start.lon_deg, takeoff),
         ChangeSpeed(uav.cruise_speed_mps),
     ]
+    here = start.id
+
+    def lift(to: str) -> None:
+        nonlocal here
+        if terrain is not None:
+            items.extend(Waypoint(*via) for via in leg_via(terrain, here, to))
+        here = to
+
     inspections: list[Inspection] = []
     for tower in sortie.towers:
         approach = approach_point(tower, flight)
         altitude = tower.top_amsl_m + flight.clearance_m
+        lift(tower.id)
         items.append(
             PointGimbalAt(tower.lat_deg, tower.lon_deg, tower.ground_elevation_m + tower.height_m / 2)
         )
@@ -104,6 +121,7 @@ def build_sortie(
         items.append(StopPhotos())
     if sortie.towers:
         items.append(GimbalNeutral())
+    lift(end.id)
     items.append(Waypoint(end.lat_deg, end.lon_deg, working_altitude(end, flight)))
     items.append(
         Land(end.lat_deg, end.lon_deg, end.elevation_m, options.precision_landing and end.landing_target)
@@ -114,7 +132,9 @@ def build_sortie(
 def build_plan(plan: MissionPlan, options: MissionOptions | None = None) -> list[SortieMission]:
     """One mission per sortie of `plan`, numbered from 1."""
     opts = options or MissionOptions()
-    return [build_sortie(s, plan.uav, plan.flight, opts, k) for k, s in enumerate(plan.sorties, 1)]
+    return [
+        build_sortie(s, plan.uav, plan.flight, opts, k, plan.terrain) for k, s in enumerate(plan.sorties, 1)
+    ]
 
 
 def land_at(hangar: GeoHangar, altitude_amsl_m: float) -> list[MissionItem]:

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
-import numpy as np
 from shapely.geometry import LineString, Point, Polygon
 
 from mission.build import SortieMission
@@ -19,6 +17,7 @@ from mission.flight import Leg, legs
 from mission.geodesy import distance_m
 from mission.items import Land, MissionItem, PointGimbalAt, Takeoff, Waypoint
 from mission.plan import MissionPlan
+from mission.terrain import GroundProfile, straight_gap
 
 PROJECTION_TOLERANCE = 1e-4
 """The planner measures legs on a local plane (azimuthal equidistant), the check on the ellipsoid: over
@@ -33,18 +32,11 @@ class MissionCheckError(ValueError):
         self.problems = problems
 
 
-class GroundProfile(Protocol):
-    """Ground elevations (AMSL) sampled along a straight leg, both ends included (`app.dem.Dem`)."""
-
-    def profile(
-        self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float = ...
-    ) -> np.ndarray: ...
-
-
 @dataclass(frozen=True)
 class Limits:
-    """`max_height_m` above the ground below each waypoint (the nearest hangar's pad or tower's ground:
-    lines climb mountains, so a ceiling over the sortie's lowest ground would ground them);
+    """`max_height_m` above the ground below each waypoint (the DEM's, or without one the nearest
+    hangar's pad or tower's ground: lines climb mountains, so a ceiling over the sortie's lowest ground
+    would ground them);
     `min_clearance_m` over each tower top; `geofence` a polygon of (lat, lon) vertices the whole flight
     path must stay inside; with `terrain` (a DEM), every leg at least `terrain_clearance_m` over the
     ground along it."""
@@ -69,8 +61,14 @@ def _describe(mission: SortieMission, index: int) -> str:
     return f"item {index} ({type(mission.items[index]).__name__})"
 
 
-def _ground_below(mission: SortieMission, lat: float, lon: float) -> float:
-    """The ground under a point of the sortie: that of the nearest of its hangars and towers."""
+def _ground_below(mission: SortieMission, lat: float, lon: float, terrain: GroundProfile | None) -> float:
+    """The ground under a point of the sortie: the DEM's where there is one, else that of the nearest of
+    its hangars and towers."""
+    if terrain is not None:
+        try:
+            return float(terrain.profile(lat, lon, lat, lon)[0])
+        except ValueError:
+            pass  # off the DEM: `check_terrain` says so
     s = mission.sortie
     points = [
         (s.from_hangar.lat_deg, s.from_hangar.lon_deg, s.from_hangar.elevation_m),
@@ -87,7 +85,8 @@ def check_altitudes(mission: SortieMission, limits: Limits) -> list[str]:
     for k, item in enumerate(mission.items):
         if not isinstance(item, Takeoff | Waypoint):
             continue
-        ceiling = _ground_below(mission, item.latitude_deg, item.longitude_deg) + limits.max_height_m
+        ground = _ground_below(mission, item.latitude_deg, item.longitude_deg, limits.terrain)
+        ceiling = ground + limits.max_height_m
         if item.altitude_amsl_m > ceiling + 1e-6:
             problems.append(
                 f"sortie {mission.number} {_describe(mission, k)}: altitude "
@@ -157,7 +156,7 @@ def check_geofence(mission: SortieMission, limits: Limits) -> list[str]:
 
 def check_terrain(mission: SortieMission, limits: Limits) -> list[str]:
     """Each leg between two waypoints (a straight line in 3-D, as PX4 flies it) at least
-    `terrain_clearance_m` over the DEM's ground along it, sampled every 30 m; the take-off and the
+    `terrain_clearance_m` over the DEM's ground along it (sampled finer than its cells); the take-off and the
     landing, vertical over their pads, are not legs."""
     if limits.terrain is None:
         return []
@@ -171,19 +170,18 @@ def check_terrain(mission: SortieMission, limits: Limits) -> list[str]:
         length = distance_m(here[0], here[1], there[0], there[1])
         if length > 1.0 and not isinstance(item, Takeoff | Land):
             try:
-                ground = limits.terrain.profile(here[0], here[1], there[0], there[1], 30.0)
+                ground = limits.terrain.profile(here[0], here[1], there[0], there[1])
             except ValueError as exc:  # off the DEM, or a void in it
                 problems.append(f"sortie {mission.number} leg to {_describe(mission, k)}: no terrain: {exc}")
                 here = there
                 continue
-            flown = np.linspace(here[2], there[2], len(ground))
-            gap = flown - ground
-            worst = int(np.argmin(gap))
-            if gap[worst] < limits.terrain_clearance_m - 1e-6:
+            gap, worst = straight_gap(ground, here[2], there[2])
+            if gap < limits.terrain_clearance_m - 1e-6:
                 along = length * worst / max(len(ground) - 1, 1)
+                flown = ground[worst] + gap
                 problems.append(
-                    f"sortie {mission.number} leg to {_describe(mission, k)}: {flown[worst]:.0f} m AMSL "
-                    f"{along:.0f} m along it, {gap[worst]:.0f} m over the ground ({ground[worst]:.0f} m), "
+                    f"sortie {mission.number} leg to {_describe(mission, k)}: {flown:.0f} m AMSL "
+                    f"{along:.0f} m along it, {gap:.0f} m over the ground ({ground[worst]:.0f} m), "
                     f"less than the {limits.terrain_clearance_m:.0f} m terrain clearance"
                 )
         here = there

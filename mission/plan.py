@@ -9,7 +9,9 @@ documented defaults apply: a 40 m tower on flat ground at elevation 0 m AMSL (or
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -18,6 +20,8 @@ from planner.flight import Flight, wind_vector
 from planner.geo import to_wgs84
 
 DEFAULT_TOWER_HEIGHT_M = 40.0
+GeoVia = tuple[tuple[float, float, float], ...]
+"""A leg's via points, (lat, lon, altitude AMSL) in flying order."""
 
 
 def _check_lat_lon(what: str, lat: float, lon: float) -> None:
@@ -114,6 +118,10 @@ class MissionPlan:
     uav: UavProfile
     flight: Flight = field(default_factory=Flight)
     wind: tuple[float, float] = (0.0, 0.0)
+    terrain: Mapping[tuple[str, str], GeoVia] | None = None
+    """The via points (lat, lon, altitude AMSL) of the legs the planner's terrain survey raised over the
+    ground, keyed by the two ids in sorted order and flown from the first (`mission.terrain.leg_via`);
+    None: no survey."""
 
     def __post_init__(self) -> None:
         if not self.sorties:
@@ -208,5 +216,32 @@ def from_evaluation(
     uav = UavProfile(instance.uav.cruise_speed_mps, instance.uav.endurance_s, instance.uav.reserve_fraction)
     wind = wind_vector(instance.wind_speed_mps, instance.wind_from_deg)
     return MissionPlan(
-        instance.name, sorties, tuple(hangars.values()), uav, instance.flight or Flight(), wind
-    )
+        instance.name, sorties, tuple(hangars.values()), uav, instance.flight or Flight(), wind,
+        None if instance.terrain is None else _terrain_wgs84(instance),
+    )  # fmt: skip
+
+
+def terrain_by_ids(
+    legs: Iterable[Sequence[Any]],
+) -> dict[tuple[str, str], GeoVia]:
+    """Surveyed legs `[from, to, via]` (the instance contract's `terrain.legs`, crs wgs84) keyed as
+    `MissionPlan.terrain` keys them; straight legs are left out."""
+    out = {}
+    for a, b, via in legs:
+        if via:
+            points = tuple((float(lat), float(lon), float(alt)) for lat, lon, alt in via)
+            out[(a, b) if a < b else (b, a)] = points if a < b else points[::-1]
+    return out
+
+
+def _terrain_wgs84(instance: Instance) -> dict[tuple[str, str], GeoVia]:
+    """The instance's surveyed via points on the map, keyed as `MissionPlan.terrain` keys them."""
+    assert instance.terrain is not None and instance.origin_lat_lon is not None
+    legs = []
+    for (p, q), via in instance.terrain.paths.items():
+        if via:
+            xy = np.array([v[:2] for v in via], dtype=float)
+            latlon = to_wgs84(xy, instance.origin_lat_lon)
+            points = [[float(la), float(lo), v[2]] for (la, lo), v in zip(latlon, via, strict=True)]
+            legs.append([instance.node_id(p), instance.node_id(q), points])
+    return terrain_by_ids(legs)

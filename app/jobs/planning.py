@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.models import Plan, PlanSortie
 from app.models.base import utcnow
+from app.services.terrain import survey_instance
 from planner import Instance, Weights, parse_instance
 from planner.solve import Stop, solve
 
@@ -107,8 +108,10 @@ def run_plan(
 
         try:
             weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
+            # over the line's DEM the legs are surveyed first; the plan keeps the instance it was made of
+            instance = survey_instance(session, plan.line_id, plan.instance)
             result = solve(
-                parse_instance(plan.instance),
+                parse_instance(instance),
                 weights,
                 time_limit_s=plan.time_limit_s,
                 max_iterations=plan.max_iterations,
@@ -127,12 +130,13 @@ def run_plan(
             _finish(session, plan_id, status=status, status_reason=reason)
             session.commit()
             return status
-        return _store_result(session, plan, result)
+        return _store_result(session, plan, result, instance)
 
 
-def _store_result(session: Session, plan: Plan, result: dict[str, Any]) -> str:
-    """Result, metrics and sorties of a finished job, written in one transaction. A job that found no
-    route is `failed`, with the planner's reasons (a proof of infeasibility, or the search's failure)."""
+def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance: dict[str, Any]) -> str:
+    """Result, metrics and sorties of a finished job and the instance it planned, written in one
+    transaction. A job that found no route is `failed`, with the planner's reasons (a proof of
+    infeasibility, or the search's failure)."""
     metrics = {
         **(plan.metrics or {}),
         **{
@@ -156,11 +160,20 @@ def _store_result(session: Session, plan: Plan, result: dict[str, Any]) -> str:
         verdict = "infeasible" if result.get("proven_infeasible") else "no plan found"
         reason = f"{verdict}: " + "; ".join(result.get("violations") or ["the planner found no route"])
         done = _finish(
-            session, plan.id, status="failed", status_reason=reason, result=result, metrics=metrics
+            session,
+            plan.id,
+            status="failed",
+            status_reason=reason,
+            result=result,
+            metrics=metrics,
+            instance=instance,
         )
         session.commit()
         return "failed" if done else "gone"
-    if not _finish(session, plan.id, status="done", result=result, metrics=metrics, progress=1.0):
+    done = _finish(
+        session, plan.id, status="done", result=result, metrics=metrics, progress=1.0, instance=instance
+    )
+    if not done:
         session.rollback()
         return "gone"
     for k, s in enumerate(result.get("sorties", []), start=1):

@@ -15,7 +15,7 @@ from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.models.base import utcnow
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
-from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan
+from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import DispatchState
@@ -111,7 +111,9 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
     uav = MissionUav(u["cruise_speed_mps"], u["endurance_s"], u["reserve_fraction"])
     wind = wind_vector(w["speed_mps"], w["from_deg"])
     flight = Flight(**plan.instance["flight"]) if "flight" in plan.instance else Flight()
-    return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind)
+    surveyed = plan.instance.get("terrain")
+    legs = None if surveyed is None else terrain_by_ids(surveyed["legs"])
+    return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind, legs)
 
 
 def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:

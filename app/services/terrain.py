@@ -13,7 +13,7 @@ imports the API, starts without paying for it."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy import select
@@ -25,6 +25,8 @@ from app.models.terrain import KEPT_SOURCES
 from app.schemas.common import storable
 from app.schemas.terrain import TerrainImport, TerrainRasterPublic
 from app.services import crud, lines
+from mission.checks import Limits
+from planner import parse_instance
 
 if TYPE_CHECKING:
     from app.dem import Dem, Raster
@@ -127,6 +129,22 @@ def line_dem(session: Session, line_id: int) -> Dem | None:
 
     rows = _stored(session, line_id)
     return Dem(_decode(rows)) if rows else None
+
+
+def survey_instance(session: Session, line_id: int, data: dict[str, Any]) -> dict[str, Any]:
+    """The planner instance `data` of a line with its legs surveyed over the line's DEM
+    (`mission.terrain.survey`, with the clearance the mission check keeps), so the planner raises the
+    legs over ridges and flies none it cannot clear; `data` itself where the line has no DEM or the
+    instance flies flat."""
+    from mission.terrain import survey
+
+    dem = line_dem(session, line_id)
+    if dem is None or "flight" not in data:
+        return data
+    instance = parse_instance(data)
+    lat_lon = np.array([[p["lat"], p["lon"]] for p in (*data["towers"], *data["hangars"])], dtype=float)
+    legs = survey(instance, lat_lon, dem, clearance_m=Limits().terrain_clearance_m)
+    return {**data, "terrain": {"legs": legs}}
 
 
 def list_rasters(

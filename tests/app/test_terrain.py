@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import csv
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -60,12 +59,13 @@ def utm(lat: float, lon: float) -> tuple[float, float]:
 
 class Terrain:
     """An analytic landscape in UTM 19S around `small_line`: ground rising 0.05 m per m to the north, a
-    400 m ridge (40 m wide) across the line between towers 2 and 3, and a 300 m deep valley (σ 100 m)
-    500 m east of tower 2, rastered at 10 m."""
+    ridge (400 m high by default, 40 m wide) across the line between towers 2 and 3, and a 300 m deep
+    valley (σ 100 m) 500 m east of tower 2, rastered at 10 m."""
 
-    BASE, SLOPE, RIDGE, VALLEY = 2500.0, 0.05, 400.0, 300.0
+    BASE, SLOPE, VALLEY = 2500.0, 0.05, 300.0
 
-    def __init__(self) -> None:
+    def __init__(self, ridge_m: float = 400.0) -> None:
+        self.RIDGE = ridge_m
         self.tower = [utm(-17.4 + 0.0027 * k, -66.15) for k in range(6)]
         self.y0 = self.tower[0][1]
         self.ridge_y = (self.tower[2][1] + self.tower[3][1]) / 2
@@ -172,16 +172,19 @@ def test_first_raster_with_data_wins_and_gaps_are_named() -> None:
 
 def test_profile_includes_both_ends_and_max_along_sees_the_ridge() -> None:
     """A profile across a projected raster's ridge starts and ends at the end points' elevations, has
-    one sample per 30 m or less, and its maximum is the ridge crest, far above both ends."""
+    one sample per half cell (5 m on this 10 m raster; at most 30 m on any), and its maximum is the
+    ridge crest, far above both ends."""
     land = Terrain()
     dem = Dem([read_raster("ridge.tif", land.raster())])
     (lat2, lon2), (lat3, lon3) = (-17.4 + 0.0027 * 2, -66.15), (-17.4 + 0.0027 * 3, -66.15)
     profile = dem.profile(lat2, lon2, lat3, lon3)
     ends = dem.elevations(np.array([lat2, lat3]), np.array([lon2, lon3]))
     assert profile[0] == pytest.approx(ends[0]) and profile[-1] == pytest.approx(ends[1])
-    assert len(profile) == math.ceil(299.5 / 30) + 1
+    assert dem.spacing_m == pytest.approx(5.0)
+    assert len(profile) == math.ceil(299.5 / 5) + 1
+    assert len(dem.profile(lat2, lon2, lat3, lon3, spacing_m=30)) == math.ceil(299.5 / 30) + 1
     crest = land.z(land.tower[2][0], land.ridge_y)
-    top = dem.max_along(lat2, lon2, lat3, lon3, spacing_m=5)
+    top = dem.max_along(lat2, lon2, lat3, lon3)
     assert crest - 10 < top < crest + 1
     assert top > max(ends) + 350
 
@@ -395,31 +398,85 @@ def test_demo_real_line_has_the_csv_elevations(tmp_path: Path) -> None:
     assert home[2] == pad.elevation_m
 
 
+def _mock_at(api: Api, hangar_id: int, line_id: int) -> Any:
+    """A mock quadrotor (500x) standing on the pad of a hangar of the line."""
+    from mission.mock.autopilot import MockAutopilot
+    from mission.plan import UavProfile
+
+    pad = next(h for h in _hangars(api, line_id) if h["id"] == hangar_id)
+    home = (pad["lat"], pad["lon"], pad["elevation_m"])
+    return MockAutopilot("udpin://127.0.0.1:0", home, UavProfile(15, 1800, 0.2), speedup=500, swap_s=30)
+
+
 @BOTH
-def test_a_dispatch_over_a_ridge_is_refused_before_anything_is_sent(api: Api) -> None:
-    """With the ridge imported, the plan's sorties to the towers beyond it cross the ridge at their
-    altitudes over the towers: the dispatch fails in its mission check naming those legs, before it
-    connects to the vehicle (its link here leads nowhere)."""
+def test_a_ridge_raises_the_legs_over_it_and_the_plan_flies(api: Api) -> None:
+    """The 400 m ridge between towers 2 and 3: the plan's survey gives every leg across it via points
+    that climb over the crest with the 20 m terrain clearance, each over the DEM's ground by that (not
+    the 120 m height limit's worth over the towers), and leaves the legs on the plain slope straight. The
+    missions fly those via points: the crossing sorties clear the crest by 20 m, the mission check
+    passes, and the plan flies to done on the mock."""
+    from tests.app.test_dispatches import _wait
+    from tests.app.test_plans import post_plan, wait_for
+
+    land = Terrain()
+    made = small_line(api)
+    raster = land.raster()
+    assert _upload(api, made["line_id"], ("ridge.tif", raster)).status_code == 201
+    dem = Dem.from_bytes([("ridge.tif", raster)])
+    t2, t3 = _towers(api, made["line_id"])[2:4]
+    crest = dem.max_along(t2["lat"], t2["lon"], t3["lat"], t3["lon"])
+    plan = wait_for(api, post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"], {"done"})
+    legs = {(a, b): via for a, b, via in api.get(f"/plans/{plan['id']}/instance").json()["terrain"]["legs"]}
+    span = legs[("2", "3")]
+    # (the crest between the samples, 5 m apart on a ridge 40 m wide, is up to 2 m higher than they see)
+    assert span and max(alt for _, _, alt in span) >= crest + 18
+    for lat, lon, alt in (p for via in legs.values() for p in via or ()):
+        over = alt - float(dem.elevations(np.array([lat]), np.array([lon]))[0])
+        assert 20 <= over <= 22.5, (lat, lon, alt, over)
+    assert all(legs[(a, b)] is None for a, b in (("0", "1"), ("1", "2"), ("3", "4"), ("4", "5")))
+    crossing = 0
+    for k, sortie in enumerate(plan["result"]["sorties"], 1):
+        wpl = api.get(f"/plans/{plan['id']}/missions/{k}", params={"format": "wpl"}).text
+        altitudes = [float(row.split("\t")[10]) for row in wpl.splitlines()[2:]]
+        ends = (sortie["from"], sortie["to"])
+        north = {int(t) >= 3 for t in sortie["towers"]} | {h.endswith("H2") for h in ends}
+        if len(north) > 1:  # a stop on each side of the ridge
+            crossing += 1
+            assert max(altitudes) >= crest + 18, (k, sortie, altitudes)
+    assert crossing >= 1
+    mock = _mock_at(api, made["hangar_ids"][0], made["line_id"])
+    mock.start()
+    try:
+        body = {"name": "v", "connection_url": f"udpout://127.0.0.1:{mock.address[1]}"}
+        vehicle = api.post("/vehicles", "dispatcher", json=body | {"uav_profile_id": made["uav_profile_id"]})
+        body = {"plan_id": plan["id"], "vehicle_id": vehicle.json()["id"]}
+        dispatch = _wait(
+            api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"}
+        )
+    finally:
+        mock.stop()
+    assert dispatch["status"] == "done", dispatch["error"]
+
+
+@BOTH
+def test_a_tower_too_short_for_the_terrain_clearance_makes_the_plan_infeasible(api: Api) -> None:
+    """Tower 4 is 5 m tall: its inspection point (top + 10 m) is less than the 20 m terrain clearance
+    over the ground, so the survey leaves every leg to it out, and the plan is infeasible naming those
+    legs (instead of a mission the check would refuse); a dispatch of it is refused."""
     from tests.app.test_plans import post_plan, wait_for
 
     land = Terrain()
     made = small_line(api)
     assert _upload(api, made["line_id"], ("ridge.tif", land.raster())).status_code == 201
+    short = _towers(api, made["line_id"])[4]
+    assert api.patch(f"/towers/{short['id']}", "dispatcher", json={"height_m": 5.0}).status_code == 200
     plan = wait_for(api, post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"], {"done"})
+    legs = api.get(f"/plans/{plan['id']}/instance").json()["terrain"]["legs"]
+    assert not [leg for leg in legs if "4" in leg[:2]] and [leg for leg in legs if "5" in leg[:2]]
+    assert plan["metrics"]["feasible"] is False
+    blocked = [v for v in plan["result"]["violations"] if "not surveyed against the terrain" in v]
+    assert blocked and all(" 4 " in v or "→ 4 " in v for v in blocked), blocked
     body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
-    dispatch_id = api.post(
-        "/dispatches", "dispatcher", json={"plan_id": plan["id"], "vehicle_id": vehicle_id}
-    ).json()["id"]
-    for _ in range(300):
-        dispatch = api.get(f"/dispatches/{dispatch_id}").json()
-        if dispatch["status"] not in ("pending", "running"):
-            break
-        time.sleep(0.05)
-    assert dispatch["status"] == "failed", dispatch
-    error = dispatch["error"]
-    assert error.startswith("mission check failed") and "terrain clearance" in error, error
-    crossing = {int(line.split()[1]) for line in error.splitlines()[1:] if "terrain clearance" in line}
-    beyond = {k + 1 for k, s in enumerate(plan["result"]["sorties"]) if int(s["towers"][0]) >= 3}
-    assert crossing == beyond  # sorties to towers 3-5 cross the ridge, those to 0-2 do not
-    assert "connect" not in error
+    dispatch = api.post("/dispatches", "dispatcher", json={"plan_id": plan["id"], "vehicle_id": vehicle_id})
+    assert dispatch.status_code == 422 and "not feasible" in dispatch.text, dispatch.text

@@ -214,11 +214,12 @@ def test_geofence(paper_plan: MissionPlan) -> None:
 
 
 class Ridge:
-    """Ground at `base` m with a `height` m ridge (100 m wide) crossing at `at` of the way east from
-    (38.0, -3.0): a stand-in DEM for the terrain check."""
+    """The hilly sortie's ground (100 m at the low hangar, 350 m under the hill tower 1 km east, 400 m at
+    the high hangar 2 km east, linear between) with a `height` m ridge (100 m wide) crossing `east_m`
+    east of (38.0, -3.0): a stand-in DEM for the terrain check."""
 
-    def __init__(self, base: float, height: float, east_m: float):
-        self.base, self.height, self.east_m = base, height, east_m
+    def __init__(self, height: float, east_m: float):
+        self.height, self.east_m = height, east_m
 
     def profile(
         self, lat1: float, lon1: float, lat2: float, lon2: float, spacing_m: float = 30.0
@@ -226,17 +227,18 @@ class Ridge:
         n = max(2, int(distance_m(lat1, lon1, lat2, lon2) / spacing_m) + 1)
         lon = np.linspace(lon1, lon2, n)
         east = (lon - -3.0) * 111_320 * np.cos(np.radians(38.0))
-        return self.base + self.height * np.exp(-(((east - self.east_m) / 50.0) ** 2))
+        base = np.interp(east, [0.0, 1000.0, 2000.0], [100.0, 350.0, 400.0])
+        return base + self.height * np.exp(-(((east - self.east_m) / 50.0) ** 2))
 
 
 def test_a_leg_through_a_ridge_is_refused_naming_it() -> None:
-    """Over flat ground the hilly sortie clears the terrain; a 500 m ridge 500 m east of the low hangar
+    """Over its own ground the hilly sortie clears the terrain; a 500 m ridge 500 m east of the low hangar
     (on the leg to the hill tower) is refused naming that leg and how far below the clearance it passes."""
     s = _hilly_sortie()
     plan = MissionPlan("hilly", (s,), (s.from_hangar, s.to_hangar), UAV, Flight())
     m = build_sortie(s, UAV, Flight(), MissionOptions())
-    assert check_mission(m, plan, Limits(terrain=Ridge(100.0, 0.0, 500.0))) == []
-    problems = check_mission(m, plan, Limits(terrain=Ridge(100.0, 500.0, 500.0)))
+    assert check_mission(m, plan, Limits(terrain=Ridge(0.0, 500.0))) == []
+    problems = check_mission(m, plan, Limits(terrain=Ridge(500.0, 500.0)))
     approach = m.inspections[0].item_index - 2
     assert len(problems) == 1 and problems[0].startswith(f"sortie 1 leg to item {approach} (Waypoint):")
     assert "less than the 20 m terrain clearance" in problems[0]

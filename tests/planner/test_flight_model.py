@@ -2,8 +2,8 @@
 planner's energy of every sortie is the mission's, priced independently from its items on the ellipsoid.
 
 Lines are generated in WGS84 with mountain elevations, tower heights, landing targets, a wind and the
-flight model's options; the mission side (`mission.build`, `mission.checks`) never sees the planner's
-sortie figures."""
+flight model's options, and over generated hills and ridges whose legs are surveyed (`mission.terrain`);
+the mission side (`mission.build`, `mission.checks`) never sees the planner's sortie figures."""
 
 from __future__ import annotations
 
@@ -17,8 +17,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mission.build import build_plan
-from mission.checks import check_missions, mission_time_s
+from mission.checks import Limits, check_missions, mission_time_s
 from mission.plan import from_evaluation
+from mission.terrain import survey
 from planner import Weights, evaluate, parse_instance
 from planner.flight import Flight, leg_s, level_s, wind_vector
 from planner.solve import Stop, solve
@@ -26,11 +27,41 @@ from planner.solve import Stop, solve
 ORIGIN = (-17.55, -66.05)  # the Bolivian Andes, 2,500-4,500 m
 
 
+class Hills:
+    """Ground as a function of position: rolling hills 3,000 m up (±`relief_m`) and one straight ridge
+    `ridge_m` high and 60 m wide across the line; sampled every 5 m along a leg (`GroundProfile`)."""
+
+    def __init__(self, seed: int, relief_m: float, ridge_m: float):
+        rng = np.random.default_rng(seed)
+        self.relief, self.ridge = relief_m, ridge_m
+        self.phase = rng.uniform(0, 2 * math.pi, 2)
+        self.heading = rng.uniform(0, math.pi)
+        self.offset = rng.uniform(300, 2000)
+
+    def z(self, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
+        y = (np.asarray(lat) - ORIGIN[0]) * 111_320
+        x = (np.asarray(lon) - ORIGIN[1]) * 111_320 * math.cos(math.radians(ORIGIN[0]))
+        hills = self.relief * np.sin(x / 400 + self.phase[0]) * np.cos(y / 500 + self.phase[1])
+        across = x * math.cos(self.heading) + y * math.sin(self.heading) - self.offset
+        return 3000 + hills + self.ridge * np.exp(-((across / 30) ** 2))
+
+    def profile(self, lat1: float, lon1: float, lat2: float, lon2: float) -> np.ndarray:
+        length = math.hypot((lat2 - lat1) * 111_320, (lon2 - lon1) * 111_320 * math.cos(math.radians(lat1)))
+        t = np.linspace(0, 1, max(2, math.ceil(length / 5) + 1))
+        return np.asarray(self.z(lat1 + t * (lat2 - lat1), lon1 + t * (lon2 - lon1)), dtype=float)
+
+
 def mountain_line(
-    seed: int, flight: Flight, wind: tuple[float, float], cruise: float, endurance: float
+    seed: int,
+    flight: Flight,
+    wind: tuple[float, float],
+    cruise: float,
+    endurance: float,
+    hills: Hills | None = None,
 ) -> dict[str, Any]:
-    """A wiggly line of 3-9 towers 250-600 m apart climbing and falling over hundreds of metres, two or
-    three hangars beside it, and the UAV, flight and wind (speed, from) given: instance JSON."""
+    """A wiggly line of 3-9 towers 250-600 m apart climbing and falling over hundreds of metres (or
+    standing on `hills`), two or three hangars beside it, and the UAV, flight and wind (speed, from)
+    given: instance JSON."""
     rng = np.random.default_rng(seed)
     n, m = int(rng.integers(3, 10)), int(rng.integers(2, 4))
     spans = rng.uniform(250, 600, n)
@@ -61,6 +92,10 @@ def mountain_line(
         }
         for j, t in enumerate(sorted(rng.choice(n, m, replace=False)))
     ]
+    if hills is not None:
+        for item in (*towers, *hangars):
+            key = "ground_elevation_m" if "height_m" in item else "elevation_m"
+            item[key] = float(hills.z(item["lat"], item["lon"]))
     return {
         "name": "mountain",
         "crs": "wgs84",
@@ -106,6 +141,54 @@ def test_what_the_planner_calls_feasible_passes_the_mission_checks(data: dict[st
     flyable = from_evaluation(instance, evaluation)
     missions = build_plan(flyable)
     check_missions(missions, flyable)
+    for sortie, mission in zip(evaluation.sorties, missions, strict=True):
+        flown = mission_time_s(mission, flyable)[-1].cumulative_s
+        assert flown == pytest.approx(sortie.energy_s, rel=1e-4), (sortie, flown)
+
+
+def surveyed(data: dict[str, Any], hills: Hills) -> dict[str, Any]:
+    """`data` with its legs surveyed over `hills` at the mission check's clearance and height limit."""
+    instance = parse_instance(data)
+    lat_lon = np.array([[p["lat"], p["lon"]] for p in (*data["towers"], *data["hangars"])])
+    legs = survey(instance, lat_lon, hills, clearance_m=Limits().terrain_clearance_m)
+    return {**data, "terrain": {"legs": legs}}
+
+
+def hilly_line(
+    seed: int, flight: Flight, wind: tuple[float, float], relief_m: float, ridge_m: float
+) -> tuple[dict[str, Any], Hills]:
+    hills = Hills(seed, relief_m, ridge_m)
+    return surveyed(mountain_line(seed, flight, wind, 10.0, 1500.0, hills), hills), hills
+
+
+hilly_lines = st.builds(
+    hilly_line,
+    st.integers(0, 2**31),
+    flights,
+    winds,
+    st.sampled_from([20.0, 60.0, 120.0]),
+    st.sampled_from([0.0, 50.0, 100.0, 200.0]),
+)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(hilly_lines, st.integers(0, 3))
+def test_over_terrain_what_the_planner_calls_feasible_clears_it(
+    line: tuple[dict[str, Any], Hills], seed: int
+) -> None:
+    """Over hills and a ridge up to 200 m high, a feasible plan's missions pass every check with the
+    terrain (20 m over the ground along every leg, within 120 m of the ground at every waypoint), and
+    each sortie's energy as the planner prices it, via points and all, is the mission's within 1e-4."""
+    data, hills = line
+    instance = parse_instance(data)
+    plan = solve(instance, Weights(0.5, 0.5), Stop(time_limit_s=None, max_iterations=30), seed=seed)
+    if plan.evaluation is None or not plan.feasible:
+        return
+    evaluation = evaluate(instance, plan.evaluation.route, Weights(0.5, 0.5))
+    assert evaluation.feasible, evaluation.violations
+    flyable = from_evaluation(instance, evaluation)
+    missions = build_plan(flyable)
+    check_missions(missions, flyable, Limits(terrain=hills))
     for sortie, mission in zip(evaluation.sorties, missions, strict=True):
         flown = mission_time_s(mission, flyable)[-1].cumulative_s
         assert flown == pytest.approx(sortie.energy_s, rel=1e-4), (sortie, flown)
