@@ -21,13 +21,14 @@ from tests.planner.strategies import instances
 def test_heuristic_reaches_the_milp_optimum(inst: Instance, w: Weights) -> None:
     """On up to 9 towers, HGS's plan scores the MILP's proven optimum, for both objectives: no worse than
     the MILP's route, and no better than its proven bound (HiGHS stops within a 1e-7 relative gap, so
-    HGS may beat the MILP's route by that much, never its bound)."""
+    HGS may beat the MILP's route by that much, never its bound). 400 iterations: at 150 about one
+    instance in 60 kept a 0.5 % gap on one seed or another."""
     try:
         exact = solve_exact(inst, w, time_limit_s=60)
     except InfeasibleError:
         return
     assert exact.proven_optimal
-    ours = solve(inst, w, Stop(time_limit_s=None, max_iterations=150), seed=0).evaluation
+    ours = solve(inst, w, Stop(time_limit_s=None, max_iterations=400), seed=0).evaluation
     assert ours.feasible
     tol = 1e-9 * abs(exact.objective) + 1e-12
     assert exact.bound - tol <= ours.objective <= exact.objective + tol
