@@ -76,7 +76,9 @@ def main() -> None:
     lat_lon = np.array([[p["lat"], p["lon"]] for p in (*data["towers"], *data["hangars"])])
     limits = Limits(terrain=dem)
     began = time.perf_counter()
-    legs = survey(instance, lat_lon, dem, clearance_m=limits.terrain_clearance_m)
+    legs = survey(
+        instance, lat_lon, dem, clearance_m=limits.terrain_clearance_m, max_height_m=limits.max_height_m
+    )
     survey_s = time.perf_counter() - began
     raised = [via for _, _, via in legs if via]
     candidates = len(candidate_legs(instance))

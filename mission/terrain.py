@@ -7,9 +7,10 @@ reach): a leg that keeps the terrain clearance flies straight; one that does not
 the ground where it is lowest under the floor (clearance over the ground there), and each of its two
 parts is surveyed again the same way, until every part clears: the path follows the terrain as a pilot
 would fly over a ridge, every via point the clearance over the ground beneath it. Where the DEM does
-not cover a leg, or a working point itself is below the floor, the leg is left out and the planner does
-not fly it. The survey keeps `MARGIN_M` beyond the clearance, so that the check, sampling the same parts
-(from either end), passes too.
+not cover a leg, or a working point itself is below the floor or above the height limit over the
+ground, the leg is left out and the planner does not fly it. The survey keeps `MARGIN_M` beyond the
+clearance and under the height limit, so that the check, sampling the same parts (from either end),
+passes too.
 """
 
 from __future__ import annotations
@@ -107,11 +108,13 @@ def survey(
     ground: GroundProfile,
     *,
     clearance_m: float,
+    max_height_m: float,
 ) -> list[list[Any]]:
     """The candidate legs of `instance` (nodes at `lat_lon`, degrees, one row a node) over `ground`, as
     the instance contract's `terrain.legs`: `[from, to, via]`, via null where the straight leg keeps
     `clearance_m` over the ground, else the via points `[lat, lon, altitude]` from `from` to `to`; legs
-    that cannot be flown are left out."""
+    that cannot be flown are left out, and so is every leg of a working point more than `max_height_m`
+    over the ground beneath it (a tall tower's inspection point over a steep slope)."""
     if instance.flight is None:
         raise ValueError("a terrain survey needs the instance's flight model")
     n, flight, z, ident = instance.num_towers, instance.flight, instance.z, instance.node_id
@@ -119,8 +122,17 @@ def survey(
     for k, (lat, lon) in enumerate(lat_lon.tolist()):
         here = approach(lat, lon, flight) if k < n else (lat, lon)
         points.append((here[0], here[1], float(z[k])))
+    too_high = set()
+    for k, (lat, lon, alt) in enumerate(points):
+        try:
+            if alt - float(ground.profile(lat, lon, lat, lon)[0]) > max_height_m - MARGIN_M:
+                too_high.add(k)
+        except ValueError:
+            too_high.add(k)  # off the DEM
     legs: list[list[Any]] = []
     for p, q in candidate_legs(instance):
+        if p in too_high or q in too_high:
+            continue
         try:
             via = _path(ground, points[p], points[q], clearance_m + MARGIN_M, MAX_DEPTH)
         except ValueError:  # off the DEM, or a void in it

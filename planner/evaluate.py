@@ -163,7 +163,7 @@ def evaluate_nodes(instance: Instance, nodes: Sequence[int], weights: Weights) -
         for a, b in blocked:
             violations.append(
                 f"sortie {number}: the leg {ident(a)} → {ident(b)} was not surveyed against the terrain "
-                "(too long, off the DEM, or over ground it cannot clear within the height limit)"
+                "(too long, off the DEM, or an end too low or too high over the ground)"
             )
         if not blocked and reserve_left < uav.reserve_s - _EPS:
             violations.append(

@@ -22,7 +22,7 @@ part a leg as above), and a leg left out of the survey is not flown.
 Without a `Flight` (the paper's model) legs are flat straight lines at cruise speed (in the wind, if
 any), take-off and landing cost the UAV's fixed `takeoff_s` and `landing_s`, and no stop costs
 anything. The kernels take the model as a small vector (`Flight.vector`) and the working points as
-arrays.
+an array (x, y, altitude).
 """
 
 from __future__ import annotations
@@ -185,11 +185,12 @@ def leg_s(fm, dx, dy, dz):
     return max(level_s(fm, ground, ground_speed(fm, dx, dy)), vertical_s(fm, dz))
 
 
-@njit(cache=True, nogil=True)
-def node_leg_s(fm, wxy, z, lift, p, q):
-    """The leg from node p's working point to node q's (rows of `wxy`, entries of `z`); where the legs
+@njit(cache=True, nogil=True, inline="always")
+def node_leg_s(fm, wp, lift, p, q):
+    """The leg from node p's working point to node q's (rows of `wp`: x, y, altitude); where the legs
     were surveyed against terrain, its time from `lift` (`planner.terrain.TerrainLegs.table`), and
-    `BLOCKED_S` if it was not surveyed."""
+    `BLOCKED_S` if it was not surveyed. Inlined: a call per leg that takes arrays costs more than the
+    leg."""
     if fm[TERRAIN] != 0.0:
         for k in range(lift.shape[1]):
             other = lift[p, k, 0]
@@ -198,4 +199,4 @@ def node_leg_s(fm, wxy, z, lift, p, q):
             if other == q:
                 return lift[p, k, 1]
         return BLOCKED_S
-    return leg_s(fm, wxy[q, 0] - wxy[p, 0], wxy[q, 1] - wxy[p, 1], z[q] - z[p])
+    return leg_s(fm, wp[q, 0] - wp[p, 0], wp[q, 1] - wp[p, 1], wp[q, 2] - wp[p, 2])

@@ -48,15 +48,14 @@ class KernelData:
     `near_hangar_m[t]` their distances: a sortie may only start or end at one of the candidates of its
     first or last tower. With few hangars the list holds all of them and the split is exact. Distances
     are measured between `xy`; energy is priced by the flight model `fm` between the working points
-    (`wxy`, `z`, and over terrain the legs' ceilings `lift`, `planner.terrain`), plus each hangar's
-    take-off `up_s` and landing `down_s` (`planner.flight`).
+    (`wp`: x, y, altitude; over terrain the surveyed legs' times `lift`, `planner.terrain`), plus each
+    hangar's take-off `up_s` and landing `down_s` (`planner.flight`).
     """
 
     n: int
     m: int
     xy: np.ndarray
-    wxy: np.ndarray
-    z: np.ndarray
+    wp: np.ndarray
     lift: np.ndarray
     fm: np.ndarray
     up_s: np.ndarray
@@ -83,8 +82,7 @@ class KernelData:
             n=n,
             m=m,
             xy=np.ascontiguousarray(instance.xy, dtype=np.float64),
-            wxy=np.ascontiguousarray(instance.wxy, dtype=np.float64),
-            z=np.ascontiguousarray(instance.z, dtype=np.float64),
+            wp=instance.wp,
             lift=np.ascontiguousarray(instance.lift, dtype=np.float64),
             fm=np.ascontiguousarray(instance.fm, dtype=np.float64),
             up_s=np.ascontiguousarray(instance.up_s, dtype=np.float64),

@@ -21,13 +21,13 @@ INF = 1e300
 
 
 @njit(cache=True, nogil=True)
-def _sortie(buf, length, a, b, xy, wxy, z, lift, risk, insp, n, fm, up, down):
+def _sortie(buf, length, a, b, xy, wp, lift, risk, insp, n, fm, up, down):
     """Distance, duration (= energy), internal latency and risk sum of one sortie's content."""
     flat = fm[FLAT] > 0.0
     step = leg_m(xy, n + a, buf[0])
     d = step
     clock = up[a] + (
-        step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, n + a, buf[0])
+        step / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, n + a, buf[0])
     )  # arming to arrival at the first tower
     lat = 0.0
     psum = 0.0
@@ -37,13 +37,13 @@ def _sortie(buf, length, a, b, xy, wxy, z, lift, risk, insp, n, fm, up, down):
         if k > 0:
             step = leg_m(xy, buf[k - 1], t)
             d += step
-            clock += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, buf[k - 1], t)
+            clock += step / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, buf[k - 1], t)
         lat += risk[t] * (clock + inspsum)
         psum += risk[t]
         inspsum += insp[t]
     step = leg_m(xy, buf[length - 1], n + b)
     d += step
-    clock += (step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, buf[length - 1], n + b)) + down[b]
+    clock += (step / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, buf[length - 1], n + b)) + down[b]
     return d, clock + inspsum, lat, psum
 
 
@@ -68,8 +68,7 @@ def _refresh(
     st,
     hs,
     xy,
-    wxy,
-    z,
+    wp,
     lift,
     risk,
     insp,
@@ -93,9 +92,7 @@ def _refresh(
     for k in range(ks):
         length = st[k + 1] - st[k]
         seg = order[st[k] : st[k + 1]]
-        d, dur, lat, ps = _sortie(
-            seg, length, hs[k], hs[k + 1], xy, wxy, z, lift, risk, insp, n, fm, up, down
-        )
+        d, dur, lat, ps = _sortie(seg, length, hs[k], hs[k + 1], xy, wp, lift, risk, insp, n, fm, up, down)
         sd[k] = d
         sdur[k] = dur
         slat[k] = lat
@@ -122,8 +119,7 @@ def _delta(
     st,
     hs,
     xy,
-    wxy,
-    z,
+    wp,
     lift,
     risk,
     insp,
@@ -146,7 +142,7 @@ def _delta(
     """Change of the objective if sortie x (and y > x, or y < 0 for none) get the new contents."""
     if lx < 1 or lx > maxt:
         return INF
-    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, wxy, z, lift, risk, insp, n, fm, up, down)
+    dx, durx, latx, px = _sortie(bx, lx, hs[x], hs[x + 1], xy, wp, lift, risk, insp, n, fm, up, down)
     if durx > usable + 1e-9:
         return INF
     total_p = pbefore[st.shape[0] - 1]
@@ -166,7 +162,7 @@ def _delta(
         return delta + cl * lat_delta
     if ly < 1 or ly > maxt:
         return INF
-    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, wxy, z, lift, risk, insp, n, fm, up, down)
+    dy, dury, laty, py = _sortie(by, ly, hs[y], hs[y + 1], xy, wp, lift, risk, insp, n, fm, up, down)
     if dury > usable + 1e-9:
         return INF
     shift_y = dury - sdur[y]
@@ -265,8 +261,7 @@ def local_search_kernel(
     visit,
     neighbours,
     xy,
-    wxy,
-    z,
+    wp,
     lift,
     risk,
     insp,
@@ -301,8 +296,7 @@ def local_search_kernel(
         st,
         hs,
         xy,
-        wxy,
-        z,
+        wp,
         lift,
         risk,
         insp,
@@ -380,8 +374,7 @@ def local_search_kernel(
                                 st,
                                 hs,
                                 xy,
-                                wxy,
-                                z,
+                                wp,
                                 lift,
                                 risk,
                                 insp,
@@ -432,8 +425,7 @@ def local_search_kernel(
                         st,
                         hs,
                         xy,
-                        wxy,
-                        z,
+                        wp,
                         lift,
                         risk,
                         insp,
@@ -476,8 +468,7 @@ def local_search_kernel(
                             st,
                             hs,
                             xy,
-                            wxy,
-                            z,
+                            wp,
                             lift,
                             risk,
                             insp,
@@ -508,8 +499,7 @@ def local_search_kernel(
                         st,
                         hs,
                         xy,
-                        wxy,
-                        z,
+                        wp,
                         lift,
                         risk,
                         insp,
@@ -557,8 +547,7 @@ def local_search(
         visit,
         neighbours,
         data.xy,
-        data.wxy,
-        data.z,
+        data.wp,
         data.lift,
         data.risk,
         data.inspect_s,

@@ -160,6 +160,13 @@ class Instance:
         return out
 
     @cached_property
+    def wp(self) -> np.ndarray:
+        """The working points as the kernels take them: rows of x, y (`wxy`) and altitude (`z`)."""
+        out = np.ascontiguousarray(np.column_stack([self.wxy, self.z]), dtype=np.float64)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
     def up_s(self) -> np.ndarray:
         """Per hangar: arming to its working point (the take-off)."""
         extra = 0.0 if self.flight is None else self.flight.takeoff_s()
@@ -193,7 +200,7 @@ class Instance:
 
     def leg_s(self, p: int, q: int) -> float:
         """Time of the leg from node p's working point to node q's (flight model, over terrain)."""
-        return float(node_leg_s(self.fm, self.wxy, self.z, self.lift, p, q))
+        return float(node_leg_s(self.fm, self.wp, self.lift, p, q))
 
     @cached_property
     def dist(self) -> np.ndarray:

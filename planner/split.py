@@ -54,8 +54,7 @@ NO_SPLIT = SplitResult(INF, np.zeros(0, np.int64), np.zeros(0, np.int64))
 def split_kernel(
     order,
     xy,
-    wxy,
-    z,
+    wp,
     lift,
     fm,
     up,
@@ -98,7 +97,7 @@ def split_kernel(
                 continue
             da = leg_m(xy, n + a, ti)
             ta = up[a] + (
-                da / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, n + a, ti)
+                da / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, n + a, ti)
             )  # arming to arrival at the first tower
             for code in range(codes):
                 base = f[i, s, code]
@@ -121,7 +120,7 @@ def split_kernel(
                     if j > i:
                         step = leg_m(xy, prev, tj)
                         inner += step
-                        tin += step / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, prev, tj)
+                        tin += step / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, prev, tj)
                     g += risk[tj] * (tin + inspsum)
                     pseg += risk[tj]
                     inspsum += insp[tj]
@@ -132,7 +131,7 @@ def split_kernel(
                     for bi in range(kh):
                         b = near[tj, bi]
                         db = leg_m(xy, tj, n + b)
-                        back = db / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, tj, n + b)
+                        back = db / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, tj, n + b)
                         e = e0 + back + down[b]
                         if e > usable + 1e-9:
                             if nearest_first:
@@ -202,14 +201,14 @@ def exact_fits(n: int, candidates: int, codes: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def split_cost(order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl,
+def split_cost(order, xy, wp, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl,
                limits, radix, exact):  # fmt: skip
     """`split(...).cost` for one order inside numba loops: the plain split, then, if it over-uses a
     hangar, the exact one with departures counted (`radix`). INF when no split flies the order; NaN when
     the exact split would be too big (`exact` False) and the caller must run the full `split`."""
     m = limits.shape[0]
     cost, _, hangars = split_kernel(
-        order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
+        order, xy, wp, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
         np.zeros(m, np.int64), limits,
     )  # fmt: skip
     if cost == INF:
@@ -222,7 +221,7 @@ def split_cost(order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start
     if not exact:
         return np.nan
     cost, _, _ = split_kernel(
-        order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
+        order, xy, wp, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, np.zeros(m),
         radix, limits,
     )  # fmt: skip
     return cost
@@ -257,8 +256,7 @@ def split(
         cost, starts, hangars = split_kernel(
             order,
             data.xy,
-            data.wxy,
-            data.z,
+            data.wp,
             data.lift,
             data.fm,
             data.up_s,

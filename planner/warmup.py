@@ -67,6 +67,7 @@ def _warm() -> None:
         (_line("warm-up: departures counted", 10, 5, 2), one_iteration),
         (_hubs("warm-up: Lagrangian split", 13), Stop(time_limit_s=None, max_evaluations=1)),  # one order
     )
+    lines[0][0].leg_s(0, 1)  # the evaluator calls the leg from Python; the kernels inline it
     for weights in WEIGHTS:
         for instance, stop in lines:
             for solver in (HGS(), *BASELINES.values()):

@@ -133,9 +133,9 @@ def line_dem(session: Session, line_id: int) -> Dem | None:
 
 def survey_instance(session: Session, line_id: int, data: dict[str, Any]) -> dict[str, Any]:
     """The planner instance `data` of a line with its legs surveyed over the line's DEM
-    (`mission.terrain.survey`, with the clearance the mission check keeps), so the planner raises the
-    legs over ridges and flies none it cannot clear; `data` itself where the line has no DEM or the
-    instance flies flat."""
+    (`mission.terrain.survey`, with the clearance and height limit the mission check keeps), so the
+    planner raises the legs over ridges and flies none it cannot clear; `data` itself where the line has
+    no DEM or the instance flies flat."""
     from mission.terrain import survey
 
     dem = line_dem(session, line_id)
@@ -143,7 +143,10 @@ def survey_instance(session: Session, line_id: int, data: dict[str, Any]) -> dic
         return data
     instance = parse_instance(data)
     lat_lon = np.array([[p["lat"], p["lon"]] for p in (*data["towers"], *data["hangars"])], dtype=float)
-    legs = survey(instance, lat_lon, dem, clearance_m=Limits().terrain_clearance_m)
+    limits = Limits()
+    legs = survey(
+        instance, lat_lon, dem, clearance_m=limits.terrain_clearance_m, max_height_m=limits.max_height_m
+    )
     return {**data, "terrain": {"legs": legs}}
 
 

@@ -42,7 +42,7 @@ _EPS = 1e-6  # the evaluator's tolerance on the reserve
 
 
 @njit(cache=True, nogil=True)
-def _greedy(order, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
+def _greedy(order, xy, wp, lift, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
             route):  # fmt: skip
     """The paper's decoding of `order` into `route` (node numbers); returns the route length, distance,
     ratio sum, latency and the number of violations. Energy and time follow the flight model."""
@@ -62,11 +62,11 @@ def _greedy(order, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start
     for k in range(order.shape[0]):
         t = order[k]
         home = nearest[t]
-        home_s = leg_m(xy, t, n + home) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, t, n + home)
+        home_s = leg_m(xy, t, n + home) / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, t, n + home)
         back = home_s + down[home]
         need = (
             energy
-            + (leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, cur, t))
+            + (leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, cur, t))
             + insp[t]
             + back
         )
@@ -74,7 +74,7 @@ def _greedy(order, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start
             h = nearest[cur]
             distance += leg_m(xy, cur, n + h)
             clock += (
-                (leg_m(xy, cur, n + h) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, cur, n + h))
+                (leg_m(xy, cur, n + h) / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, cur, n + h))
                 + down[h]
                 + up[h]
             )
@@ -86,13 +86,13 @@ def _greedy(order, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start
             count = 0
             need = (
                 energy
-                + (leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, cur, t))
+                + (leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, cur, t))
                 + insp[t]
                 + back
             )
         if need > usable + _EPS:
             violations += 1
-        leg = leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wxy, z, lift, cur, t)
+        leg = leg_m(xy, cur, t) / fm[CRUISE] if flat else node_leg_s(fm, wp, lift, cur, t)
         distance += leg_m(xy, cur, t)
         clock += leg
         latency += risk[t] * clock
@@ -116,14 +116,14 @@ def _greedy(order, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start
 
 
 @njit(cache=True, nogil=True)
-def _paper_costs(orders, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
+def _paper_costs(orders, xy, wp, lift, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
                  cd, cr, cl):  # fmt: skip
     """Penalised objective of each row of `orders` under the paper's decoding."""
     out = np.empty(orders.shape[0])
     route = np.empty(2 * n + 2, np.int64)
     for r in range(orders.shape[0]):
         _, distance, ratio, latency, bad = _greedy(
-            orders[r], xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
+            orders[r], xy, wp, lift, fm, up, down, risk, insp, nearest, n, start, usable, maxt, limits,
             route,
         )  # fmt: skip
         out[r] = cd * distance + cr * ratio + cl * latency + PENALTY * bad
@@ -131,7 +131,7 @@ def _paper_costs(orders, xy, wxy, z, lift, fm, up, down, risk, insp, nearest, n,
 
 
 @njit(cache=True, nogil=True)
-def _split_costs(orders, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cr, cl,
+def _split_costs(orders, xy, wp, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cr, cl,
                  limits, radix, exact):  # fmt: skip
     """Split cost plus ratio term of each row of `orders`; inf when the split cannot fly it, NaN when it
     needs the Lagrangian split (done by the caller)."""
@@ -139,7 +139,7 @@ def _split_costs(orders, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, st
     for r in range(orders.shape[0]):
         order = orders[r]
         cost = split_cost(
-            order, xy, wxy, z, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, limits,
+            order, xy, wp, lift, fm, up, down, risk, insp, near, n, start, usable, maxt, cd, cl, limits,
             radix, exact,
         )  # fmt: skip
         if np.isnan(cost) or cost >= INF:
@@ -158,7 +158,7 @@ class Decoder:
         self.data, self.name = data, name
         d = data
         nearest = np.ascontiguousarray(d.near_hangars[:, 0])
-        model = (d.xy, d.wxy, d.z, d.lift, d.fm, d.up_s, d.down_s)
+        model = (d.xy, d.wp, d.lift, d.fm, d.up_s, d.down_s)
         self._walk = (*model, d.risk, d.inspect_s, nearest, d.n, d.start, d.usable_s, d.max_towers, d.limits)
         self._coefs = (d.coef_distance, d.coef_ratio, d.coef_latency)
         radix, codes = departure_radix(d.limits, d.n)

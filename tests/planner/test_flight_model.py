@@ -150,7 +150,10 @@ def surveyed(data: dict[str, Any], hills: Hills) -> dict[str, Any]:
     """`data` with its legs surveyed over `hills` at the mission check's clearance and height limit."""
     instance = parse_instance(data)
     lat_lon = np.array([[p["lat"], p["lon"]] for p in (*data["towers"], *data["hangars"])])
-    legs = survey(instance, lat_lon, hills, clearance_m=Limits().terrain_clearance_m)
+    limits = Limits()
+    legs = survey(
+        instance, lat_lon, hills, clearance_m=limits.terrain_clearance_m, max_height_m=limits.max_height_m
+    )
     return {**data, "terrain": {"legs": legs}}
 
 
