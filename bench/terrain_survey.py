@@ -1,14 +1,14 @@
 """A line over real ridges: the SRTM tile of the southern Sierra Nevada, surveyed, planned and checked.
 
 A straight line of `--towers` towers 350 m apart runs east across `../shared/data/dem/N36W119.hgt`
-(from 36.55 N, 118.95 W: foothills to the high range), with a hangar every `--hangar-every` towers 200 m
-north of the line. Every tower and hangar takes its ground from the tile; the legs are surveyed
-(`mission.terrain.survey`), the plan searched for `--time-limit` seconds, and every sortie's mission
-built and checked against the DEM (`mission.checks`, 20 m over the ground along every leg). Prints the
-survey's size and time, how many legs were raised over the ground or left out, the plan, and the
-checks' outcome.
+(from 36.55 N, 118.95 W: foothills to the high range; 240 towers reach the tile's east edge), with a
+hangar every `--hangar-every` towers 200 m north of the line. Every tower and hangar takes its ground
+from the tile; the legs are surveyed (`mission.terrain.survey`), the plan searched for `--time-limit`
+seconds, and every sortie's mission built and checked against the DEM (`mission.checks`, 20 m over
+the ground along every leg). Prints the survey's size and time, how many legs were raised over the
+ground or left out, the plan, and the checks' outcome.
 
-    .venv/bin/python bench/terrain_survey.py --towers 400 --time-limit 20
+    .venv/bin/python bench/terrain_survey.py --towers 240 --time-limit 20
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--towers", type=int, default=400)
+    parser.add_argument("--towers", type=int, default=240)
     parser.add_argument("--hangar-every", type=int, default=15)
     parser.add_argument("--time-limit", type=float, default=20.0)
     args = parser.parse_args()
