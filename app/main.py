@@ -71,6 +71,8 @@ def create_app(
             # a saved file is read again at every poll (an operator may have saved a newer one); the API
             # is asked at most once an hour per hangar
             weather_cache_s=0.0 if settings.weather_provider == "file" else 3600.0,
+            link_timeout_s=settings.link_timeout_s,
+            link_wait_s=settings.link_wait_s,
         )
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()

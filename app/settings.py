@@ -38,6 +38,11 @@ class Settings(BaseSettings):
     weather_max_precipitation_mm_h: float = Field(default=0.5, ge=0)
     weather_poll_s: float = Field(default=60.0, gt=0)
     weather_timeout_s: float = Field(default=3600.0, ge=0)
+    link_timeout_s: float = Field(default=20.0, gt=0)
+    link_wait_s: float = Field(default=600.0, ge=0)
+    # Requests a minute each API key, and each client address, may make (0: no limit); counted in each
+    # process. 1200 leaves a dashboard polling a plan every 300 ms six times the room it needs.
+    rate_limit_per_minute: int = Field(default=1200, ge=0)
 
     @model_validator(mode="after")
     def _weather_file_given(self) -> Settings:

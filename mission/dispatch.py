@@ -36,14 +36,19 @@ from typing import Protocol
 
 from mission.build import MissionOptions, SortieMission, build_plan, land_at
 from mission.checks import Limits, MissionCheckError, check_missions, mission_time_s
-from mission.flight import VehicleParams, legs
+from mission.flight import Leg, VehicleParams, legs
 from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
-from mission.vehicle import Snapshot, Vehicle, VehicleError, VehicleText
+from mission.vehicle import LinkLost, Snapshot, Vehicle, VehicleError, VehicleText
 from mission.weather import Conditions, WeatherLimits, WeatherSource, WeatherUnavailable, hold_reason
 
 log = logging.getLogger(__name__)
+BATTERY_SLACK = 0.02
+"""Of the endurance: how far the battery may fall behind the plan before the vehicle is diverted
+(reports come in whole percent)."""
+DLL_ACTIONS = {0: "nothing", 1: "hold", 2: "return to launch", 3: "land", 5: "terminate", 6: "disarm"}
+"""PX4's NAV_DLL_ACT values."""
 
 
 class Hangar(Protocol):
@@ -114,6 +119,8 @@ class Dispatcher:
         weather_limits: WeatherLimits | None = None,
         weather_poll_s: float = 60.0,
         weather_timeout_s: float = 3600.0,
+        link_timeout_s: float = 20.0,
+        link_wait_s: float = 600.0,
     ):
         self.plan = plan
         self.url = vehicle_url
@@ -128,6 +135,12 @@ class Dispatcher:
         self.arrival_tolerance_m = arrival_tolerance_m
         self.home_tolerance_m = home_tolerance_m
         self.takeoff_timeout_s = takeoff_timeout_s
+        if not link_timeout_s > 0 or not link_wait_s >= 0:
+            raise ValueError(
+                f"link_timeout_s must be > 0 and link_wait_s >= 0, got {link_timeout_s}, {link_wait_s}"
+            )
+        self.link_timeout_s = link_timeout_s
+        self.link_wait_s = link_wait_s
         self.vehicle_params: VehicleParams | None = None
         self.on_event = on_event
         self.on_telemetry = on_telemetry
@@ -143,6 +156,8 @@ class Dispatcher:
         self.weather_timeout_s = weather_timeout_s
         self.missions = build_plan(plan, self.options)
         self._abort = asyncio.Event()
+        self._divert: str | None = None
+        """Why the vehicle turns to the nearest hangar on its own account (the battery), else None."""
 
     # --- public ---------------------------------------------------------------------------------
 
@@ -179,12 +194,17 @@ class Dispatcher:
         try:
             async with vehicle:
                 await self._read_params(vehicle)
-                for k, mission in enumerate(self.missions):
-                    if state.steps[k] == Step.DONE:
-                        continue
-                    await self._sortie(vehicle, state, k, mission)
-                    if self._abort.is_set():
-                        return await self._land_nearest(vehicle, state)
+                while True:
+                    try:
+                        for k, mission in enumerate(self.missions):
+                            if state.steps[k] == Step.DONE:
+                                continue
+                            await self._sortie(vehicle, state, k, mission)
+                            if self._abort.is_set():
+                                return await self._land_nearest(vehicle, state)
+                        break
+                    except LinkLost as exc:
+                        await self._wait_for_link(vehicle, state, exc)
         except VehicleError as exc:
             return self._fail(
                 state, f"sortie {state.current + 1 if state.current is not None else '-'}: {exc}"
@@ -255,8 +275,15 @@ class Dispatcher:
             MPC_Z_V_AUTO_UP=params.MPC_Z_V_AUTO_UP,
             MPC_Z_V_AUTO_DN=params.MPC_Z_V_AUTO_DN,
             MPC_LAND_SPEED=params.MPC_LAND_SPEED,
+            failsafe=self._failsafe(),
             missing=missing,
         )
+        if params.NAV_DLL_ACT == 0:
+            self._event(
+                "link-loss failsafe disabled",
+                why="NAV_DLL_ACT is 0: PX4 does nothing of its own on a lost link; in a mission it flies on "
+                "and lands at the mission's end",
+            )
         if params.speed_mps(cruise) < cruise:
             self._event(
                 "vehicle slower than planned",
@@ -265,17 +292,78 @@ class Dispatcher:
                 why=f"MPC_XY_VEL_MAX is {params.MPC_XY_VEL_MAX:g} m/s",
             )
 
-    def _profile_s(self, mission: SortieMission) -> float:
-        """The mission's time in the air by the plan's profile (what the plan was made with)."""
-        return mission_time_s(mission, self.plan)[-1].cumulative_s
+    def _failsafe(self) -> str:
+        """What the vehicle does on a lost link, in words (PX4's NAV_DLL_ACT after COM_DL_LOSS_T)."""
+        p = self.vehicle_params or VehicleParams()
+        action = DLL_ACTIONS.get(int(p.NAV_DLL_ACT), f"action {p.NAV_DLL_ACT:g}")
+        return (
+            f"NAV_DLL_ACT {p.NAV_DLL_ACT:g}: {action} after {p.COM_DL_LOSS_T:g} s without the ground station"
+        )
 
-    def _energy_s(self, mission: SortieMission) -> float:
-        """The mission's time in the air: as the vehicle flies it once its parameters are known (arming
-        to disarmed), else by the plan's profile."""
+    async def _wait_for_link(self, vehicle: Vehicle, state: DispatchState, lost: LinkLost) -> None:
+        """The link is lost in flight: the dispatch is LINK_LOST while the vehicle flies on by its
+        failsafe; back to RUNNING when telemetry returns within `link_wait_s` (then each sortie is
+        reconciled with what the vehicle shows, as after a restart), else `LinkLost` again."""
+        k = state.current
+        state.status = Status.LINK_LOST
+        self.store.save(state)
+        self._event("link lost", k, error=str(lost), waiting_s=self.link_wait_s, failsafe=self._failsafe())
+        loop = asyncio.get_running_loop()
+        began = loop.time()
+        while loop.time() - began < self.link_wait_s:
+            if (await vehicle.snapshot()).connected:
+                await asyncio.sleep(1.0)  # fresh telemetry first: what it showed before the cut is stale
+                s = await vehicle.snapshot()
+                state.status = Status.RUNNING
+                self.store.save(state)
+                self._event(
+                    "link regained",
+                    k,
+                    lost_s=round(loop.time() - began + self.link_timeout_s, 1),
+                    in_air=s.in_air,
+                    armed=s.armed,
+                    battery=s.battery_fraction,
+                    mission_current=s.mission_current,
+                )
+                return
+            if self._abort.is_set():
+                raise LinkLost("abort", "the link is lost: the vehicle cannot be told to land")
+            await asyncio.sleep(0.2)
+        raise LinkLost(
+            "flight",
+            f"no telemetry for {self.link_timeout_s + self.link_wait_s:.0f} s; the vehicle flies on by its "
+            f"failsafe ({self._failsafe()})",
+        )
+
+    def _battery_short(self, mission: SortieMission, s: Snapshot) -> str | None:
+        """Why the battery no longer covers the rest of the mission with the reserve, or None: what is
+        left to fly from the leg under way (priced as `_energy_s` prices the mission) against the
+        battery above the reserve (the battery's fraction of the UAV's endurance, the plan's unit)."""
+        if not (math.isfinite(s.battery_fraction) and s.mission_total and s.mission_current > 0):
+            return None
+        priced = self._priced(mission)
+        total = priced[-1].cumulative_s
+        done = min(
+            (leg.cumulative_s - leg.time_s for leg in priced if leg.item_index >= s.mission_current),
+            default=total,
+        )
+        left = total - done
+        uav = self.plan.uav
+        have = s.battery_fraction * uav.endurance_s - uav.reserve_s
+        if left <= have + BATTERY_SLACK * uav.endurance_s:
+            return None
+        return (
+            f"the battery is at {s.battery_fraction:.0%} with {left:.0f} s of the mission left, which needs "
+            f"{(left + uav.reserve_s) / uav.endurance_s:.0%} with the {uav.reserve_fraction:.0%} reserve: "
+            "it drains faster than planned"
+        )
+
+    def _priced(self, mission: SortieMission) -> list[Leg]:
+        """The mission's legs as `_energy_s` prices them."""
         if self.vehicle_params is None:
-            return self._profile_s(mission)
+            return mission_time_s(mission, self.plan)
         h, params = mission.sortie.from_hangar, self.vehicle_params
-        flown = legs(
+        return legs(
             mission.items,
             (h.lat_deg, h.lon_deg, h.elevation_m),
             params.flight(self.plan.flight),
@@ -283,7 +371,15 @@ class Dispatcher:
             max_speed_mps=params.MPC_XY_VEL_MAX,
             wind=self.plan.wind,
         )
-        return flown[-1].cumulative_s
+
+    def _profile_s(self, mission: SortieMission) -> float:
+        """The mission's time in the air by the plan's profile (what the plan was made with)."""
+        return mission_time_s(mission, self.plan)[-1].cumulative_s
+
+    def _energy_s(self, mission: SortieMission) -> float:
+        """The mission's time in the air: as the vehicle flies it once its parameters are known (arming
+        to disarmed), else by the plan's profile."""
+        return self._priced(mission)[-1].cumulative_s
 
     async def _sortie(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
         if state.steps[k] in (Step.UPLOADED, Step.STARTED, Step.AIRBORNE):
@@ -381,11 +477,28 @@ class Dispatcher:
             else:  # armed at the departure hangar, the mission perhaps never started: (re)start it
                 await vehicle.arm_and_start()
                 self._set(state, k, Step.STARTED, resumed=True, restarted=True)
+        elif state.steps[k] == Step.AIRBORNE and self._back_home(s, mission):
+            self._set(state, k, Step.PENDING, returned=mission.sortie.from_hangar.id)
         elif state.steps[k] == Step.AIRBORNE or await self._flown_unwatched(vehicle, s, mission):
             self._check_at(s, mission.sortie.to_hangar, "resume")
+            self._unwatched(state, k, mission)
             self._set(state, k, Step.LANDED, resumed=True)
         else:
             state.steps[k] = Step.UPLOADED
+
+    def _unwatched(self, state: DispatchState, k: int, mission: SortieMission) -> None:
+        """The towers of a sortie landed at its arrival hangar that were passed while nobody watched (a
+        restart, a lost link)."""
+        for ins in mission.inspections:
+            self._inspected(state, k, ins.tower.id, battery=None, unwatched=True)
+
+    def _back_home(self, s: Snapshot, mission: SortieMission) -> bool:
+        """A sortie seen in the air came back down at its departure hangar, not its arrival one (PX4's
+        return on a lost link or low battery): it is flown again from the pre-flight check."""
+        sortie = mission.sortie
+        home, arrival = sortie.from_hangar, sortie.to_hangar
+        near = s.distance_to_m(home.lat_deg, home.lon_deg) <= self.arrival_tolerance_m
+        return near and s.distance_to_m(arrival.lat_deg, arrival.lon_deg) > self.arrival_tolerance_m
 
     async def _flown_unwatched(self, vehicle: Vehicle, s: Snapshot, mission: SortieMission) -> bool:
         """Whether the landed, disarmed vehicle flew this sortie while no dispatcher watched: it holds the
@@ -461,8 +574,14 @@ class Dispatcher:
                 f"{home_alt:.1f} m",
             )
 
+    def _inspected(self, state: DispatchState, k: int, tower: str, **detail: object) -> None:
+        """Record tower `tower` of sortie `k` inspected, once."""
+        if tower not in state.inspected:
+            state.inspected.append(tower)
+            self.store.save(state)
+            self._event("tower inspected", k, tower=tower, **detail)
+
     async def _follow(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
-        inspected: set[str] = set()
         low = [math.inf]
         report = self._report(k)
         watched_start = state.steps[k] == Step.STARTED
@@ -483,14 +602,18 @@ class Dispatcher:
             if state.steps[k] != Step.AIRBORNE:
                 return  # before take-off the progress may still be the previous mission's (PX4)
             for ins in mission.inspections:
-                if ins.tower.id not in inspected and s.mission_current > ins.item_index and s.mission_total:
-                    inspected.add(ins.tower.id)
-                    self._event("tower inspected", k, tower=ins.tower.id, battery=s.battery_fraction)
+                if s.mission_current > ins.item_index and s.mission_total:
+                    self._inspected(state, k, ins.tower.id, battery=s.battery_fraction)
+            if self._divert is None and not self._abort.is_set():
+                self._divert = self._battery_short(mission, s)
+                if self._divert is not None:
+                    self._abort.set()
 
         to = mission.sortie.to_hangar
         timeout = self.flight_timeout_s or 2 * self._energy_s(mission) + 120
         s, finished = await vehicle.follow(
             (to.lat_deg, to.lon_deg),
+            link_timeout_s=self.link_timeout_s,
             flown=state.steps[k] == Step.AIRBORNE,
             timeout_s=timeout,
             arrival_tolerance_m=self.arrival_tolerance_m,
@@ -500,9 +623,7 @@ class Dispatcher:
         )
         if not finished:
             return  # aborted in flight
-        for ins in mission.inspections:  # passed while nobody watched (a restart, a link outage)
-            if ins.tower.id not in inspected:
-                self._event("tower inspected", k, tower=ins.tower.id, battery=None, unwatched=True)
+        self._unwatched(state, k, mission)
         planned_s = self._energy_s(mission)
         ended_at = vehicle.clock_s()
         flown_s = None
@@ -530,11 +651,13 @@ class Dispatcher:
         if s.in_air or s.armed:
             hangar = min(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
             altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.plan.flight.transit_height_m)
+            what = "diverted" if self._divert else "abort"
             self._event(
-                "abort: landing at the nearest hangar",
+                f"{what}: landing at the nearest hangar",
                 state.current,
                 hangar=hangar.id,
                 from_lat_lon=[s.latitude_deg, s.longitude_deg],
+                **({"why": self._divert} if self._divert else {}),
             )
             await vehicle.upload(to_raw(land_at(hangar, altitude)))
             await vehicle.restart_mission()
@@ -544,7 +667,17 @@ class Dispatcher:
                 arrival_tolerance_m=self.arrival_tolerance_m,
                 on_sample=self._report(state.current),
             )
-            self._event("abort: landed", state.current, hangar=hangar.id, battery=s.battery_fraction)
+            self._event(f"{what}: landed", state.current, hangar=hangar.id, battery=s.battery_fraction)
+            if self._divert:
+                skipped = [t.id for t in self.plan.towers if t.id not in state.inspected]
+                self._event("towers skipped", state.current, towers=skipped)
+                k = state.current or 0
+                return self._fail(
+                    state,
+                    f"sortie {k + 1}: {self._divert}; landed at the nearest hangar '{hangar.id}'; "
+                    f"{len(skipped)} towers not inspected ({', '.join(skipped[:10])}"
+                    f"{', …' if len(skipped) > 10 else ''}): plan them again from there",
+                )
         state.status = Status.ABORTED
         self.store.save(state)
         self._event("dispatch aborted", state.current)

@@ -26,7 +26,8 @@ LAND_DETECT_S = 8.0
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """The PX4 parameters a mission's timing depends on (PX4 v1.17 defaults; names are PX4's)."""
+    """The PX4 parameters a mission's timing depends on, and its link-loss failsafe (PX4 v1.17
+    defaults; names are PX4's)."""
 
     MPC_XY_CRUISE: float = 5.0
     MPC_XY_VEL_MAX: float = 12.0
@@ -42,6 +43,11 @@ class VehicleParams:
     NAV_ACC_RAD: float = 2.0
     COM_DISARM_LAND: float = 2.0
     PLD_SRCH_TOUT: float = 10.0
+    NAV_DLL_ACT: float = 0.0
+    """What PX4 does on a lost data link: 0 nothing (the mission flies on), 1 hold, 2 return, 3 land,
+    5 terminate, 6 disarm."""
+    COM_DL_LOSS_T: float = 10.0
+    """Seconds without the ground station before PX4 calls the data link lost."""
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -29,10 +29,13 @@ class Step(StrEnum):
 
 class Status(StrEnum):
     """A dispatch's state: RUNNING, HELD (a sortie waits on the ground for the weather; the vehicle is
-    still the dispatch's), or ended DONE, FAILED (with the error; it can be resumed) or ABORTED."""
+    still the dispatch's), LINK_LOST (no telemetry: the vehicle flies on by its own failsafe while the
+    dispatcher waits for the link), or ended DONE, FAILED (with the error; it can be resumed) or
+    ABORTED."""
 
     RUNNING = "running"
     HELD = "held"
+    LINK_LOST = "link_lost"
     DONE = "done"
     FAILED = "failed"
     ABORTED = "aborted"
@@ -40,13 +43,16 @@ class Status(StrEnum):
 
 @dataclass
 class DispatchState:
-    """A dispatch's progress: one `Step` per sortie; `fingerprint` ties it to the exact missions flown."""
+    """A dispatch's progress: one `Step` per sortie; `fingerprint` ties it to the exact missions flown;
+    `inspected` the towers whose inspection was recorded (so that a restart or a lost link neither
+    repeats nor loses one)."""
 
     plan_name: str
     fingerprint: str
     steps: list[Step]
     status: Status = Status.RUNNING
     error: str | None = None
+    inspected: list[str] = field(default_factory=list)
 
     @property
     def current(self) -> int | None:
@@ -64,6 +70,7 @@ class DispatchState:
             [Step(s) for s in data["steps"]],
             Status(data["status"]),
             data.get("error"),
+            list(data.get("inspected", [])),
         )
 
 

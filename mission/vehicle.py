@@ -99,6 +99,10 @@ class VehicleError(RuntimeError):
         self.result = result
 
 
+class LinkLost(VehicleError):
+    """The vehicle went quiet in flight: it flies on by its own failsafe, and may come back."""
+
+
 @dataclass(frozen=True)
 class UploadReport:
     """How an upload succeeded: after how many whole attempts, and whether only a download proved it."""
@@ -476,7 +480,7 @@ class Vehicle:
             now = time.monotonic()
             lost_since = None if s.connected else (lost_since or now)
             if lost_since is not None and now - lost_since > link_timeout_s:
-                raise VehicleError("flight", f"no telemetry for {link_timeout_s:.0f} s: the link is lost")
+                raise LinkLost("flight", f"no telemetry for {link_timeout_s:.0f} s: the link is lost")
             if now - start > timeout_s:
                 raise VehicleError("flight", f"the vehicle has not landed after {timeout_s:.0f} s")
             await asyncio.sleep(period_s)

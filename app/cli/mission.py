@@ -160,6 +160,11 @@ def mock_cmd(
         int | None, typer.Option("--drop-link-at-item", help="first upload: link dies after this seq")
     ] = None,
     drop_link_s: Annotated[float, typer.Option("--drop-link-s", help="how long the link stays dead")] = 10.0,
+    cut_link_after_s: Annotated[
+        float | None,
+        typer.Option("--cut-link-after-s", help="first flight: link dies this long after take-off"),
+    ] = None,
+    cut_link_s: Annotated[float, typer.Option("--cut-link-s", help="how long it stays dead (wall s)")] = 10.0,
     battery_factor: Annotated[
         float, typer.Option("--battery-factor", help="battery drains N times faster")
     ] = 1.0,
@@ -171,7 +176,16 @@ def mock_cmd(
     try:
         uav = UavProfile(cruise_speed_mps, endurance_s, 0.0)
         faults = Faults(
-            loss_in, loss_out, delay_s, refuse_item, drop_link_at_item, drop_link_s, battery_factor, seed
+            loss_in=loss_in,
+            loss_out=loss_out,
+            delay_s=delay_s,
+            refuse_item=refuse_item,
+            drop_link_at_item=drop_link_at_item,
+            drop_link_s=drop_link_s,
+            cut_link_after_s=cut_link_after_s,
+            cut_link_s=cut_link_s,
+            battery_factor=battery_factor,
+            seed=seed,
         )
         speeds = {
             "MPC_XY_CRUISE": cruise_speed_mps,

@@ -90,16 +90,20 @@ class InProcessDispatchRunner:
         weather_poll_s: float = 60.0,
         weather_timeout_s: float = 3600.0,
         weather_cache_s: float = 3600.0,
+        link_timeout_s: float = 20.0,
+        link_wait_s: float = 600.0,
     ):
         """`weather` (None: no weather gate) is asked for a forecast per hangar at most every
         `weather_cache_s` seconds; a held sortie polls it every `weather_poll_s` and its dispatch fails
-        after `weather_timeout_s` of holding."""
+        after `weather_timeout_s` of holding. A vehicle not heard for `link_timeout_s` in flight makes
+        its dispatch `link_lost` for up to `link_wait_s` (`mission.dispatch.Dispatcher`)."""
         self.sessions, self.replica = sessions, replica
         self.swap_s, self.connect_timeout_s = swap_s, connect_timeout_s
         self.telemetry_interval_s = telemetry_interval_s
         self.weather = None if weather is None else ForecastSource(weather, cache_s=weather_cache_s)
         self.weather_limits = weather_limits or WeatherLimits()
         self.weather_poll_s, self.weather_timeout_s = weather_poll_s, weather_timeout_s
+        self.link_timeout_s, self.link_wait_s = link_timeout_s, link_wait_s
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
         self._thread.start()
@@ -131,6 +135,8 @@ class InProcessDispatchRunner:
             weather_limits=self.weather_limits,
             weather_poll_s=self.weather_poll_s,
             weather_timeout_s=self.weather_timeout_s,
+            link_timeout_s=self.link_timeout_s,
+            link_wait_s=self.link_wait_s,
         )
 
     def _store_params(self, vehicle_id: int, params: VehicleParams) -> None:

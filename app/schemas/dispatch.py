@@ -9,8 +9,9 @@ from pydantic import model_validator
 
 from app.schemas.common import Id, Input, Output, Page
 
-DispatchStatus = Literal["pending", "running", "held", "done", "failed", "aborted"]
-"""`held`: a sortie waits on the ground for the weather (the vehicle stays the dispatch's)."""
+DispatchStatus = Literal["pending", "running", "held", "link_lost", "done", "failed", "aborted"]
+"""`held`: a sortie waits on the ground for the weather (the vehicle stays the dispatch's); `link_lost`:
+no telemetry from the vehicle in flight, which flies on by its failsafe while the service waits for it."""
 
 
 class DispatchCreate(Input):

@@ -21,7 +21,8 @@ from mission.store import DispatchEvent as MissionEvent
 from mission.store import DispatchState
 from planner.flight import Flight, wind_vector
 
-ACTIVE = ("pending", "running", "held")  # the vehicle is the dispatch's: held waits for the weather
+# the vehicle is the dispatch's: held waits for the weather, link_lost for the vehicle to be heard again
+ACTIVE = ("pending", "running", "held", "link_lost")
 
 
 class DispatchRunner(Protocol):

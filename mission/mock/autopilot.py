@@ -35,6 +35,9 @@ from mission.mock.store import MissionStore
 from mission.plan import UavProfile
 
 log = logging.getLogger(__name__)
+DLL_MODES = {1: "hold", 2: "rtl", 3: "land"}
+"""PX4's NAV_DLL_ACT: the flight mode each value switches to on a lost data link."""
+WARNING = mavlink.MAV_SEVERITY_WARNING
 
 SYSTEM_ID = 1
 COMPONENT_ID = mavlink.MAV_COMP_ID_AUTOPILOT1
@@ -127,6 +130,11 @@ class MockAutopilot:
         self._periods = dict(_STREAMS)
         self._next_send = dict.fromkeys(_STREAMS, 0.0)
         self._disarmed_s = 0.0
+        self._airborne_at: float | None = None  # simulated clock of the current flight's take-off
+        self._flights = 0
+        self._cut = False
+        self._heard_at = time.monotonic()  # the last message from the ground station (wall clock)
+        self._link_failsafe = False
         self._text_id = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -160,6 +168,7 @@ class MockAutopilot:
         last = time.monotonic()
         while not self._stop.is_set():
             for msg in self.link.receive(TICK_S):
+                self._heard_at, self._link_failsafe = time.monotonic(), False
                 try:
                     with self._lock:
                         self._handle(msg)
@@ -169,6 +178,7 @@ class MockAutopilot:
             with self._lock:
                 before = (self.flight.armed, self._landed_state())
                 self._simulate((now - last) * self.speedup)
+                self._link_faults()
                 if (
                     self.flight.armed,
                     self._landed_state(),
@@ -199,6 +209,29 @@ class MockAutopilot:
             if self._disarmed_s >= self.swap_s:
                 self.battery.swap()
                 self.log.swaps += 1
+
+    def _link_faults(self) -> None:
+        """The in-flight link cut of `Faults`, and PX4's data-link-loss failsafe: after `COM_DL_LOSS_T`
+        without the ground station, in the air, `NAV_DLL_ACT` 1 holds, 2 returns, 3 lands (0 does
+        nothing: a mission flies on). That timer runs on the wall clock, whatever the speed-up: a ground
+        station talks in real time (MAVSDK's heartbeat is once a second)."""
+        f = self.flight
+        if f.on_ground:
+            self._airborne_at = None
+        elif self._airborne_at is None:
+            self._airborne_at, self._flights = f.clock, self._flights + 1
+        after = self.faults.cut_link_after_s
+        flying = self._airborne_at is not None and self._flights == self.faults.cut_link_flight
+        if after is not None and flying and not self._cut and f.clock - (self._airborne_at or 0.0) >= after:
+            self._cut = True
+            log.warning("mock autopilot: cutting the link for %.1f s (fault)", self.faults.cut_link_s)
+            self.link.drop_for(self.faults.cut_link_s)
+        action = int(self.params["NAV_DLL_ACT"])
+        lost = time.monotonic() - self._heard_at > self.params["COM_DL_LOSS_T"]
+        if lost and not self._link_failsafe and not f.on_ground and action in DLL_MODES:
+            self._link_failsafe = True
+            self._on_status(WARNING, f"Connection to ground station lost, {DLL_MODES[action]}")
+            f.set_mode(DLL_MODES[action])
 
     def _on_mission(self, items: list[RawItem]) -> None:
         self.log.missions.append(items)

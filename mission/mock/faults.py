@@ -9,7 +9,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class Faults:
     """What goes wrong: message loss each way, a one-way delay, a refused mission item, a link that drops
-    mid-upload for a while, a battery that drains faster than the UAV profile says."""
+    mid-upload or in flight for a while, a battery that drains faster than the UAV profile says."""
 
     loss_in: float = 0.0
     """Fraction of messages from the ground station that are lost."""
@@ -23,6 +23,12 @@ class Faults:
     """In the first upload, the link goes dead after this item seq arrives ..."""
     drop_link_s: float = 10.0
     """... for this many wall-clock seconds."""
+    cut_link_after_s: float | None = None
+    """In flight `cut_link_flight` (1: the first), the link goes dead this many simulated seconds after
+    take-off ..."""
+    cut_link_s: float = 10.0
+    """... for this many wall-clock seconds (the vehicle flies on by its failsafe, `NAV_DLL_ACT`)."""
+    cut_link_flight: int = 1
     battery_factor: float = 1.0
     """The battery drains this many times faster than the profile's endurance."""
     seed: int = 0
@@ -31,12 +37,16 @@ class Faults:
         for name in ("loss_in", "loss_out"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"fault {name} must be in [0, 1), got {getattr(self, name)}")
-        for name in ("delay_s", "drop_link_s"):
+        for name in ("delay_s", "drop_link_s", "cut_link_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"fault {name} must be >= 0, got {getattr(self, name)}")
         for name in ("refuse_item", "drop_link_at_item"):
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ValueError(f"fault {name} must be a mission item seq >= 0, got {value}")
+        if self.cut_link_after_s is not None and not self.cut_link_after_s >= 0:
+            raise ValueError(f"fault cut_link_after_s must be >= 0, got {self.cut_link_after_s}")
+        if self.cut_link_flight < 1:
+            raise ValueError(f"fault cut_link_flight must be >= 1, got {self.cut_link_flight}")
         if not (math.isfinite(self.battery_factor) and self.battery_factor > 0):
             raise ValueError(f"fault battery_factor must be > 0, got {self.battery_factor}")

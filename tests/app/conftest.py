@@ -85,6 +85,9 @@ def service_settings(url: str, **overrides: Any) -> Settings:
         "scheduler_enabled": False,
         "progress_interval_s": 0.0,
         "replica_name": "test",
+        # a vehicle that goes away (a stopped mock) fails its dispatch in seconds, not after 10 minutes
+        "link_timeout_s": 3.0,
+        "link_wait_s": 2.0,
     }
     return Settings(**(values | overrides))
 

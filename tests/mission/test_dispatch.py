@@ -212,21 +212,35 @@ def test_abort_after_a_restart_lands_the_flying_vehicle(flight: tuple[Endpoint, 
         assert len(endpoint.mock.log.missions) == 2  # the sortie, then the landing mission
 
 
-def test_a_battery_failing_faster_ends_the_dispatch_with_a_clear_error(paper_plan: MissionPlan) -> None:
-    """A pack draining twice as fast makes the vehicle land short: the dispatch fails saying where."""
+def test_a_battery_draining_faster_than_planned_diverts_to_the_nearest_hangar(
+    paper_plan: MissionPlan,
+) -> None:
+    """A pack draining twice as fast: once the rest of sortie 1 no longer fits the battery above the
+    reserve, the vehicle is turned to the nearest hangar before the battery fails it and lands there
+    (no emergency landing in the field); the dispatch fails saying why, where it landed and which
+    towers were not inspected, each named in a "towers skipped" event."""
     if EXTERNAL_URL:
         pytest.skip("needs the mock's battery fault")
     h = paper_plan.sorties[0].from_hangar
     mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), paper_plan, Faults(battery_factor=2.0))
+    store = InMemoryStore()
     try:
-        state = asyncio.run(dispatcher(paper_plan, url_of(mock), InMemoryStore()).run())
+        state = asyncio.run(dispatcher(paper_plan, url_of(mock), store).run())
     finally:
         mock.stop()
     assert state.status == Status.FAILED and state.error is not None
     assert (
-        state.error.startswith("sortie 1: flight failed: the vehicle landed")
-        and "m from where" in state.error
+        state.error.startswith("sortie 1: the battery is at ") and "drains faster than planned" in state.error
     )
+    assert "landed at the nearest hangar" in state.error, state.error
+    diverted = next(e for e in store.events if e.kind == "diverted: landing at the nearest hangar")
+    hangar = next(x for x in paper_plan.hangars if x.id == diverted.detail["hangar"])
+    lat, lon, _ = mock.log.landings[-1]
+    assert distance_m(lat, lon, hangar.lat_deg, hangar.lon_deg) < 10.0  # landed in the hangar
+    assert not any("Emergency battery" in text for _, _, text in mock.log.statustexts)
+    inspected = {e.detail["tower"] for e in store.events if e.kind == "tower inspected"}
+    skipped = next(e for e in store.events if e.kind == "towers skipped").detail["towers"]
+    assert set(skipped) == {t.id for t in paper_plan.towers} - inspected and skipped
 
 
 def test_a_sortie_that_landed_during_the_outage_is_not_flown_again(
