@@ -1,7 +1,8 @@
 """Engine and sessions for the configured database, and the Alembic migrations that make its schema.
 
 SQLite (the default, a file under ./var) gets foreign keys, WAL and a busy timeout so that the API and
-planning jobs can share it; PostgreSQL is used as is. The app never calls `metadata.create_all`."""
+planning jobs can share it; PostgreSQL gets a connect timeout, so that a server that went away is told
+in seconds. The app never calls `metadata.create_all`."""
 
 from __future__ import annotations
 
@@ -14,18 +15,29 @@ from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.errors import SchemaOutdated
 
 MIGRATIONS = Path(__file__).resolve().parents[1] / "migrations"
+CONNECT_TIMEOUT_S = 5
+# SQLite result codes (and their extended codes) that say the file cannot be used now, not that the
+# statement is at fault: it cannot be opened, it stayed locked past the busy timeout, or its disk failed
+SQLITE_UNAVAILABLE = ("SQLITE_CANTOPEN", "SQLITE_BUSY", "SQLITE_LOCKED", "SQLITE_IOERR", "SQLITE_FULL")
 
 
 def make_engine(url: str) -> Engine:
     """An engine for `url`; for an SQLite file its directory is created."""
     parsed = make_url(url)
     if parsed.get_backend_name() != "sqlite":
-        return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+        connect_args: dict[str, Any] = {}
+        if parsed.get_backend_name() == "postgresql" and "connect_timeout" not in parsed.query:
+            connect_args["connect_timeout"] = CONNECT_TIMEOUT_S
+        return create_engine(
+            url, pool_pre_ping=True, pool_size=10, max_overflow=20, connect_args=connect_args
+        )
     if parsed.database and parsed.database != ":memory:":
         Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
@@ -39,6 +51,22 @@ def make_engine(url: str) -> Engine:
         cur.close()
 
     return engine
+
+
+def database_unavailable(exc: BaseException) -> bool:
+    """Whether `exc` says the database cannot be reached or used now (worth a retry), rather than that a
+    statement or a value is at fault: a lost or refused connection, a pool with no free connection, or
+    an SQLite file that cannot be opened or stayed locked."""
+    if isinstance(exc, PoolTimeout):
+        return True
+    if not isinstance(exc, DBAPIError):
+        return False
+    if exc.connection_invalidated:
+        return True
+    errorname = getattr(exc.orig, "sqlite_errorname", None)
+    if errorname is not None:
+        return str(errorname).startswith(SQLITE_UNAVAILABLE)
+    return isinstance(exc, OperationalError | InterfaceError)
 
 
 def session_factory(engine: Engine) -> sessionmaker[Session]:

@@ -47,10 +47,19 @@ class Forbidden(DomainError):
 
 
 class Unavailable(DomainError):
-    """The service is up but cannot serve this yet (e.g. the planner kernels are still loading)."""
+    """The service is up but cannot serve this now (the planner kernels are still loading, the database
+    is unavailable); it is answered with a `Retry-After` of `retry_after_s` seconds."""
 
     status = 503
     title = "Service unavailable"
+    retry_after_s = 5
+
+
+class DatabaseUnavailable(Unavailable):
+    """The database cannot be reached or used now (a lost connection, a locked or missing file)."""
+
+    def __init__(self) -> None:
+        super().__init__("the database is unavailable")
 
 
 class SchemaOutdated(Exception):

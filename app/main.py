@@ -26,8 +26,9 @@ from planner.warmup import ensure_compiled
 DESCRIPTION = """Inspection planning for power-line towers from UAV hangars.
 
 Send an API key in the `X-API-Key` header (`towerpatrol apikey create --role ROLE`). Roles, each allowed
-what the ones before it are: **viewer** reads; **planner** plans, schedules, risk and siting;
-**dispatcher** also changes lines, towers, hangars and the fleet and uploads files; **admin** manages keys.
+what the ones before it are: **viewer** reads; **planner** plans, schedules, trains risk models and scores
+towers, and compares hangar layouts; **dispatcher** also changes lines, towers, hangars (applying a siting
+layout too), the risk records and the fleet, uploads files and dispatches flights; **admin** manages keys.
 Errors are `application/problem+json`. Map data © OpenStreetMap contributors where a line says so."""
 
 
@@ -56,7 +57,12 @@ def create_app(
         check_schema(engine)
         kernels.start()
         jobs: JobQueue = InProcessJobQueue(
-            sessions, settings.replica_name, settings.job_workers, solve, settings.progress_interval_s
+            sessions,
+            settings.replica_name,
+            settings.job_workers,
+            solve,
+            settings.progress_interval_s,
+            settings.job_sweep_s,
         )
         runner = InProcessDispatchRunner(
             sessions,

@@ -12,7 +12,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
 class Settings(BaseSettings):
-    """Where the database is, how big a request may be, and how jobs and the scheduler run."""
+    """Where the database is, how big and how frequent requests may be, and how jobs and the scheduler run."""
 
     model_config = SettingsConfigDict(env_prefix="TOWERPATROL_", extra="ignore")
 
@@ -23,6 +23,8 @@ class Settings(BaseSettings):
     scheduler_enabled: bool = True
     scheduler_tick_s: float = Field(default=30.0, gt=0)
     progress_interval_s: float = Field(default=0.5, ge=0)
+    # how often the job queue settles plans whose job a database outage cut short (app.jobs.inprocess)
+    job_sweep_s: float = Field(default=10.0, gt=0)
     hangar_swap_s: float = Field(default=0.0, ge=0)
     vehicle_connect_timeout_s: float = Field(default=15.0, gt=0)
     telemetry_interval_s: float = Field(default=1.0, ge=0)

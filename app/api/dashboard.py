@@ -122,7 +122,18 @@ def stream_dispatch(
     )
 
 
-@router.get("/plans/{plan_id}/missions/{sortie}", responses=READ_ERRORS, tags=["plans"])
+MISSION_FILES: dict[int | str, dict[str, Any]] = {
+    200: {
+        "description": "the mission file: JSON for format=plan, text for format=wpl",
+        "content": {
+            "application/json": {"schema": {"type": "object"}},
+            "text/plain": {"schema": {"type": "string"}},
+        },
+    }
+}
+
+
+@router.get("/plans/{plan_id}/missions/{sortie}", responses=READ_ERRORS | MISSION_FILES, tags=["plans"])
 def mission_file(
     session: SessionDep,
     _key: Viewer,

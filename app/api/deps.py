@@ -1,18 +1,24 @@
-"""Typed dependencies the routes take: a database session, the job queue, pages, and role checks."""
+"""Typed dependencies the routes take: a database session, the job queue, pages, and role checks with
+rate limits."""
 
 from __future__ import annotations
 
+import math
+import threading
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, Path, Query, Request, Security
+from fastapi import Depends, HTTPException, Path, Query, Request, Security
 from fastapi.security import APIKeyHeader
+from limits import RateLimitItemPerMinute
+from limits.storage import MemoryStorage
+from limits.strategies import MovingWindowRateLimiter
 from sqlalchemy.orm import Session
 
 from app.jobs.queue import JobQueue
 from app.models import ApiKey
-from app.schemas.common import storable
 from app.services import access
 from app.settings import Settings
 
@@ -41,13 +47,6 @@ IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]
 IdFilter = Annotated[int | None, Query(ge=1, le=MAX_ID)]
 
 
-def _text_filter(value: str | None = Query(None, alias="name", max_length=200)) -> str | None:
-    return storable(value) if value is not None else None
-
-
-NameFilter = Annotated[str | None, Depends(_text_filter)]
-
-
 @dataclass
 class PageParams:
     offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0
@@ -61,10 +60,44 @@ api_key_header = APIKeyHeader(
 )
 
 
+class RateLimits:
+    """At most `per_minute` requests in any minute from each API key and from each client address
+    (0: no limit), counted in this process's memory by the `limits` library."""
+
+    def __init__(self, per_minute: int):
+        self.item = RateLimitItemPerMinute(per_minute) if per_minute else None
+        self.limiter = MovingWindowRateLimiter(MemoryStorage())
+
+    def hit(self, kind: str, who: str) -> None:
+        """Count one request of `who`; over the limit, answer 429 with when to retry (Retry-After)."""
+        if self.item is None or self.limiter.hit(self.item, kind, who):
+            return
+        reset = self.limiter.get_window_stats(self.item, kind, who).reset_time
+        raise HTTPException(
+            429, "Too many requests", headers={"Retry-After": str(max(1, math.ceil(reset - time.time())))}
+        )
+
+
+_limits_made = threading.Lock()
+
+
+def get_rate_limits(request: Request) -> RateLimits:
+    """The app's rate limits, made on first use from its settings."""
+    state = request.app.state
+    with _limits_made:
+        if not hasattr(state, "rate_limits"):
+            state.rate_limits = RateLimits(get_settings(request).rate_limit_per_minute)
+    limits: RateLimits = state.rate_limits
+    return limits
+
+
 def _role(role: str) -> Callable[..., ApiKey]:
     def check(request: Request, session: SessionDep, secret: str | None = Security(api_key_header)) -> ApiKey:
+        limits = get_rate_limits(request)
+        limits.hit("address", request.client.host if request.client else "unknown")
         key = access.authenticate(session, secret)
         request.state.actor = (key.id, key.name)
+        limits.hit("key", str(key.id))
         access.require_role(key, role)
         return key
 

@@ -13,6 +13,8 @@ from app.schemas.access import (
     ApiKeysPublic,
     AuditEntryPublic,
     AuditLogPublic,
+    AuditRefusalPublic,
+    AuditRefusalsPublic,
 )
 from app.services import access as service
 
@@ -41,6 +43,15 @@ def revoke_key(session: SessionDep, _key: Admin, key_id: IdPath) -> ApiKeyPublic
 
 @router.get("/audit-log", response_model=AuditLogPublic, responses=READ_ERRORS)
 def audit_log(session: SessionDep, _key: Admin, page: PageDep, api_key_id: IdFilter = None) -> AuditLogPublic:
-    """Mutating requests, newest first: who (key), what (method and path) and the status answered."""
+    """Mutating requests made with a valid key, newest first: who (key), what (method and path) and the
+    status answered. Those refused without one are counted in /audit-log/refusals."""
     rows, count = service.list_audit(session, page.offset, page.limit, api_key_id)
     return AuditLogPublic(data=[AuditEntryPublic.model_validate(r) for r in rows], count=count)
+
+
+@router.get("/audit-log/refusals", response_model=AuditRefusalsPublic, responses=READ_ERRORS)
+def audit_refusals(session: SessionDep, _key: Admin, page: PageDep) -> AuditRefusalsPublic:
+    """Mutating requests refused with no or an unknown key, or for too many requests: one row per client
+    address and reason with a count, the latest first."""
+    rows, count = service.list_refusals(session, page.offset, page.limit)
+    return AuditRefusalsPublic(data=[AuditRefusalPublic.model_validate(r) for r in rows], count=count)

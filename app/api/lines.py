@@ -6,7 +6,8 @@ from typing import Annotated
 
 from fastapi import APIRouter, File, Query, UploadFile, status
 
-from app.api.deps import Dispatcher, IdPath, NameFilter, PageDep, Planner, SessionDep, Viewer
+from app.api.deps import Dispatcher, IdPath, PageDep, Planner, SessionDep, Viewer
+from app.api.filters import NameFilter
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.schemas.common import GeoJSON
 from app.schemas.line import LineCreate, LinePublic, LinesPublic, LineUpdate, TowerImport

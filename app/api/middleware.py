@@ -1,4 +1,4 @@
-"""ASGI middleware: a request body size limit, and the audit log of mutating requests."""
+"""ASGI middleware: a request body size limit, and the audit log of mutating requests and refusals."""
 
 from __future__ import annotations
 
@@ -73,7 +73,9 @@ class BodyLimit:
 
 
 class AuditLog:
-    """Records every mutating request, with the key that made it (if any) and the status answered."""
+    """Records every mutating request made with a valid key: the key, what and the status answered. One
+    refused before that (no or unknown key, too many requests) only counts in its client address's row
+    for that reason, so anyone who reaches the port can add a few rows, not one per request."""
 
     def __init__(self, app: ASGIApp, sessions: sessionmaker[Session]):
         self.app, self.sessions = app, sessions
@@ -94,11 +96,33 @@ class AuditLog:
             await self.app(scope, receive, watch)
         finally:
             actor = scope.get("state", {}).get("actor")
-            await to_thread.run_sync(self._write, actor, scope["method"], scope["path"], status)
+            method, path = scope["method"], scope["path"]
+            if actor is None or status == 429:
+                client = scope["client"][0] if scope.get("client") else "unknown"
+                reason = _refusal(status, actor, b"x-api-key" in dict(scope["headers"]))
+                await to_thread.run_sync(self._refused, client, reason, method, path, status)
+            else:
+                await to_thread.run_sync(self._write, actor, method, path, status)
 
-    def _write(self, actor: tuple[int, str] | None, method: str, path: str, status: int) -> None:
+    def _write(self, actor: tuple[int, str], method: str, path: str, status: int) -> None:
         try:
             with self.sessions() as session:
                 access.record(session, actor, method, path, status)
         except Exception:
             log.exception("could not write the audit log for %s %s", method, path)
+
+    def _refused(self, client: str, reason: str, method: str, path: str, status: int) -> None:
+        try:
+            with self.sessions() as session:
+                access.record_refusal(session, client, reason, status, method, path)
+        except Exception:
+            log.exception("could not count the refusal of %s %s", method, path)
+
+
+def _refusal(status: int, actor: tuple[int, str] | None, sent_key: bool) -> str:
+    """Why a request without a key to answer for it (or over its key's rate) was refused."""
+    if status == 429:
+        return f"too many requests with key {actor[0]}" if actor else "too many requests"
+    if status == 401:
+        return "unknown or revoked API key" if sent_key else "no API key"
+    return f"status {status} before any key was checked"

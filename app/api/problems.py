@@ -9,9 +9,11 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DBAPIError, IntegrityError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from app.errors import DomainError, InvalidInput
+from app.db import database_unavailable
+from app.errors import DatabaseUnavailable, DomainError, InvalidInput, Unavailable
 from app.schemas.common import Problem
 
 log = logging.getLogger(__name__)
@@ -38,10 +40,11 @@ async def _domain(request: Request, exc: Exception) -> JSONResponse:
         errors = [{"field": exc.field or "body", "message": exc.detail}]
         errors += [{"field": exc.field or "body", "message": p} for p in exc.problems]
         extra["errors"] = errors
-    headers = {"WWW-Authenticate": "X-API-Key"} if exc.status == 401 else None
     response = problem(exc.status, exc.title, exc.detail, request, **extra)
-    if headers:
-        response.headers.update(headers)
+    if exc.status == 401:
+        response.headers["WWW-Authenticate"] = "X-API-Key"
+    if isinstance(exc, Unavailable):
+        response.headers["Retry-After"] = str(exc.retry_after_s)
     return response
 
 
@@ -68,6 +71,11 @@ async def _integrity(request: Request, exc: Exception) -> JSONResponse:
 
 
 async def _database(request: Request, exc: Exception) -> JSONResponse:
+    """A database that cannot be reached or used now is 503 with `Retry-After`; any other database
+    error is a value of the request it refused, 422."""
+    if database_unavailable(exc):
+        log.warning("database unavailable on %s %s: %s", request.method, request.url.path, exc)
+        return await _domain(request, DatabaseUnavailable())
     log.warning("database refused %s %s: %s", request.method, request.url.path, exc)
     return problem(422, "Invalid input", "the database could not store a value of this request", request)
 
@@ -83,6 +91,7 @@ def install(app: FastAPI) -> None:
     app.add_exception_handler(StarletteHTTPException, _http)
     app.add_exception_handler(IntegrityError, _integrity)
     app.add_exception_handler(DBAPIError, _database)
+    app.add_exception_handler(PoolTimeout, _database)
     app.add_exception_handler(Exception, _unexpected)
 
 
@@ -116,9 +125,14 @@ READ_ERRORS: dict[int | str, dict[str, Any]] = {
     403: _content("the key's role may not do this"),
     404: _content("no such resource"),
     422: _content("invalid input; `errors` names each field at fault"),
+    429: _content("too many requests from this key or address; try again after `Retry-After` seconds"),
+    503: _content("the database is unavailable; try again after `Retry-After` seconds"),
 }
 NOT_READY: dict[int | str, dict[str, Any]] = {
-    503: _content("not ready: the planner kernels are still loading (or failed to load, said in `detail`)"),
+    503: _content(
+        "not ready: the planner kernels are still loading (or failed to load), or the database is "
+        "unavailable, said in `detail`; try again after `Retry-After` seconds"
+    ),
 }
 WRITE_ERRORS: dict[int | str, dict[str, Any]] = {
     **READ_ERRORS,

@@ -1,15 +1,16 @@
-"""/risk-records, /risk-assessments, /risk-models: the decision table, tower scores and trained models."""
+"""/risk-records, /risk-assessments, /risk-models: the decision table, tower scores and trained models.
+The decision table is recorded line data, kept by dispatchers; planners train models and score towers."""
 
 from __future__ import annotations
 
 from dataclasses import asdict
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, File, Query, Response, UploadFile, status
+from fastapi import APIRouter, File, Response, UploadFile, status
 
-from app.api.deps import IdFilter, IdPath, PageDep, Planner, SessionDep, Viewer
+from app.api.deps import Dispatcher, IdFilter, IdPath, PageDep, Planner, SessionDep, Viewer
+from app.api.filters import VersionFilter
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
-from app.schemas.common import storable
 from app.schemas.risk import (
     AssessmentRun,
     AssessRequest,
@@ -28,7 +29,6 @@ from app.services import risk as risk_service
 from app.services import risk_records as service
 
 router = APIRouter(tags=["risk"])
-VersionFilter = Annotated[str | None, Query(max_length=100)]
 
 
 @router.get("/risk-records", response_model=RiskRecordsPublic, responses=READ_ERRORS)
@@ -50,7 +50,7 @@ def list_records(
     status_code=status.HTTP_201_CREATED,
     responses=WRITE_ERRORS,
 )
-def create_record(session: SessionDep, _key: Planner, body: RiskRecordCreate) -> RiskRecordPublic:
+def create_record(session: SessionDep, _key: Dispatcher, body: RiskRecordCreate) -> RiskRecordPublic:
     return RiskRecordPublic.model_validate(service.create_record(session, body))
 
 
@@ -60,7 +60,7 @@ def get_record(session: SessionDep, _key: Viewer, record_id: IdPath) -> RiskReco
 
 
 @router.delete("/risk-records/{record_id}", status_code=status.HTTP_204_NO_CONTENT, responses=WRITE_ERRORS)
-def delete_record(session: SessionDep, _key: Planner, record_id: IdPath) -> None:
+def delete_record(session: SessionDep, _key: Dispatcher, record_id: IdPath) -> None:
     service.delete_record(session, record_id)
 
 
@@ -72,7 +72,7 @@ def delete_record(session: SessionDep, _key: Planner, record_id: IdPath) -> None
 )
 def import_records(
     session: SessionDep,
-    _key: Planner,
+    _key: Dispatcher,
     line_id: IdPath,
     file: Annotated[UploadFile, File(description="CSV: tower (number), observed_on, the six factors, state")],
 ) -> RiskImport:
@@ -90,8 +90,7 @@ def list_assessments(
     model_version: VersionFilter = None,
 ) -> RiskAssessmentsPublic:
     """Tower scores (`P_H`), newest first."""
-    version = storable(model_version) if model_version is not None else None
-    rows, count = service.list_assessments(session, page.offset, page.limit, tower_id, line_id, version)
+    rows, count = service.list_assessments(session, page.offset, page.limit, tower_id, line_id, model_version)
     return RiskAssessmentsPublic(data=[RiskAssessmentPublic.model_validate(r) for r in rows], count=count)
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter, status
 
-from app.api.deps import Dispatcher, IdFilter, IdPath, NameFilter, PageDep, SessionDep, Viewer
+from app.api.deps import Dispatcher, IdFilter, IdPath, PageDep, SessionDep, Viewer
+from app.api.filters import NameFilter
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.schemas.line import TowerCreate, TowerPublic, TowersPublic, TowerUpdate
 from app.services import lines as service

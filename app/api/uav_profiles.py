@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter, status
 
-from app.api.deps import Dispatcher, IdPath, NameFilter, PageDep, SessionDep, Viewer
+from app.api.deps import Dispatcher, IdPath, PageDep, SessionDep, Viewer
+from app.api.filters import NameFilter
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.schemas.fleet import UavProfileCreate, UavProfilePublic, UavProfilesPublic, UavProfileUpdate
 from app.services import fleet as service

@@ -1,17 +1,23 @@
 """The planning job: run the planner on a plan's stored instance and store the outcome in one
-transaction; and the recovery of jobs a stopped service left behind."""
+transaction; and the recovery of jobs a stopped service, or a database outage, left behind.
+
+The job holds no database connection while it plans. An outcome the database is unavailable to store is
+handed back as `OutcomeNotStored`, for the job queue to store once the database is back."""
 
 from __future__ import annotations
 
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
+from functools import partial
 from typing import Any, Protocol
 
 from sqlalchemy import select, update
+from sqlalchemy.exc import DBAPIError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.db import database_unavailable
 from app.models import Plan, PlanSortie
 from app.models.base import utcnow
 from app.services.terrain import survey_instance
@@ -21,6 +27,17 @@ from planner.solve import Stop, solve
 log = logging.getLogger(__name__)
 
 Progress = Callable[[float, float], bool]
+# Writes a job's outcome in a session the caller commits; returns the plan's status after it
+Outcome = Callable[[Session], str]
+
+
+class OutcomeNotStored(Exception):
+    """The database was unavailable for a job's last write; `write` makes it once the database is back."""
+
+    def __init__(self, plan_id: int, write: Outcome):
+        super().__init__(f"plan {plan_id}: the database is unavailable to store the job's outcome")
+        self.plan_id = plan_id
+        self.write = write
 
 
 class SolveFn(Protocol):
@@ -56,14 +73,67 @@ def planner_solve(
     return dict(result.to_dict())
 
 
-def _finish(session: Session, plan_id: int, **values: Any) -> bool:
-    """Move a running plan to a final state; False if it was not running any more."""
+def _finish(session: Session, plan_id: int, **values: Any) -> str:
+    """Move a running plan to a final state; returns that state, or "gone" if it was not running any more."""
     done = session.execute(
         update(Plan)
         .where(Plan.id == plan_id, Plan.status == "running")
         .values(finished_at=utcnow(), **values)
     )
-    return bool(done.rowcount)  # type: ignore[attr-defined]
+    return str(values["status"]) if done.rowcount else "gone"  # type: ignore[attr-defined]
+
+
+def _requeue(session: Session, plan_id: int) -> str:
+    """Put back a plan whose job could not load it (the sweep of `recover_plans` runs it again)."""
+    session.execute(
+        update(Plan)
+        .where(Plan.id == plan_id, Plan.status == "running")
+        .values(status="queued", started_at=None)
+    )
+    return "queued"
+
+
+def _commit(sessions: sessionmaker[Session], write: Outcome) -> str:
+    with sessions() as session:
+        status = write(session)
+        session.commit()
+        return status
+
+
+def store_outcome(sessions: sessionmaker[Session], plan_id: int, write: Outcome) -> str:
+    """Write and commit a job's outcome; raises `OutcomeNotStored` while the database is unavailable.
+    An outcome the database refuses (a value it cannot store) fails the plan, saying why."""
+    try:
+        return _commit(sessions, write)
+    except SQLAlchemyError as exc:
+        if database_unavailable(exc):
+            raise OutcomeNotStored(plan_id, write) from exc
+        log.exception("plan %s: the database refused its outcome", plan_id)
+        why = str(exc.orig) if isinstance(exc, DBAPIError) else type(exc).__name__
+    refused = partial(
+        _finish, plan_id=plan_id, status="failed", status_reason=f"the outcome could not be stored: {why}"
+    )
+    try:
+        return _commit(sessions, refused)
+    except SQLAlchemyError as exc:
+        if database_unavailable(exc):
+            raise OutcomeNotStored(plan_id, refused) from exc
+        raise
+
+
+def _claim(sessions: sessionmaker[Session], plan_id: int) -> str:
+    """Move a queued plan to running; returns its status after (the one it had if it was not queued)."""
+    with sessions() as session:
+        started = session.execute(
+            update(Plan)
+            .where(Plan.id == plan_id, Plan.status == "queued")
+            .values(status="running", started_at=utcnow())
+        )
+        session.commit()
+        if started.rowcount:  # type: ignore[attr-defined]
+            return "running"
+        status = session.scalar(select(Plan.status).where(Plan.id == plan_id))
+        return status or "missing"
 
 
 def run_plan(
@@ -73,29 +143,30 @@ def run_plan(
     solve: SolveFn = planner_solve,
     progress_interval_s: float = 0.5,
 ) -> str:
-    """Run one plan's job and return its final status (or the status it already had)."""
-    with sessions() as session:
-        started = session.execute(
-            update(Plan)
-            .where(Plan.id == plan_id, Plan.status == "queued")
-            .values(status="running", started_at=utcnow())
-        )
-        session.commit()
-        plan = session.get(Plan, plan_id)
-        if plan is None:
-            return "missing"
-        if not started.rowcount:  # type: ignore[attr-defined]
-            return plan.status
-        last = 0.0
-        cancelled = False
+    """Run one plan's job and return its final status (or the status it already had). While the
+    database is unavailable, a job that cannot start leaves its plan queued ("queued") and one that
+    cannot load it or store its outcome raises `OutcomeNotStored`; progress it cannot store is skipped."""
+    try:
+        status = _claim(sessions, plan_id)
+    except SQLAlchemyError as exc:
+        if not database_unavailable(exc):
+            raise
+        log.warning("plan %s left queued, the database is unavailable: %s", plan_id, exc)
+        return "queued"
+    if status != "running":
+        return status
+    last = 0.0
+    cancelled = False
+    progress_lost = False
 
-        def on_progress(fraction: float, best: float) -> bool:
-            nonlocal last, cancelled
-            now = time.monotonic()
-            if stop.is_set():
-                cancelled = True
-            elif now - last >= progress_interval_s:
-                last = now
+    def on_progress(fraction: float, best: float) -> bool:
+        nonlocal last, cancelled, progress_lost
+        now = time.monotonic()
+        if stop.is_set():
+            cancelled = True
+        elif now - last >= progress_interval_s:
+            last = now
+            try:
                 with sessions() as s:
                     s.execute(
                         update(Plan)
@@ -104,39 +175,50 @@ def run_plan(
                     )
                     cancelled = bool(s.scalar(select(Plan.cancel_requested).where(Plan.id == plan_id)))
                     s.commit()
-            return not cancelled
+            except SQLAlchemyError as exc:
+                if not database_unavailable(exc):
+                    raise
+                if not progress_lost:
+                    log.warning("plan %s: progress not stored, the database is unavailable", plan_id)
+                progress_lost = True
+        return not cancelled
 
-        try:
-            weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
+    outcome: Outcome
+    try:
+        with sessions() as session:
+            plan = session.get_one(Plan, plan_id)
             # over the line's DEM the legs are surveyed first; the plan keeps the instance it was made of
             instance = survey_instance(session, plan.line_id, plan.instance)
-            result = solve(
-                parse_instance(instance),
-                weights,
-                time_limit_s=plan.time_limit_s,
-                max_iterations=plan.max_iterations,
-                seed=plan.seed,
-                solver=plan.solver,
-                on_progress=on_progress,
-            )
-        except Exception as exc:
-            log.exception("plan %s failed", plan_id)
-            _finish(session, plan_id, status="failed", status_reason=f"the planner failed: {exc}")
-            session.commit()
-            return "failed"
+        weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
+        result = solve(
+            parse_instance(instance),
+            weights,
+            time_limit_s=plan.time_limit_s,
+            max_iterations=plan.max_iterations,
+            seed=plan.seed,
+            solver=plan.solver,
+            on_progress=on_progress,
+        )
+    except Exception as exc:
+        if database_unavailable(exc):
+            raise OutcomeNotStored(plan_id, partial(_requeue, plan_id=plan_id)) from exc
+        log.exception("plan %s failed", plan_id)
+        reason = f"the planner failed: {exc}"
+        outcome = partial(_finish, plan_id=plan_id, status="failed", status_reason=reason)
+    else:
         if cancelled or stop.is_set():
             reason = getattr(stop, "reason", None) or "cancelled on request while running"
             status = "failed" if getattr(stop, "reason", None) else "cancelled"
-            _finish(session, plan_id, status=status, status_reason=reason)
-            session.commit()
-            return status
-        return _store_result(session, plan, result, instance)
+            outcome = partial(_finish, plan_id=plan_id, status=status, status_reason=reason)
+        else:
+            outcome = partial(_store_result, plan=plan, result=result, instance=instance)
+    return store_outcome(sessions, plan_id, outcome)
 
 
 def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance: dict[str, Any]) -> str:
-    """Result, metrics and sorties of a finished job and the instance it planned, written in one
-    transaction. A job that found no route is `failed`, with the planner's reasons (a proof of
-    infeasibility, or the search's failure)."""
+    """Result, metrics and sorties of a finished job and the instance it planned (`plan` may be detached),
+    written in one transaction. A job that found no route is `failed`, with the planner's reasons (a
+    proof of infeasibility, or the search's failure)."""
     metrics = {
         **(plan.metrics or {}),
         **{
@@ -159,7 +241,7 @@ def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance
     if not result.get("route"):
         verdict = "infeasible" if result.get("proven_infeasible") else "no plan found"
         reason = f"{verdict}: " + "; ".join(result.get("violations") or ["the planner found no route"])
-        done = _finish(
+        return _finish(
             session,
             plan.id,
             status="failed",
@@ -168,14 +250,11 @@ def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance
             metrics=metrics,
             instance=instance,
         )
-        session.commit()
-        return "failed" if done else "gone"
     done = _finish(
         session, plan.id, status="done", result=result, metrics=metrics, progress=1.0, instance=instance
     )
-    if not done:
-        session.rollback()
-        return "gone"
+    if done == "gone":
+        return done
     for k, s in enumerate(result.get("sorties", []), start=1):
         session.add(
             PlanSortie(
@@ -189,34 +268,46 @@ def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance
                 reserve_left_s=s["reserve_left_s"],
             )
         )
-    session.commit()
-    return "done"
+    return done
 
 
-def recover_plans(session: Session, runner: str) -> list[int]:
-    """After a restart: this replica's running plans are marked failed (the job died with the process),
-    its queued plans are queued again; returns the ids to re-submit."""
-    now = utcnow()
-    session.execute(
-        update(Plan)
-        .where(Plan.runner == runner, Plan.status == "running")
-        .values(
-            status="failed",
-            finished_at=now,
-            status_reason=(
-                f"interrupted: the service stopped while this job was running; found at restart "
-                f"{now.isoformat(timespec='seconds')}. Post the plan again to re-run it."
-            ),
-        )
-    )
-    queued = list(session.scalars(select(Plan.id).where(Plan.runner == runner, Plan.status == "queued")))
-    if queued:
+def recover_plans(
+    session: Session,
+    runner: str,
+    alive: Callable[[], Collection[int]] = frozenset,
+    at_restart: bool = True,
+) -> list[int]:
+    """This replica's plans without a live job: running ones are marked failed (their job died with the
+    process, or ended without storing an outcome), queued ones are queued again; returns the ids to
+    re-submit. `alive` (the plans that have a job) is asked after the plans are read, so that a job that
+    starts meanwhile is never taken for lost. At a restart no job is alive yet."""
+    rows = session.execute(
+        select(Plan.id, Plan.status).where(Plan.runner == runner, Plan.status.in_(("running", "queued")))
+    ).all()
+    if not rows:
+        return []
+    keep = alive()
+    running = [plan_id for plan_id, status in rows if status == "running" and plan_id not in keep]
+    queued = [plan_id for plan_id, status in rows if status == "queued" and plan_id not in keep]
+    now = utcnow().isoformat(timespec="seconds")
+    if at_restart:
+        lost = f"the service stopped while this job was running; found at restart {now}"
+        again = f"queued again after a service restart at {now}"
+    else:
+        lost = f"this job ended without storing its outcome; found at {now}"
+        again = f"queued again at {now}: its job was lost while the database was unavailable"
+    if running:
         session.execute(
             update(Plan)
-            .where(Plan.id.in_(queued))
+            .where(Plan.id.in_(running), Plan.status == "running")
             .values(
-                status_reason=f"queued again after a service restart at {now.isoformat(timespec='seconds')}"
+                status="failed",
+                finished_at=utcnow(),
+                status_reason=f"interrupted: {lost}. Post the plan again to re-run it.",
             )
         )
-    session.commit()
+    if queued:
+        session.execute(
+            update(Plan).where(Plan.id.in_(queued), Plan.status == "queued").values(status_reason=again)
+        )
     return queued

@@ -16,7 +16,8 @@ class JobQueue(Protocol):
         """Ask a running job to stop (the plan row's `cancel_requested` flag is the durable request)."""
 
     def recover_on_start(self) -> list[int]:
-        """Settle plans a previous run of this replica left behind; returns the ids re-queued."""
+        """Settle plans a previous run of this replica left behind, and from then on those whose job a
+        database outage cut short; returns the ids re-queued now."""
 
     def shutdown(self) -> None:
         """Stop taking jobs and let running ones stop."""

@@ -1,4 +1,4 @@
-"""API keys and the audit log."""
+"""API keys, the audit log and the refusals."""
 
 from __future__ import annotations
 
@@ -45,4 +45,23 @@ class AuditEntryPublic(Output):
 
 
 class AuditLogPublic(Page[AuditEntryPublic]):
+    pass
+
+
+class AuditRefusalPublic(Output):
+    """Mutating requests from `client` refused for `reason` before a key answered for them: how many,
+    the first and last time, and the last one's method, path and status."""
+
+    id: int
+    client: str
+    reason: str
+    status_code: int
+    count: int
+    first_time: datetime
+    last_time: datetime
+    last_method: str
+    last_path: str
+
+
+class AuditRefusalsPublic(Page[AuditRefusalPublic]):
     pass

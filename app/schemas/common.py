@@ -4,7 +4,18 @@ from __future__ import annotations
 
 from typing import Annotated, Any, ClassVar, Generic, TypeVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    GetJsonSchemaHandler,
+    ValidationInfo,
+    field_validator,
+)
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import CoreSchema
 
 
 def storable(text: str) -> str:
@@ -18,11 +29,19 @@ def storable(text: str) -> str:
     return text
 
 
+def not_bool(value: object) -> object:
+    """Reject `true`/`false` where a number is wanted (pydantic would take them as 1 and 0)."""
+    if isinstance(value, bool):
+        raise ValueError("must be a number, not a boolean")
+    return value
+
+
 Storable = AfterValidator(storable)
+NotBool = BeforeValidator(not_bool)
 Name = Annotated[str, Field(min_length=1, max_length=200), Storable]
-Lat = Annotated[float, Field(ge=-90, le=90)]
-Lon = Annotated[float, Field(ge=-180, le=180)]
-Id = Annotated[int, Field(ge=1, le=2**31 - 1)]
+Lat = Annotated[float, Field(ge=-90, le=90), NotBool]
+Lon = Annotated[float, Field(ge=-180, le=180), NotBool]
+Id = Annotated[int, Field(ge=1, le=2**31 - 1), NotBool]
 
 
 class Input(BaseModel):
@@ -32,16 +51,30 @@ class Input(BaseModel):
 
 
 class Patch(Input):
-    """PATCH bodies: only the fields given change; `null` only where the column may be empty."""
+    """PATCH bodies: only the fields given change; `null` only where the column may be empty (`nullable`),
+    and the OpenAPI schema says so: the other fields may be left out but are not nullable."""
 
     nullable: ClassVar[frozenset[str]] = frozenset()
 
-    @model_validator(mode="after")
-    def _no_null_for_required(self) -> Patch:
-        bad = sorted(f for f in self.model_fields_set if getattr(self, f) is None and f not in self.nullable)
-        if bad:
-            raise ValueError(f"{', '.join(bad)}: may not be null")
-        return self
+    @field_validator("*")
+    @classmethod
+    def _no_null_for_required(cls, value: Any, info: ValidationInfo) -> Any:
+        if value is None and info.field_name not in cls.nullable:
+            raise ValueError("may not be null")
+        return value
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        schema = handler(core_schema)
+        for name, prop in handler.resolve_ref_schema(schema).get("properties", {}).items():
+            variants = [v for v in prop.get("anyOf", []) if v != {"type": "null"}]
+            if name not in cls.nullable and len(variants) == 1 and len(prop["anyOf"]) == 2:
+                del prop["anyOf"]
+                prop.pop("default", None)
+                prop.update(variants[0])
+        return schema
 
     def changes(self) -> dict[str, Any]:
         return self.model_dump(exclude_unset=True)

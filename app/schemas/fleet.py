@@ -6,17 +6,17 @@ from typing import Annotated, Any
 
 from pydantic import Field
 
-from app.schemas.common import Id, Input, Name, Output, Page, Patch, Storable
+from app.schemas.common import Id, Input, Name, NotBool, Output, Page, Patch, Storable
 from planner.flight import Flight
 
-Speed = Annotated[float, Field(gt=0, le=200)]
-Rate = Annotated[float, Field(gt=0, le=20)]
+Speed = Annotated[float, Field(gt=0, le=200), NotBool]
+Rate = Annotated[float, Field(gt=0, le=20), NotBool]
 """A climb or descent rate, m/s (PX4's MPC_Z_V_AUTO_UP / _DN)."""
-Endurance = Annotated[float, Field(gt=0, le=86_400)]
-Reserve = Annotated[float, Field(ge=0, lt=1)]
-Seconds = Annotated[float, Field(ge=0, le=3600)]
-Inspect = Annotated[float, Field(ge=0, le=86_400)]
-MaxTowers = Annotated[int, Field(ge=1, le=10_000)]
+Endurance = Annotated[float, Field(gt=0, le=86_400), NotBool]
+Reserve = Annotated[float, Field(ge=0, lt=1), NotBool]
+Seconds = Annotated[float, Field(ge=0, le=3600), NotBool]
+Inspect = Annotated[float, Field(ge=0, le=86_400), NotBool]
+MaxTowers = Annotated[int, Field(ge=1, le=10_000), NotBool]
 Url = Annotated[str, Field(min_length=1, max_length=500, pattern=r"^[a-z][a-z0-9+.-]*://\S+$"), Storable]
 
 

@@ -6,12 +6,12 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, computed_field
 
-from app.schemas.common import Id, Input, Lat, Lon, Name, Output, Page, Patch
+from app.schemas.common import Id, Input, Lat, Lon, Name, NotBool, Output, Page, Patch
 from app.schemas.line import ElevationSource
 
 HangarStatus = Literal["active", "maintenance", "offline"]
-Elevation = Annotated[float, Field(ge=-500, le=9000)]
-BatterySets = Annotated[int, Field(ge=1, le=1000)]
+Elevation = Annotated[float, Field(ge=-500, le=9000), NotBool]
+BatterySets = Annotated[int, Field(ge=1, le=1000), NotBool]
 
 
 class HangarCreate(Input):

@@ -7,13 +7,13 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, computed_field
 
-from app.schemas.common import Input, Lat, Lon, Name, Output, Page, Patch, Storable
+from app.schemas.common import Id, Input, Lat, Lon, Name, NotBool, Output, Page, Patch, Storable
 
 Text = Annotated[str, Field(max_length=500), Storable]
-Number = Annotated[int, Field(ge=0, le=1_000_000)]
-Metres = Annotated[float, Field(ge=-500, le=9000)]
-Height = Annotated[float, Field(gt=0, le=500)]
-Seconds = Annotated[float, Field(ge=0, le=86_400)]
+Number = Annotated[int, Field(ge=0, le=1_000_000), NotBool]
+Metres = Annotated[float, Field(ge=-500, le=9000), NotBool]
+Height = Annotated[float, Field(gt=0, le=500), NotBool]
+Seconds = Annotated[float, Field(ge=0, le=86_400), NotBool]
 ExternalId = Annotated[str, Field(max_length=100), Storable]
 # Where an elevation came from (app/models/terrain.py); None: not recorded (the default 0 m).
 ElevationSource = Literal["import", "manual", "dem", "interpolated"]
@@ -21,7 +21,7 @@ ElevationSource = Literal["import", "manual", "dem", "interpolated"]
 
 class LineCreate(Input):
     name: Name
-    voltage_kv: Annotated[float, Field(gt=0, le=2000)] | None = None
+    voltage_kv: Annotated[float, Field(gt=0, le=2000), NotBool] | None = None
     source: Text | None = None
     attribution: Text | None = None
 
@@ -30,7 +30,7 @@ class LineUpdate(Patch):
     nullable = frozenset({"voltage_kv", "source", "attribution"})
 
     name: Name | None = None
-    voltage_kv: Annotated[float, Field(gt=0, le=2000)] | None = None
+    voltage_kv: Annotated[float, Field(gt=0, le=2000), NotBool] | None = None
     source: Text | None = None
     attribution: Text | None = None
 
@@ -52,7 +52,7 @@ class LinesPublic(Page[LinePublic]):
 class TowerCreate(Input):
     """A tower; heights default to a 40 m tower on ground at 0 m when the source gives none."""
 
-    line_id: Annotated[int, Field(ge=1, le=2**31 - 1)]
+    line_id: Id
     number: Number
     name: Name | None = None
     external_id: ExternalId | None = None

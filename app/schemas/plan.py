@@ -7,9 +7,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from app.schemas.common import Id, Input, Output, Page, Storable
+from app.schemas.common import Id, Input, NotBool, Output, Page, Storable
 
-Weight = Annotated[float, Field(ge=0, le=1000)]
+Weight = Annotated[float, Field(ge=0, le=1000), NotBool]
 RiskTerm = Literal["ratio", "latency"]
 SolverName = Annotated[str, Field(min_length=1, max_length=50), Storable]
 HangarIds = Annotated[list[Id], Field(min_length=1, max_length=1000)]
@@ -19,9 +19,9 @@ PlanStatus = Literal["queued", "running", "done", "failed", "cancelled"]
 
 class SolverSettings(Input):
     solver: SolverName = "hgs"
-    time_limit_s: Annotated[float, Field(gt=0, le=3600)] = 10.0
-    max_iterations: Annotated[int, Field(ge=1, le=10_000_000)] | None = None
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    time_limit_s: Annotated[float, Field(gt=0, le=3600), NotBool] = 10.0
+    max_iterations: Annotated[int, Field(ge=1, le=10_000_000), NotBool] | None = None
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1), NotBool] = 0
 
 
 class WeightsIn(Input):
@@ -39,8 +39,8 @@ class WeightsIn(Input):
 class WindIn(Input):
     """A constant wind over the line: speed and where it blows from (clockwise from north)."""
 
-    speed_mps: Annotated[float, Field(ge=0, le=60)]
-    from_deg: Annotated[float, Field(ge=0, lt=360)]
+    speed_mps: Annotated[float, Field(ge=0, le=60), NotBool]
+    from_deg: Annotated[float, Field(ge=0, lt=360), NotBool]
 
 
 class PlanCreate(SolverSettings, WeightsIn):

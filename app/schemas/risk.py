@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, field_validator
 
-from app.schemas.common import Id, Input, Output, Page
+from app.schemas.common import Id, Input, NotBool, Output, Page
 
 HAZARD_LEVELS = {"I": "I", "II": "II", "III": "III", "IV": "IV", "1": "I", "2": "II", "3": "III", "4": "IV"}
 STATES = {"abnormal": "abnormal", "high-risk": "abnormal", "high": "abnormal", "1": "abnormal"}
@@ -28,19 +28,19 @@ def _state(value: Any) -> Any:
 
 Hazard = Annotated[Literal["I", "II", "III", "IV"], BeforeValidator(_hazard)]
 State = Annotated[Literal["abnormal", "normal"], BeforeValidator(_state)]
-Thresholds = Annotated[list[Annotated[float, Field(ge=0, le=1e6)]], Field(max_length=50)]
+Thresholds = Annotated[list[Annotated[float, Field(ge=0, le=1e6), NotBool]], Field(max_length=50)]
 CONTINUOUS = ("abnormal_freq_per_year", "slope_deg", "residential_km", "river_km", "footing_tilt_permille")
-Distance = Annotated[float, Field(ge=0, le=100_000)]
+Distance = Annotated[float, Field(ge=0, le=100_000), NotBool]
 
 
 class RiskFactors(Input):
     """The six influence factors (paper section III); any may be unknown."""
 
-    abnormal_freq_per_year: Annotated[float, Field(ge=0, le=1_000_000)] | None = None
-    slope_deg: Annotated[float, Field(ge=0, le=90)] | None = None
+    abnormal_freq_per_year: Annotated[float, Field(ge=0, le=1_000_000), NotBool] | None = None
+    slope_deg: Annotated[float, Field(ge=0, le=90), NotBool] | None = None
     residential_km: Distance | None = None
     river_km: Distance | None = None
-    footing_tilt_permille: Annotated[float, Field(ge=0, le=1000)] | None = None
+    footing_tilt_permille: Annotated[float, Field(ge=0, le=1000), NotBool] | None = None
     hazard_level: Hazard | None = None
 
 
@@ -109,11 +109,11 @@ class TrainRequest(Input):
     """Train on the stored decision table (records with a state), of one line or of all lines."""
 
     line_id: Id | None = None
-    n_bins: Annotated[int, Field(ge=1, le=20)] = 4
+    n_bins: Annotated[int, Field(ge=1, le=20), NotBool] = 4
     thresholds: dict[str, Thresholds] | None = None
-    alpha: Annotated[float, Field(gt=0, le=1000)] = 1.0
-    folds: Annotated[int, Field(ge=2, le=50)] = 5
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    alpha: Annotated[float, Field(gt=0, le=1000), NotBool] = 1.0
+    folds: Annotated[int, Field(ge=2, le=50), NotBool] = 5
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1), NotBool] = 0
 
     @field_validator("thresholds")
     @classmethod

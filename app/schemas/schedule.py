@@ -8,7 +8,7 @@ from typing import Annotated
 from croniter import croniter
 from pydantic import AfterValidator, Field
 
-from app.schemas.common import Id, Input, Output, Page, Patch, Storable
+from app.schemas.common import Id, Input, NotBool, Output, Page, Patch, Storable
 from app.schemas.plan import RiskTerm, SolverName, Weight
 
 
@@ -19,7 +19,7 @@ def _valid_cron(expr: str) -> str:
 
 
 Cron = Annotated[str, Field(min_length=1, max_length=100), Storable, AfterValidator(_valid_cron)]
-TimeLimit = Annotated[float, Field(gt=0, le=3600)]
+TimeLimit = Annotated[float, Field(gt=0, le=3600), NotBool]
 
 
 class ScheduleCreate(Input):

@@ -6,9 +6,9 @@ from typing import Annotated, Any
 
 from pydantic import Field
 
-from app.schemas.common import Id, Input, Output
+from app.schemas.common import Id, Input, NotBool, Output
 
-K = Annotated[int, Field(ge=1, le=200)]
+K = Annotated[int, Field(ge=1, le=200), NotBool]
 
 
 class SitingRequest(Input):
@@ -20,12 +20,12 @@ class SitingRequest(Input):
     uav_profile_id: Id
     k: Annotated[list[K], Field(min_length=0, max_length=20, default_factory=lambda: [2, 3, 4, 5, 6])]
     fewest: bool = True
-    time_limit_s: Annotated[float, Field(gt=0, le=60)] = 3.0
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
-    max_departures: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    time_limit_s: Annotated[float, Field(gt=0, le=60), NotBool] = 3.0
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1), NotBool] = 0
+    max_departures: Annotated[int, Field(ge=1, le=100_000), NotBool] | None = None
     apply: bool = False
     choose_k: K | None = None
-    battery_sets: Annotated[int, Field(ge=1, le=1000)] = 4
+    battery_sets: Annotated[int, Field(ge=1, le=1000), NotBool] = 4
 
 
 class SitingResult(Output):

@@ -1,4 +1,4 @@
-"""API keys (created, looked up by SHA-256 of the secret, revoked) and the audit log."""
+"""API keys (created, looked up by SHA-256 of the secret, revoked), the audit log and the refusals."""
 
 from __future__ import annotations
 
@@ -7,10 +7,12 @@ import secrets
 from collections.abc import Sequence
 
 from sqlalchemy import select
+from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
 from app.errors import Conflict, Forbidden, Unauthorized
 from app.models import ROLES, ApiKey, AuditEntry
+from app.models.access import AuditRefusal
 from app.models.base import utcnow
 from app.services import crud
 
@@ -61,15 +63,28 @@ def revoke_key(session: Session, key_id: int) -> ApiKey:
     return key
 
 
-def record(session: Session, actor: tuple[int, str] | None, method: str, path: str, status_code: int) -> None:
-    """One audit entry: `actor` is the (key id, key name) that made the request, None if no valid key."""
+def record(session: Session, actor: tuple[int, str], method: str, path: str, status_code: int) -> None:
+    """One audit entry: `actor` is the (key id, key name) that made the request."""
     session.add(
         AuditEntry(
-            api_key_id=actor[0] if actor else None,
-            actor=actor[1] if actor else "anonymous",
-            method=method,
-            path=path[:500],
-            status_code=status_code,
+            api_key_id=actor[0], actor=actor[1], method=method, path=path[:500], status_code=status_code
+        )
+    )
+    session.commit()
+
+
+def record_refusal(
+    session: Session, client: str, reason: str, status_code: int, method: str, path: str
+) -> None:
+    """Count a refused request in the one row of its (client, reason): inserted the first time, then its
+    count and last request updated in the same statement, so concurrent refusals never make a second."""
+    now = utcnow()
+    insert = postgresql.insert if session.get_bind().dialect.name == "postgresql" else sqlite.insert
+    last = {"status_code": status_code, "last_time": now, "last_method": method, "last_path": path[:500]}
+    stmt = insert(AuditRefusal).values(client=client[:100], reason=reason, count=1, first_time=now, **last)
+    session.execute(
+        stmt.on_conflict_do_update(
+            index_elements=["client", "reason"], set_={"count": AuditRefusal.count + 1, **last}
         )
     )
     session.commit()
@@ -81,4 +96,9 @@ def list_audit(
     stmt = select(AuditEntry).order_by(AuditEntry.id.desc())
     if api_key_id is not None:
         stmt = stmt.where(AuditEntry.api_key_id == api_key_id)
+    return crud.page(session, stmt, offset, limit)
+
+
+def list_refusals(session: Session, offset: int, limit: int) -> tuple[Sequence[AuditRefusal], int]:
+    stmt = select(AuditRefusal).order_by(AuditRefusal.last_time.desc(), AuditRefusal.id.desc())
     return crud.page(session, stmt, offset, limit)

@@ -3,8 +3,6 @@ trained models (list, show)."""
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Sequence
 from datetime import UTC, datetime
 
@@ -15,7 +13,7 @@ from sqlalchemy.orm import Session
 from app.errors import InvalidInput
 from app.models import RiskAssessment, RiskModel, RiskRecord, Tower
 from app.schemas.risk import RiskRecordCreate
-from app.services import crud
+from app.services import crud, tower_import
 from app.services import lines as line_service
 
 MAX_RECORDS = 1_000_000
@@ -50,6 +48,12 @@ def delete_record(session: Session, record_id: int) -> None:
     crud.delete(session, get_record(session, record_id), f"risk record {record_id}")
 
 
+def _tower_number(text: str) -> int:
+    """A tower-number cell as a number, -1 (no tower) when it is none: `²` is a digit that int() refuses,
+    and int() refuses strings of over 4,300 digits."""
+    return int(text) if text.isdecimal() and len(text) <= 9 else -1
+
+
 def import_records(session: Session, line_id: int, raw: bytes) -> int:
     """A CSV decision table for a line: a `tower` (or `tower_id`, as `planner.risk.io` writes it) column,
     the tower's number on the line; the factor
@@ -60,22 +64,19 @@ def import_records(session: Session, line_id: int, raw: bytes) -> int:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InvalidInput(f"file: not UTF-8 text ({exc.reason} at byte {exc.start})", "file") from None
-    reader = csv.DictReader(io.StringIO(text))
-    header = [h.strip() for h in reader.fieldnames or []]
+    header, rows = tower_import.csv_rows(text)
     column = next((c for c in ("tower", "tower_id") if c in header), None)
     if column is None:
         raise InvalidInput(f"file: CSV header lacks tower (its number on the line), got {header}", "file")
+    if len(rows) > MAX_RECORDS:
+        raise InvalidInput(f"file: {len(rows)} rows, at most {MAX_RECORDS} in one import", "file")
     towers = {t.number: t.id for t in line_service.line_towers(session, line_id)}
     today = datetime.now(UTC).date().isoformat()
     problems: list[str] = []
     records: list[RiskRecordCreate] = []
-    for k, row in enumerate(reader, start=2):
-        if None in row or len(records) >= MAX_RECORDS:
-            problems.append(f"line {k}: more values than header columns or too many rows")
-            break
-        fields = {key.strip(): (v or "").strip() for key, v in row.items()}
+    for k, fields in rows:
         number = fields.pop(column)
-        tower_id = towers.get(int(number)) if number.isdigit() else None
+        tower_id = towers.get(_tower_number(number))
         if tower_id is None:
             problems.append(f"line {k}: tower: line {line_id} has no tower number {number!r}")
             continue

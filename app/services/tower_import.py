@@ -73,18 +73,40 @@ def parse_towers(raw: bytes, fmt: ImportFormat, line_id: int, first_number: int)
     return towers
 
 
+def csv_rows(text: str) -> tuple[list[str], list[tuple[int, dict[str, str]]]]:
+    """The header and the rows (with the line each starts on) of a CSV text, cells stripped; a broken
+    quote, a cell over the csv module's size limit, a repeated column or a row with more values than the
+    header is refused, naming its line."""
+    reader = csv.reader(io.StringIO(text), strict=True)
+    header: list[str] = []
+    rows: list[tuple[int, dict[str, str]]] = []
+    start = 1
+    try:
+        for values in reader:
+            if not header:
+                header = [h.strip() for h in values]
+                repeated = sorted({h for h in header if h and header.count(h) > 1})
+                if repeated:
+                    raise InvalidInput(
+                        f"file: line {start}: column(s) {', '.join(repeated)} repeated", "file"
+                    )
+            elif len(values) > len(header):
+                raise InvalidInput(f"file: line {start}: more values than header columns", "file")
+            elif any(v.strip() for v in values):
+                cells = [v.strip() for v in values] + [""] * (len(header) - len(values))
+                rows.append((start, dict(zip(header, cells, strict=True))))
+            start = reader.line_num + 1
+    except csv.Error as exc:
+        raise InvalidInput(f"file: line {reader.line_num}: not valid CSV ({exc})", "file") from None
+    return header, rows
+
+
 def _csv_rows(text: str) -> list[tuple[str, dict[str, Any]]]:
-    reader = csv.DictReader(io.StringIO(text))
-    header = [h.strip() for h in reader.fieldnames or []]
+    header, rows = csv_rows(text)
     missing = {"lat", "lon"} - set(header)
     if missing:
         raise InvalidInput(f"file: CSV header lacks {', '.join(sorted(missing))} (got {header})", "file")
-    rows = []
-    for k, row in enumerate(reader, start=2):
-        if None in row:
-            raise InvalidInput(f"file: line {k}: more values than header columns", "file")
-        rows.append((f"line {k}", {key.strip(): (v or "").strip() for key, v in row.items()}))
-    return rows
+    return [(f"line {k}", row) for k, row in rows]
 
 
 def _geojson_rows(text: str) -> list[tuple[str, dict[str, Any]]]:
@@ -92,6 +114,10 @@ def _geojson_rows(text: str) -> list[tuple[str, dict[str, Any]]]:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InvalidInput(f"file: not JSON: {exc.msg} at line {exc.lineno}", "file") from None
+    except RecursionError:
+        raise InvalidInput("file: JSON nested too deeply", "file") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (sys.int_info)
+        raise InvalidInput(f"file: not JSON this service reads: {exc}", "file") from None
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise InvalidInput("file: a GeoJSON FeatureCollection is needed", "file")
     features = doc.get("features")

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import re
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from typer.testing import CliRunner
 
 from app import db
 from app.cli import cli
-from app.models import ApiKey
+from app.models import ApiKey, AuditEntry
+from app.models.access import AuditRefusal
 from app.services.access import hash_key
-from tests.app.conftest import BOTH, Api
+from tests.app.conftest import BOTH, Api, small_line
+from tests.app.test_risk_and_siting import decision_table
 
 pytestmark = BOTH
 MUTATING = {"post", "put", "patch", "delete"}
@@ -70,19 +72,74 @@ def test_keys_are_stored_hashed_and_can_be_revoked(api: Api, db_url: str) -> Non
 
 
 def test_audit_log_records_who_did_what(api: Api) -> None:
-    """Each mutating request is logged with the key's name, method, path and status; reads are not."""
+    """Each mutating request made with a key is logged with the key's name, method, path and status;
+    reads are not; one without a key is counted in the refusals instead."""
     api.post("/lines", "dispatcher", json={"name": "audited"})
     api.post("/lines", "viewer", json={"name": "refused"})
     api.client.post("/lines", json={"name": "anonymous"})
     api.get("/lines")
     entries = api.get("/audit-log", "admin").json()["data"]
     seen = [(e["actor"], e["method"], e["path"], e["status_code"]) for e in entries]
-    assert seen[:3] == [
-        ("anonymous", "POST", "/lines", 401),
-        ("viewer-key", "POST", "/lines", 403),
-        ("dispatcher-key", "POST", "/lines", 201),
-    ]
-    assert all(e["method"] != "GET" for e in entries)
+    assert seen == [("viewer-key", "POST", "/lines", 403), ("dispatcher-key", "POST", "/lines", 201)]
+    refusals = api.get("/audit-log/refusals", "admin").json()
+    assert refusals["count"] == 1
+    assert {k: refusals["data"][0][k] for k in ("client", "reason", "status_code", "count", "last_path")} == {
+        "client": "testclient",
+        "reason": "no API key",
+        "status_code": 401,
+        "count": 1,
+        "last_path": "/lines",
+    }
+
+
+def test_refusals_add_a_bounded_number_of_rows(api: Api, db_url: str) -> None:
+    """1,000 unauthenticated POSTs (no key, a wrong key, an unknown path) add one row per reason, each
+    with its count and first and last time; a dispatcher's write after them is audited as before."""
+    paths = ["/lines", "/lines", "/no-such-thing"]
+    for n in range(1000):
+        headers = {"X-API-Key": "tp_wrong"} if n % 3 == 1 else {}
+        api.client.post(paths[n % 3], json={"name": "x"}, headers=headers)
+    assert api.post("/lines", "dispatcher", json={"name": "audited"}).status_code == 201
+    sessions = db.session_factory(db.make_engine(db_url))
+    with sessions() as session:
+        assert session.scalar(select(func.count()).select_from(AuditRefusal)) == 3
+        entries = session.scalars(select(AuditEntry)).all()
+    assert [(e.actor, e.path, e.status_code) for e in entries] == [("dispatcher-key", "/lines", 201)]
+    rows = api.get("/audit-log/refusals", "admin").json()["data"]
+    counts = {(r["reason"], r["status_code"]): r["count"] for r in rows}
+    assert counts == {
+        ("no API key", 401): 334,
+        ("unknown or revoked API key", 401): 333,
+        ("status 404 before any key was checked", 404): 333,
+    }
+    assert all(r["first_time"] < r["last_time"] and r["client"] == "testclient" for r in rows)
+
+
+def test_hangar_changes_and_uploads_need_a_dispatcher(api: Api) -> None:
+    """As the README's role table says: a planner compares hangar layouts but may not apply one, nor
+    import, add or delete risk records (403); a dispatcher may; a planner still trains on them."""
+    made = small_line(api, towers=6)
+    line_id = made["line_id"]
+    siting = {"uav_profile_id": made["uav_profile_id"], "k": [1], "fewest": False, "time_limit_s": 0.5}
+    assert api.post(f"/lines/{line_id}/siting", "planner", json=siting).status_code == 200
+    applied = siting | {"apply": True}
+    refused = api.post(f"/lines/{line_id}/siting", "planner", json=applied)
+    assert refused.status_code == 403 and "dispatcher role" in refused.json()["detail"]
+    assert len(api.get("/hangars", params={"line_id": line_id}).json()["data"]) == 2
+    sited = api.post(f"/lines/{line_id}/siting", "dispatcher", json=applied)
+    assert sited.status_code == 200 and len(sited.json()["created_hangar_ids"]) == 1, sited.text
+
+    files = {"file": ("table.csv", decision_table(6), "text/csv")}
+    assert api.post(f"/lines/{line_id}/risk-records/import", "planner", files=files).status_code == 403
+    assert api.post(f"/lines/{line_id}/risk-records/import", "dispatcher", files=files).status_code == 201
+    tower_id = api.get("/towers", params={"line_id": line_id}).json()["data"][0]["id"]
+    record = {"tower_id": tower_id, "observed_on": "2025-01-02", "hazard_level": "III", "state": "normal"}
+    assert api.post("/risk-records", "planner", json=record).status_code == 403
+    created = api.post("/risk-records", "dispatcher", json=record)
+    assert created.status_code == 201
+    assert api.delete(f"/risk-records/{created.json()['id']}", "planner").status_code == 403
+    assert api.delete(f"/risk-records/{created.json()['id']}", "dispatcher").status_code == 204
+    assert api.post("/risk-models", "planner", json={"line_id": line_id, "folds": 4}).status_code == 201
 
 
 def test_cli_creates_lists_and_revokes_keys(db_url: str, api: Api) -> None:

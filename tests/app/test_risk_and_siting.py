@@ -27,7 +27,7 @@ def decision_table(towers: int, n: int = 80, abnormal: int = 30) -> str:
 
 def _import(api: Api, line_id: int, table: str) -> None:
     files = {"file": ("table.csv", table, "text/csv")}
-    response = api.post(f"/lines/{line_id}/risk-records/import", "planner", files=files)
+    response = api.post(f"/lines/{line_id}/risk-records/import", "dispatcher", files=files)
     assert response.status_code == 201, response.text
 
 
@@ -84,7 +84,8 @@ def test_training_and_assessing_need_data(api: Api) -> None:
 
 def _site(api: Api, made: dict[str, Any], **extra: Any) -> Any:
     body = {"uav_profile_id": made["uav_profile_id"], "k": [1, 2], "time_limit_s": 0.5} | extra
-    return api.post(f"/lines/{made['line_id']}/siting", "planner", json=body)
+    role = "dispatcher" if extra.get("apply") else "planner"  # applying a layout changes hangars
+    return api.post(f"/lines/{made['line_id']}/siting", role, json=body)
 
 
 def test_siting_compares_layouts_and_applies_the_chosen_one(api: Api) -> None:

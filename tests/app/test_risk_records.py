@@ -17,7 +17,7 @@ def test_decision_table_imports_and_filters(api: Api) -> None:
     made = small_line(api, towers=3)
     rows = "0,2025-05-01,2,15,0.5,1.2,3,II,abnormal\n1,,0,5,3,,1,4,normal\n2,2025-05-02,,,,,,,\n"
     files = {"file": ("r.csv", HEADER + rows, "text/csv")}
-    done = api.post(f"/lines/{made['line_id']}/risk-records/import", "planner", files=files)
+    done = api.post(f"/lines/{made['line_id']}/risk-records/import", "dispatcher", files=files)
     assert done.status_code == 201, done.text
     assert done.json()["imported"] == 3
     records = api.get("/risk-records", params={"line_id": made["line_id"]}).json()["data"]
@@ -37,7 +37,7 @@ def test_bad_rows_are_named_and_nothing_is_stored(api: Api) -> None:
     rows = "0,2025-05-01,1,95,1,1,1,I,normal\n7,2025-05-01,1,5,1,1,1,I,normal\n1,2025-05-01,1,5,1,1,1,I,odd\n"
     response = api.post(
         f"/lines/{made['line_id']}/risk-records/import",
-        "planner",
+        "dispatcher",
         files={"file": ("r.csv", HEADER + rows, "text/csv")},
     )
     assert response.status_code == 422
@@ -49,7 +49,7 @@ def test_bad_rows_are_named_and_nothing_is_stored(api: Api) -> None:
 
 
 def test_single_record_crud_and_roles(api: Api) -> None:
-    """A record is created by a planner (not a viewer), read back, and deleted."""
+    """A record is created by a dispatcher (not a viewer or planner), read back, and deleted."""
     made = small_line(api, towers=1)
     tower_id = api.get("/towers", params={"line_id": made["line_id"]}).json()["data"][0]["id"]
     body = {
@@ -59,14 +59,14 @@ def test_single_record_crud_and_roles(api: Api) -> None:
         "state": "high-risk",
     }
     assert api.post("/risk-records", "viewer", json=body).status_code == 403
-    made_record = api.post("/risk-records", "planner", json=body)
+    made_record = api.post("/risk-records", "dispatcher", json=body)
     assert made_record.status_code == 201
     record = made_record.json()
     assert record["hazard_level"] == "III" and record["state"] == "abnormal"
     assert api.get(f"/risk-records/{record['id']}").json() == record
-    assert api.delete(f"/risk-records/{record['id']}", "planner").status_code == 204
+    assert api.delete(f"/risk-records/{record['id']}", "dispatcher").status_code == 204
     assert api.get(f"/risk-records/{record['id']}").status_code == 404
-    missing = api.post("/risk-records", "planner", json=body | {"tower_id": 999})
+    missing = api.post("/risk-records", "dispatcher", json=body | {"tower_id": 999})
     assert missing.status_code == 422 and missing.json()["errors"][0]["field"] == "tower_id"
 
 

@@ -163,9 +163,8 @@ def test_a_run_refreshes_risk_before_planning(api: Api, db_url: str) -> None:
 
     made = small_line(api, towers=4)
     files = {"file": ("t.csv", decision_table(4), "text/csv")}
-    assert (
-        api.post(f"/lines/{made['line_id']}/risk-records/import", "planner", files=files).status_code == 201
-    )
+    imported = api.post(f"/lines/{made['line_id']}/risk-records/import", "dispatcher", files=files)
+    assert imported.status_code == 201
     assert api.post("/risk-models", "planner", json={"folds": 3}).status_code == 201
     created = datetime.fromisoformat(_schedule(api, made)["created_at"])
     sessions = db.session_factory(db.make_engine(db_url))
