@@ -127,11 +127,10 @@ mountain_lines = st.builds(
 )
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(mountain_lines, st.integers(0, 3))
-def test_what_the_planner_calls_feasible_passes_the_mission_checks(data: dict[str, Any], seed: int) -> None:
-    """Every feasible plan builds missions that pass every pre-upload check, and each sortie's energy as
-    the planner prices it equals the mission's, item by item on the ellipsoid, within 1e-4."""
+def plan_flies_as_priced(data: dict[str, Any], seed: int, limits: Limits) -> None:
+    """A feasible plan of `data` (30 HGS iterations from `seed`) builds missions that pass every check
+    within `limits`, each sortie's energy as the planner prices it the mission's within 1e-4 (on the
+    ellipsoid, from its items); an infeasible one proves nothing."""
     instance = parse_instance(data)
     plan = solve(instance, Weights(0.5, 0.5), Stop(time_limit_s=None, max_iterations=30), seed=seed)
     if plan.evaluation is None or not plan.feasible:
@@ -140,10 +139,18 @@ def test_what_the_planner_calls_feasible_passes_the_mission_checks(data: dict[st
     assert evaluation.feasible, evaluation.violations
     flyable = from_evaluation(instance, evaluation)
     missions = build_plan(flyable)
-    check_missions(missions, flyable)
+    check_missions(missions, flyable, limits)
     for sortie, mission in zip(evaluation.sorties, missions, strict=True):
         flown = mission_time_s(mission, flyable)[-1].cumulative_s
         assert flown == pytest.approx(sortie.energy_s, rel=1e-4), (sortie, flown)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mountain_lines, st.integers(0, 3))
+def test_what_the_planner_calls_feasible_passes_the_mission_checks(data: dict[str, Any], seed: int) -> None:
+    """Every feasible plan builds missions that pass every pre-upload check, and each sortie's energy as
+    the planner prices it equals the mission's, item by item on the ellipsoid, within 1e-4."""
+    plan_flies_as_priced(data, seed, Limits())
 
 
 def surveyed(data: dict[str, Any], hills: Hills) -> dict[str, Any]:
@@ -183,18 +190,7 @@ def test_over_terrain_what_the_planner_calls_feasible_clears_it(
     terrain (20 m over the ground along every leg, within 120 m of the ground at every waypoint), and
     each sortie's energy as the planner prices it, via points and all, is the mission's within 1e-4."""
     data, hills = line
-    instance = parse_instance(data)
-    plan = solve(instance, Weights(0.5, 0.5), Stop(time_limit_s=None, max_iterations=30), seed=seed)
-    if plan.evaluation is None or not plan.feasible:
-        return
-    evaluation = evaluate(instance, plan.evaluation.route, Weights(0.5, 0.5))
-    assert evaluation.feasible, evaluation.violations
-    flyable = from_evaluation(instance, evaluation)
-    missions = build_plan(flyable)
-    check_missions(missions, flyable, Limits(terrain=hills))
-    for sortie, mission in zip(evaluation.sorties, missions, strict=True):
-        flown = mission_time_s(mission, flyable)[-1].cumulative_s
-        assert flown == pytest.approx(sortie.energy_s, rel=1e-4), (sortie, flown)
+    plan_flies_as_priced(data, seed, Limits(terrain=hills))
 
 
 def test_a_headwind_plan_costs_more_and_stays_feasible() -> None:
