@@ -335,19 +335,20 @@ class Dispatcher:
             f"failsafe ({self._failsafe()})",
         )
 
-    def _battery_short(self, mission: SortieMission, s: Snapshot) -> str | None:
+    def _battery_short(self, mission: SortieMission, s: Snapshot, elapsed_s: float | None) -> str | None:
         """Why the battery no longer covers the rest of the mission with the reserve, or None: what is
-        left to fly from the leg under way (priced as `_energy_s` prices the mission) against the
-        battery above the reserve (the battery's fraction of the UAV's endurance, the plan's unit)."""
+        left to fly (priced as `_energy_s` prices the mission) against the battery above the reserve
+        (the battery's fraction of the UAV's endurance, the plan's unit). What is left is the plan's
+        time less the time flown since the start (`elapsed_s`, the vehicle's clock, when this
+        dispatcher saw the start), and at least what follows the item under way."""
         if not (math.isfinite(s.battery_fraction) and s.mission_total and s.mission_current > 0):
             return None
         priced = self._priced(mission)
         total = priced[-1].cumulative_s
-        done = min(
-            (leg.cumulative_s - leg.time_s for leg in priced if leg.item_index >= s.mission_current),
-            default=total,
-        )
-        left = total - done
+        through = [leg.cumulative_s for leg in priced if leg.item_index <= s.mission_current]
+        left = total - max(through, default=0.0)
+        if elapsed_s is not None:
+            left = max(left, total - elapsed_s)
         uav = self.plan.uav
         have = s.battery_fraction * uav.endurance_s - uav.reserve_s
         if left <= have + BATTERY_SLACK * uav.endurance_s:
@@ -605,7 +606,10 @@ class Dispatcher:
                 if s.mission_current > ins.item_index and s.mission_total:
                     self._inspected(state, k, ins.tower.id, battery=s.battery_fraction)
             if self._divert is None and not self._abort.is_set():
-                self._divert = self._battery_short(mission, s)
+                now, elapsed = vehicle.clock_s(), None
+                if watched_start and started_at is not None and now is not None:
+                    elapsed = now - started_at
+                self._divert = self._battery_short(mission, s, elapsed)
                 if self._divert is not None:
                     self._abort.set()
 
