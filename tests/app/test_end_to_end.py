@@ -38,7 +38,8 @@ def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
 
     table = {"file": ("table.csv", decision_table(499, n=600, abnormal=250), "text/csv")}
     assert api.post(f"/lines/{line['id']}/risk-records/import", "viewer", files=table).status_code == 403
-    assert api.post(f"/lines/{line['id']}/risk-records/import", "planner", files=table).status_code == 201
+    assert api.post(f"/lines/{line['id']}/risk-records/import", "planner", files=table).status_code == 403
+    assert api.post(f"/lines/{line['id']}/risk-records/import", "dispatcher", files=table).status_code == 201
     assert api.post("/risk-models", "planner", json={"line_id": line["id"]}).status_code == 201
     assessed = api.post(f"/lines/{line['id']}/risk-assessments", "planner", json={}).json()
     assert assessed["assessed"] == 499 and assessed["unassessed_towers"] == []
@@ -46,7 +47,7 @@ def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
     # k-means with 10 hangars serves every tower of this line (bench/README.md, "Hangar siting").
     siting = {"uav_profile_id": profile["id"], "k": [10], "fewest": False, "time_limit_s": 1}
     sited = api.post(
-        f"/lines/{line['id']}/siting", "planner", json=siting | {"apply": True, "battery_sets": 60}
+        f"/lines/{line['id']}/siting", "dispatcher", json=siting | {"apply": True, "battery_sets": 60}
     )
     assert sited.status_code == 200, sited.text
     assert len(sited.json()["created_hangar_ids"]) == 10

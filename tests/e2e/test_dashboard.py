@@ -88,7 +88,7 @@ def load_demo_data(client: httpx.Client, planner: httpx.Client) -> tuple[int, in
     files = {"file": ("towers.csv", body, "text/csv")}
     client.post(f"/lines/{line_id}/towers/import", files=files).raise_for_status()
     table = {"file": ("table.csv", decision_table(TOWERS, n=80, abnormal=30), "text/csv")}
-    planner.post(f"/lines/{line_id}/risk-records/import", files=table).raise_for_status()
+    client.post(f"/lines/{line_id}/risk-records/import", files=table).raise_for_status()  # dispatcher
     planner.post("/risk-models", json={"line_id": line_id}).raise_for_status()
     planner.post(f"/lines/{line_id}/risk-assessments", json={}).raise_for_status()
     hangars = []
