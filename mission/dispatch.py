@@ -335,15 +335,14 @@ class Dispatcher:
             f"failsafe ({self._failsafe()})",
         )
 
-    def _battery_short(self, mission: SortieMission, s: Snapshot, elapsed_s: float | None) -> str | None:
+    def _battery_short(self, priced: list[Leg], s: Snapshot, elapsed_s: float | None) -> str | None:
         """Why the battery no longer covers the rest of the mission with the reserve, or None: what is
-        left to fly (priced as `_energy_s` prices the mission) against the battery above the reserve
-        (the battery's fraction of the UAV's endurance, the plan's unit). What is left is the plan's
-        time less the time flown since the start (`elapsed_s`, the vehicle's clock, when this
+        left to fly (of the mission's legs `priced` as `_priced` prices them) against the battery above
+        the reserve (the battery's fraction of the UAV's endurance, the plan's unit). What is left is the
+        plan's time less the time flown since the start (`elapsed_s`, the vehicle's clock, when this
         dispatcher saw the start), and at least what follows the item under way."""
         if not (math.isfinite(s.battery_fraction) and s.mission_total and s.mission_current > 0):
             return None
-        priced = self._priced(mission)
         total = priced[-1].cumulative_s
         through = [leg.cumulative_s for leg in priced if leg.item_index <= s.mission_current]
         left = total - max(through, default=0.0)
@@ -583,6 +582,8 @@ class Dispatcher:
             self._event("tower inspected", k, tower=tower, **detail)
 
     async def _follow(self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission) -> None:
+        priced = self._priced(mission)  # once: the battery check reads it at every sample
+        planned_s = priced[-1].cumulative_s
         low = [math.inf]
         report = self._report(k)
         watched_start = state.steps[k] == Step.STARTED
@@ -609,12 +610,12 @@ class Dispatcher:
                 now, elapsed = vehicle.clock_s(), None
                 if watched_start and started_at is not None and now is not None:
                     elapsed = now - started_at
-                self._divert = self._battery_short(mission, s, elapsed)
+                self._divert = self._battery_short(priced, s, elapsed)
                 if self._divert is not None:
                     self._abort.set()
 
         to = mission.sortie.to_hangar
-        timeout = self.flight_timeout_s or 2 * self._energy_s(mission) + 120
+        timeout = self.flight_timeout_s or 2 * planned_s + 120
         s, finished = await vehicle.follow(
             (to.lat_deg, to.lon_deg),
             link_timeout_s=self.link_timeout_s,
@@ -628,7 +629,6 @@ class Dispatcher:
         if not finished:
             return  # aborted in flight
         self._unwatched(state, k, mission)
-        planned_s = self._energy_s(mission)
         ended_at = vehicle.clock_s()
         flown_s = None
         if watched_start and started_at is not None and ended_at is not None:

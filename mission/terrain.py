@@ -88,9 +88,8 @@ Point = tuple[float, float, float]
 def _path(ground: GroundProfile, a: Point, b: Point, floor_m: float, depth: int) -> list[Point] | None:
     """Via points from a to b that keep `floor_m` over the ground (within half the margin), or None."""
     profile = ground.profile(a[0], a[1], b[0], b[1])
-    deficit = profile + floor_m - np.linspace(a[2], b[2], len(profile))
-    k = int(np.argmax(deficit))
-    if deficit[k] <= MARGIN_M / 2:
+    gap, k = straight_gap(profile, a[2], b[2])
+    if floor_m - gap <= MARGIN_M / 2:
         return []
     if depth == 0 or k in (0, len(profile) - 1):
         return None
