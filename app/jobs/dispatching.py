@@ -21,7 +21,8 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
-from app.services.dispatches import ACTIVE, DbDispatchStore, mission_plan
+from app.services.dispatch_store import DbDispatchStore
+from app.services.dispatches import ACTIVE, mission_plan
 from app.services.terrain import line_dem
 from app.weather import ForecastSource, WeatherProvider
 from mission.checks import Limits

@@ -1,24 +1,20 @@
-"""Dispatches: turn a done plan into the missions `mission` flies, keep each dispatch's state and events
-in the database (`DbDispatchStore`, mission's `DispatchStore`), list and show them."""
+"""Dispatches: turn a done plan into the missions `mission` flies, create, list, show, resume and abort
+them (their state and events are kept by `app.services.dispatch_store`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from datetime import datetime
 from typing import Protocol
 
-from sqlalchemy import select, update
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
-from app.models.base import utcnow
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
-from mission.store import DispatchEvent as MissionEvent
-from mission.store import DispatchState
 from planner.flight import Flight, wind_vector
 
 # the vehicle is the dispatch's: held waits for the weather, link_lost for the vehicle to be heard again
@@ -31,43 +27,6 @@ class DispatchRunner(Protocol):
     def start(self, dispatch_id: int) -> None: ...
 
     def abort(self, dispatch_id: int) -> None: ...
-
-
-class DbDispatchStore:
-    """mission's `DispatchStore` over the dispatches and dispatch_events tables: one commit per step,
-    so a restarted service resumes the dispatch at the right sortie."""
-
-    def __init__(self, sessions: sessionmaker[Session], dispatch_id: int):
-        self.sessions, self.dispatch_id = sessions, dispatch_id
-
-    def load(self) -> DispatchState | None:
-        with self.sessions() as session:
-            state = session.scalar(select(Dispatch.state).where(Dispatch.id == self.dispatch_id))
-        return None if state is None else DispatchState.from_dict(state)
-
-    def save(self, state: DispatchState) -> None:
-        with self.sessions() as session:
-            session.execute(
-                update(Dispatch)
-                .where(Dispatch.id == self.dispatch_id)
-                .values(
-                    state=state.to_dict(), status=str(state.status), error=state.error, updated_at=utcnow()
-                )
-            )
-            session.commit()
-
-    def append_event(self, event: MissionEvent) -> None:
-        with self.sessions() as session:
-            session.add(
-                DispatchEvent(
-                    dispatch_id=self.dispatch_id,
-                    time=datetime.fromisoformat(event.at),
-                    kind=event.kind,
-                    sortie=event.sortie,
-                    detail=dict(event.detail),
-                )
-            )
-            session.commit()
 
 
 def mission_plan(session: Session, plan: Plan) -> MissionPlan:

@@ -11,7 +11,7 @@ from sqlalchemy import update
 from app import db
 from app.api.dashboard import ASSETS
 from app.models import ROLES, Dispatch, Plan, Vehicle
-from app.services.dispatches import DbDispatchStore
+from app.services.dispatch_store import DbDispatchStore
 from mission.store import DispatchEvent, DispatchState, Status, Step
 from tests.app.conftest import Api, small_line
 from tests.app.test_plans import post_plan, wait_for
