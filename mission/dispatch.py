@@ -37,6 +37,7 @@ from typing import Protocol
 from mission.build import MissionOptions, SortieMission, build_plan, land_at
 from mission.checks import Limits, MissionCheckError, check_missions, mission_time_s
 from mission.flight import Leg, VehicleParams, legs
+from mission.health import HealthWatch
 from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
@@ -85,6 +86,12 @@ def _duration(seconds: float) -> str:
         return f"{seconds:.0f} s"
     minutes = round(seconds / 60)
     return f"{minutes} min" if minutes < 60 else f"{minutes // 60} h {minutes % 60} min"
+
+
+def _towers(ids: list[str]) -> str:
+    """'3 towers (5, 6, 7)', the first ten named."""
+    more = ", …" if len(ids) > 10 else ""
+    return f"{len(ids)} tower{'s' if len(ids) != 1 else ''} ({', '.join(ids[:10])}{more})"
 
 
 def fingerprint(missions: list[SortieMission]) -> str:
@@ -589,14 +596,18 @@ class Dispatcher:
         watched_start = state.steps[k] == Step.STARTED
         started_at = vehicle.clock_s()
         said = len(vehicle.texts)
+        health = HealthWatch(self.vehicle_params or VehicleParams())
         first = await vehicle.snapshot()
 
         def sample(s: Snapshot) -> None:
             nonlocal said
             report(s)
-            for text in vehicle.texts[said:]:
+            texts = vehicle.texts[said:]
+            said += len(texts)
+            for text in texts:
                 self._vehicle_said(k, text)
-            said = len(vehicle.texts)
+            for kind, detail in health.see(s, texts):
+                self._event(kind, k, **detail)
             if s.in_air and math.isfinite(s.battery_fraction):
                 low[0] = min(low[0], s.battery_fraction)
                 if state.steps[k] == Step.STARTED:
@@ -616,16 +627,28 @@ class Dispatcher:
 
         to = mission.sortie.to_hangar
         timeout = self.flight_timeout_s or 2 * planned_s + 120
-        s, finished = await vehicle.follow(
-            (to.lat_deg, to.lon_deg),
-            link_timeout_s=self.link_timeout_s,
-            flown=state.steps[k] == Step.AIRBORNE,
-            timeout_s=timeout,
-            arrival_tolerance_m=self.arrival_tolerance_m,
-            on_sample=sample,
-            stop=self._abort,
-            takeoff_timeout_s=self.takeoff_timeout_s if watched_start else None,
-        )
+        try:
+            s, finished = await vehicle.follow(
+                (to.lat_deg, to.lon_deg),
+                link_timeout_s=self.link_timeout_s,
+                flown=state.steps[k] == Step.AIRBORNE,
+                timeout_s=timeout,
+                arrival_tolerance_m=self.arrival_tolerance_m,
+                on_sample=sample,
+                stop=self._abort,
+                takeoff_timeout_s=self.takeoff_timeout_s if watched_start else None,
+            )
+        except LinkLost:
+            raise
+        except VehicleError as exc:
+            if health.failsafe is None:
+                raise
+            skipped = self._skipped(state, k)
+            raise VehicleError(
+                exc.step,
+                f"the vehicle's failsafe took over: it {health.failsafe}; {exc.detail}; "
+                f"{_towers(skipped)} not inspected",
+            ) from None
         if not finished:
             return  # aborted in flight
         self._unwatched(state, k, mission)
@@ -646,6 +669,12 @@ class Dispatcher:
             planned_battery=round(planned_s / self.plan.uav.endurance_s, 3),
             flown_battery=round(used, 3) if math.isfinite(used) else None,
         )
+
+    def _skipped(self, state: DispatchState, k: int) -> list[str]:
+        """The plan's towers not inspected, said as a "towers skipped" event of sortie `k`."""
+        skipped = [t.id for t in self.plan.towers if t.id not in state.inspected]
+        self._event("towers skipped", k, towers=skipped)
+        return skipped
 
     def _vehicle_said(self, k: int, text: VehicleText) -> None:
         self._event("vehicle says", k, severity=text.severity, text=text.text)
@@ -673,14 +702,12 @@ class Dispatcher:
             )
             self._event(f"{what}: landed", state.current, hangar=hangar.id, battery=s.battery_fraction)
             if self._divert:
-                skipped = [t.id for t in self.plan.towers if t.id not in state.inspected]
-                self._event("towers skipped", state.current, towers=skipped)
                 k = state.current or 0
+                skipped = self._skipped(state, k)
                 return self._fail(
                     state,
                     f"sortie {k + 1}: {self._divert}; landed at the nearest hangar '{hangar.id}'; "
-                    f"{len(skipped)} towers not inspected ({', '.join(skipped[:10])}"
-                    f"{', …' if len(skipped) > 10 else ''}): plan them again from there",
+                    f"{_towers(skipped)} not inspected: plan them again from there",
                 )
         state.status = Status.ABORTED
         self.store.save(state)

@@ -26,8 +26,8 @@ LAND_DETECT_S = 8.0
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """The PX4 parameters a mission's timing depends on, and its link-loss failsafe (PX4 v1.17
-    defaults; names are PX4's)."""
+    """The PX4 parameters a mission's timing depends on, and its link-loss and low-battery failsafes
+    (PX4 v1.17 defaults; names are PX4's)."""
 
     MPC_XY_CRUISE: float = 5.0
     MPC_XY_VEL_MAX: float = 12.0
@@ -48,6 +48,12 @@ class VehicleParams:
     5 terminate, 6 disarm."""
     COM_DL_LOSS_T: float = 10.0
     """Seconds without the ground station before PX4 calls the data link lost."""
+    BAT_LOW_THR: float = 0.15
+    """PX4 warns of a low battery below this fraction ..."""
+    BAT_CRIT_THR: float = 0.07
+    """... and acts below this one as `COM_LOW_BAT_ACT` says: 0 warns only, 2 lands, 3 returns (and
+    lands below BAT_EMERGEN_THR)."""
+    COM_LOW_BAT_ACT: float = 3.0
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -27,7 +27,7 @@ from mavsdk.asyncio.plugins.events import EventsAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync, MissionRawError, MissionRawResult
 from mavsdk.asyncio.plugins.param import ParamAsync
-from mavsdk.asyncio.plugins.telemetry import LandedState, StatusTextType, TelemetryAsync
+from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, StatusTextType, TelemetryAsync
 from mavsdk.logging import LogLevel, log_subscribe
 from mavsdk.plugins.param import ParamError, ParamResult
 
@@ -125,6 +125,12 @@ class Snapshot:
     mission_current: int
     mission_total: int
     connected: bool
+    flight_mode: str = "UNKNOWN"
+    """MAVSDK's `FlightMode` name (PX4's mode from the heartbeat): MISSION while a mission flies."""
+    position_ok: bool = True
+    """Whether the vehicle has a global position (MAVSDK's health, from PX4's sensor status)."""
+    rc_lost: bool = False
+    """A remote control that was there is gone (never true for a vehicle flown without one)."""
 
     @property
     def on_ground(self) -> bool:
@@ -366,6 +372,8 @@ class Vehicle:
         battery = await self._native(t.battery())
         landed = await self._native(t.landed_state())
         progress = await self._native(self.mission.mission_progress())
+        health = await self._native(t.health())
+        rc = await self._native(t.rc_status())
         return Snapshot(
             pos.latitude_deg,
             pos.longitude_deg,
@@ -376,6 +384,9 @@ class Vehicle:
             progress.current,
             progress.total,
             await self._native(self.system.is_connected()),
+            FlightMode(await self._native(t.flight_mode())).name,
+            health.is_global_position_ok,
+            rc.was_available_once and not rc.is_available,
         )
 
     async def home(self) -> tuple[float, float, float]:
