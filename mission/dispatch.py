@@ -128,7 +128,10 @@ class Dispatcher:
         weather_timeout_s: float = 3600.0,
         link_timeout_s: float = 20.0,
         link_wait_s: float = 600.0,
+        continues: DispatchState | None = None,
     ):
+        """`continues`: the state of an earlier dispatch of the same missions that ended before its
+        last sortie; a new dispatch (empty `store`) starts after the sorties that one finished."""
         self.plan = plan
         self.url = vehicle_url
         self.store = store
@@ -162,6 +165,7 @@ class Dispatcher:
         self.weather_poll_s = weather_poll_s
         self.weather_timeout_s = weather_timeout_s
         self.missions = build_plan(plan, self.options)
+        self.continues = continues
         self._abort = asyncio.Event()
         self._divert: str | None = None
         """Why the vehicle turns to the nearest hangar on its own account (the battery), else None."""
@@ -193,7 +197,11 @@ class Dispatcher:
             return self._fail(state, str(exc))
         state.status, state.error = Status.RUNNING, None
         self.store.save(state)
-        self._event("dispatch started" if created else "dispatch resumed", state.current)
+        if not created:
+            self._event("dispatch resumed", state.current)
+        else:
+            flown = [k + 1 for k, step in enumerate(state.steps) if step == Step.DONE]
+            self._event("dispatch started", state.current, **({"flown_before": flown} if flown else {}))
         try:
             vehicle = await Vehicle.connect(self.url, self.connect_timeout_s)
         except VehicleError as exc:
@@ -231,6 +239,8 @@ class Dispatcher:
         state = self.store.load()
         if state is None:
             state = DispatchState(self.plan.name, fp, [Step.PENDING] * len(self.missions))
+            if self.continues is not None:
+                self._continue(state, self.continues)
             self.store.save(state)
             return state, True
         if state.fingerprint != fp or len(state.steps) != len(self.missions):
@@ -239,6 +249,19 @@ class Dispatcher:
                 f"{state.fingerprint}); these are {fp}: start a new dispatch with an empty store"
             )
         return state, False
+
+    def _continue(self, state: DispatchState, earlier: DispatchState) -> None:
+        """Start new `state` after the sorties `earlier` finished (their towers inspected); the one it
+        was cut in is flown whole."""
+        if earlier.fingerprint != state.fingerprint or len(earlier.steps) != len(state.steps):
+            raise ValueError(
+                f"the earlier dispatch of plan '{earlier.plan_name}' flew other missions (fingerprint "
+                f"{earlier.fingerprint}, these are {state.fingerprint}): it cannot be continued"
+            )
+        for k, step in enumerate(earlier.steps):
+            if step == Step.DONE:
+                state.steps[k] = Step.DONE
+                state.inspected += [ins.tower.id for ins in self.missions[k].inspections]
 
     def _set(self, state: DispatchState, k: int, step: Step, **detail: object) -> None:
         state.steps[k] = step

@@ -178,6 +178,39 @@ def test_low_battery_after_landing_blocks_the_next_sortie(paper_plan: MissionPla
     assert state.steps[0] == Step.DONE and state.steps[1] == Step.PENDING
 
 
+def test_a_new_dispatch_continues_after_the_sorties_an_earlier_one_finished(paper_plan: MissionPlan) -> None:
+    """The first dispatch stops before sortie 2 (no battery swap); a new one of the same plan, with an
+    empty store and `continues` the first's state, flies sorties 2.. only: sortie 1 is not uploaded
+    again, its towers count as inspected without a second event, the dispatch ends done."""
+    if EXTERNAL_URL:
+        pytest.skip("needs the mock's swap time")
+    h = paper_plan.sorties[0].from_hangar
+    mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), paper_plan, swap_s=float("inf"))
+    try:
+        first = asyncio.run(dispatcher(paper_plan, url_of(mock), InMemoryStore(), battery_wait_s=1.0).run())
+        assert first.status == Status.FAILED and first.steps[:2] == [Step.DONE, Step.PENDING]
+        mock.locked(lambda m: setattr(m, "swap_s", 0.0))
+        store = InMemoryStore()
+        state = asyncio.run(dispatcher(paper_plan, url_of(mock), store, continues=first).run())
+    finally:
+        mock.stop()
+    assert state.status == Status.DONE, state.error
+    assert len(mock.log.missions) == len(paper_plan.sorties)  # sortie 1 once, by the first dispatch
+    started = next(e for e in store.events if e.kind == "dispatch started")
+    assert started.detail == {"flown_before": [1]} and started.sortie == 2
+    towers = [str(e.detail["tower"]) for e in store.events if e.kind == "tower inspected"]
+    first_towers = [t.id for t in paper_plan.sorties[0].towers]
+    assert sorted(towers + first_towers) == sorted(t.id for t in paper_plan.towers)
+    assert sorted(state.inspected) == sorted(t.id for t in paper_plan.towers)
+
+
+def test_a_dispatch_of_other_missions_is_not_continued(paper_plan: MissionPlan) -> None:
+    earlier = DispatchState("plan 1", "0123456789abcdef", [Step.DONE] * len(paper_plan.sorties))
+    d = dispatcher(paper_plan, "udpout://127.0.0.1:9", InMemoryStore(), continues=earlier)
+    with pytest.raises(ValueError, match="flew other missions"):
+        asyncio.run(d.run())
+
+
 def test_abort_after_a_restart_lands_the_flying_vehicle(flight: tuple[Endpoint, MissionPlan]) -> None:
     """With the dispatcher gone mid-flight, `abort` from a new one lands the vehicle at the nearest hangar."""
     endpoint, plan = flight
