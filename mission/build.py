@@ -15,7 +15,7 @@ ground elevation and each hangar's pad, so hangars and towers may stand at diffe
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from mission.items import (
@@ -137,9 +137,13 @@ def build_plan(plan: MissionPlan, options: MissionOptions | None = None) -> list
     ]
 
 
-def land_at(hangar: GeoHangar, altitude_amsl_m: float) -> list[MissionItem]:
-    """A two-item mission that flies at `altitude_amsl_m` over a hangar and lands in it (abort)."""
+def land_at(
+    hangar: GeoHangar, altitude_amsl_m: float, via: Sequence[tuple[float, float, float]] = ()
+) -> list[MissionItem]:
+    """A mission that flies over the `via` points (lat, lon, altitude AMSL: a path over the terrain) to
+    `altitude_amsl_m` over a hangar and lands in it (abort, divert)."""
     return [
+        *(Waypoint(lat, lon, alt) for lat, lon, alt in via),
         Waypoint(hangar.lat_deg, hangar.lon_deg, max(altitude_amsl_m, hangar.elevation_m + 2.0)),
         Land(hangar.lat_deg, hangar.lon_deg, hangar.elevation_m, hangar.landing_target),
     ]

@@ -41,6 +41,7 @@ from mission.health import HealthWatch
 from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
+from mission.terrain import Point, path_over
 from mission.vehicle import LinkLost, Snapshot, Vehicle, VehicleError, VehicleText
 from mission.weather import Conditions, WeatherLimits, WeatherSource, WeatherUnavailable, hold_reason
 
@@ -702,20 +703,38 @@ class Dispatcher:
     def _vehicle_said(self, k: int, text: VehicleText) -> None:
         self._event("vehicle says", k, severity=text.severity, text=text.text)
 
+    def _way_down(self, s: Snapshot) -> tuple[GeoHangar, float, list[Point] | None]:
+        """Where a vehicle in the air at `s` lands when aborted or diverted: the nearest hangar, at the
+        current or transit altitude, over via points that keep the terrain clearance where the plan has
+        a DEM (the nearest hangar with such a path; with none, the nearest, straight: via None)."""
+        by_distance = sorted(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
+        here = (s.latitude_deg, s.longitude_deg, s.altitude_amsl_m)
+        ground, clearance = self.limits.terrain, self.limits.terrain_clearance_m
+        for hangar in by_distance:
+            altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.plan.flight.transit_height_m)
+            if ground is None:
+                return hangar, altitude, []
+            via = path_over(ground, here, (hangar.lat_deg, hangar.lon_deg, altitude), clearance)
+            if via is not None:
+                return hangar, altitude, via
+        hangar = by_distance[0]
+        return hangar, max(s.altitude_amsl_m, hangar.elevation_m + self.plan.flight.transit_height_m), None
+
     async def _land_nearest(self, vehicle: Vehicle, state: DispatchState) -> DispatchState:
         s = await vehicle.snapshot()
         if s.in_air or s.armed:
-            hangar = min(self.plan.hangars, key=lambda h: s.distance_to_m(h.lat_deg, h.lon_deg))
-            altitude = max(s.altitude_amsl_m, hangar.elevation_m + self.plan.flight.transit_height_m)
+            hangar, altitude, via = self._way_down(s)
             what = "diverted" if self._divert else "abort"
             self._event(
                 f"{what}: landing at the nearest hangar",
                 state.current,
                 hangar=hangar.id,
                 from_lat_lon=[s.latitude_deg, s.longitude_deg],
+                **({"via": [list(v) for v in via]} if via else {}),
+                **({"terrain": "no path clear of the terrain found: flying straight"} if via is None else {}),
                 **({"why": self._divert} if self._divert else {}),
             )
-            await vehicle.upload(to_raw(land_at(hangar, altitude)))
+            await vehicle.upload(to_raw(land_at(hangar, altitude, via or ())))
             await vehicle.restart_mission()
             s, _ = await vehicle.follow(
                 (hangar.lat_deg, hangar.lon_deg),

@@ -101,6 +101,15 @@ def _path(ground: GroundProfile, a: Point, b: Point, floor_m: float, depth: int)
     return None if left is None or right is None else [*left, via, *right]
 
 
+def path_over(ground: GroundProfile, a: Point, b: Point, clearance_m: float) -> list[Point] | None:
+    """Via points from a to b that keep `clearance_m` over the ground, as the survey raises its legs;
+    None where no such path was found (or off the DEM)."""
+    try:
+        return _path(ground, a, b, clearance_m + MARGIN_M, MAX_DEPTH)
+    except ValueError:
+        return None
+
+
 def survey(
     instance: Instance,
     lat_lon: np.ndarray,
@@ -132,10 +141,7 @@ def survey(
     for p, q in candidate_legs(instance):
         if p in too_high or q in too_high:
             continue
-        try:
-            via = _path(ground, points[p], points[q], clearance_m + MARGIN_M, MAX_DEPTH)
-        except ValueError:  # off the DEM, or a void in it
-            continue
+        via = path_over(ground, points[p], points[q], clearance_m)
         if via is not None:
             legs.append([ident(p), ident(q), [list(v) for v in via] or None])
     return legs

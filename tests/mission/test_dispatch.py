@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from mission.build import build_plan
@@ -130,6 +131,60 @@ def test_abort_lands_at_the_nearest_hangar(flight: tuple[Endpoint, MissionPlan])
     lat, lon = chosen.detail["from_lat_lon"]
     nearest = min(plan.hangars, key=lambda h: distance_m(lat, lon, h.lat_deg, h.lon_deg))
     assert chosen.detail["hangar"] == nearest.id == diverted[0].detail["hangar"]
+
+
+class Walls:
+    """Flat ground at 0 m with a wall 150 m high and 30 m thick around each hangar, 100 m out: every
+    straight way down to a hangar from outside crosses one (`GroundProfile`, sampled every 5 m)."""
+
+    def __init__(self, plan: MissionPlan):
+        self.hangars = [(h.lat_deg, h.lon_deg) for h in plan.hangars]
+
+    def z(self, lat: float, lon: float) -> float:
+        near = min(distance_m(lat, lon, *h) for h in self.hangars)
+        return 150.0 if 100.0 <= near <= 130.0 else 0.0
+
+    def profile(self, lat1: float, lon1: float, lat2: float, lon2: float) -> np.ndarray:
+        n = max(2, int(distance_m(lat1, lon1, lat2, lon2) / 5) + 2)
+        return np.array(
+            [self.z(lat1 + t * (lat2 - lat1), lon1 + t * (lon2 - lon1)) for t in np.linspace(0, 1, n)]
+        )
+
+
+def test_an_abort_over_terrain_flies_over_it_to_the_hangar(paper_plan: MissionPlan) -> None:
+    """With a DEM, the way down from an abort keeps the terrain clearance: the landing mission flies via
+    points 20 m over the wall around the nearest hangar, and the vehicle lands in that hangar."""
+    if EXTERNAL_URL:
+        pytest.skip("the walls are made up: only the mock flies through them")
+    h = paper_plan.sorties[0].from_hangar
+    mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), paper_plan)
+    store = InMemoryStore()
+
+    async def run() -> DispatchState:
+        d = dispatcher(paper_plan, url_of(mock), store)
+
+        def on_event(event: DispatchEvent) -> None:
+            if event.kind == "tower inspected":
+                d.limits = Limits(terrain=Walls(paper_plan))  # the missions were checked without it
+                d.request_abort()
+
+        d.on_event = on_event
+        return await d.run()
+
+    try:
+        state = asyncio.run(run())
+    finally:
+        mock.stop()
+    assert state.status == Status.ABORTED, state.error
+    chosen = next(e for e in store.events if e.kind == "abort: landing at the nearest hangar")
+    via = chosen.detail["via"]
+    assert isinstance(via, list) and via and all(alt >= 150.0 + 20.0 for _, _, alt in via)
+    assert [it.z for it in mock.log.missions[-1][: len(via)]] == pytest.approx(
+        [alt for *_, alt in via], abs=0.01
+    )
+    hangar = next(h for h in paper_plan.hangars if h.id == chosen.detail["hangar"])
+    lat, lon, _ = mock.log.landings[-1]
+    assert distance_m(lat, lon, hangar.lat_deg, hangar.lon_deg) < 5.0
 
 
 def test_a_failing_check_sends_nothing(paper_plan: MissionPlan) -> None:
