@@ -32,7 +32,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import astuple
-from typing import Protocol
+from typing import NoReturn, Protocol
 
 from mission.build import MissionOptions, SortieMission, build_plan, land_at
 from mission.checks import Limits, MissionCheckError, check_missions, mission_time_s
@@ -529,7 +529,10 @@ class Dispatcher:
         sortie = mission.sortie
         home, arrival = sortie.from_hangar, sortie.to_hangar
         near = s.distance_to_m(home.lat_deg, home.lon_deg) <= self.arrival_tolerance_m
-        return near and s.distance_to_m(arrival.lat_deg, arrival.lon_deg) > self.arrival_tolerance_m
+        returned = s.flight_mode == "RETURN_TO_LAUNCH"  # PX4 keeps the mode after landing: a round trip too
+        return near and (
+            returned or s.distance_to_m(arrival.lat_deg, arrival.lon_deg) > self.arrival_tolerance_m
+        )
 
     async def _flown_unwatched(self, vehicle: Vehicle, s: Snapshot, mission: SortieMission) -> bool:
         """Whether the landed, disarmed vehicle flew this sortie while no dispatcher watched: it holds the
@@ -667,14 +670,14 @@ class Dispatcher:
         except VehicleError as exc:
             if health.failsafe is None:
                 raise
-            skipped = self._skipped(state, k)
-            raise VehicleError(
-                exc.step,
-                f"the vehicle's failsafe took over: it {health.failsafe}; {exc.detail}; "
-                f"{_towers(skipped)} not inspected",
-            ) from None
+            await self._cut_by_failsafe(vehicle, state, k, mission, health.failsafe, exc.detail)
         if not finished:
             return  # aborted in flight
+        missed = [i.tower.id for i in mission.inspections if i.tower.id not in state.inspected]
+        if health.failsafe is not None and missed:  # a return to a round trip's hangar: not flown
+            await self._cut_by_failsafe(
+                vehicle, state, k, mission, health.failsafe, "it landed before the mission's end"
+            )
         self._unwatched(state, k, mission)
         ended_at = vehicle.clock_s()
         flown_s = None
@@ -692,6 +695,22 @@ class Dispatcher:
             flown_s=None if flown_s is None else round(flown_s, 1),
             planned_battery=round(planned_s / self.plan.uav.endurance_s, 3),
             flown_battery=round(used, 3) if math.isfinite(used) else None,
+        )
+
+    async def _cut_by_failsafe(
+        self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission, failsafe: str, what: str
+    ) -> NoReturn:
+        """Fail sortie `k`, which the vehicle's failsafe took out of its mission: landed back at its
+        departure hangar it is to be flown again (PENDING), else it stays where it is."""
+        s = await vehicle.snapshot()
+        home = mission.sortie.from_hangar
+        if s.on_ground and s.distance_to_m(home.lat_deg, home.lon_deg) <= self.arrival_tolerance_m:
+            self._set(state, k, Step.PENDING, returned=home.id, why=f"the vehicle {failsafe}")
+            what = f"it landed back at its departure hangar '{home.id}' (a resume flies the sortie again)"
+        skipped = self._skipped(state, k)
+        raise VehicleError(
+            "flight",
+            f"the vehicle's failsafe took over: it {failsafe}; {what}; {_towers(skipped)} not inspected",
         )
 
     def _skipped(self, state: DispatchState, k: int) -> list[str]:

@@ -17,7 +17,12 @@ FAILSAFE_MODES = {
     "HOLD": "holds its position",
 }
 """The flight modes PX4's failsafes switch to, and what the vehicle then does."""
-BATTERY_ACTIONS = {0: "only warns", 2: "lands where it is", 3: "returns to its launch hangar"}
+BATTERY_ACTIONS = {
+    0: "only warns",
+    1: "returns to its launch hangar",
+    2: "lands where it is",
+    3: "returns to its launch hangar",
+}
 """PX4's COM_LOW_BAT_ACT at the critical level."""
 
 Event = tuple[str, dict[str, object]]

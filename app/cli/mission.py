@@ -165,6 +165,11 @@ def mock_cmd(
         typer.Option("--cut-link-after-s", help="first flight: link dies this long after take-off"),
     ] = None,
     cut_link_s: Annotated[float, typer.Option("--cut-link-s", help="how long it stays dead (wall s)")] = 10.0,
+    gps_loss_after_s: Annotated[
+        float | None,
+        typer.Option("--gps-loss-after-s", help="first flight: GNSS lost this long after take-off"),
+    ] = None,
+    gps_loss_s: Annotated[float, typer.Option("--gps-loss-s", help="how long it stays lost (wall s)")] = 10.0,
     battery_factor: Annotated[
         float, typer.Option("--battery-factor", help="battery drains N times faster")
     ] = 1.0,
@@ -184,6 +189,8 @@ def mock_cmd(
             drop_link_s=drop_link_s,
             cut_link_after_s=cut_link_after_s,
             cut_link_s=cut_link_s,
+            gps_loss_after_s=gps_loss_after_s,
+            gps_loss_s=gps_loss_s,
             battery_factor=battery_factor,
             seed=seed,
         )

@@ -9,9 +9,18 @@ land, arm / disarm and take-off. It flies the mission at `speedup` times real ti
 parameters (`mission.mock.kinematics`), drains the battery by the UAV profile's endurance and streams
 MISSION_CURRENT, MISSION_ITEM_REACHED, GLOBAL_POSITION_INT, BATTERY_STATUS, SYS_STATUS,
 EXTENDED_SYS_STATE and SYSTEM_TIME, and STATUSTEXT for what PX4 announces (take-off, landing, a rejected
-mission). A landed, disarmed vehicle gets a full battery `swap_s` simulated seconds later (the hangar it
-stands in swaps the pack). Messages travel at wall-clock speed; the flight and the vehicle's clock
-(time_boot_ms, as PX4 SITL's lockstep clock) run `speedup` times faster.
+mission, failsafes). A landed, disarmed vehicle gets a full battery `swap_s` simulated seconds later (the
+hangar it stands in swaps the pack). Messages travel at wall-clock speed; the flight and the vehicle's
+clock (time_boot_ms, as PX4 SITL's lockstep clock) run `speedup` times faster; a HEARTBEAT goes out at
+once when the mode, arming or landed state changes, so that a ground station sees a failsafe's brief
+Hold even at a high speed-up.
+
+Faults (`Faults`) cut the link (PX4's data-link-loss failsafe answers) or the GNSS signal in flight. A
+vehicle without GNSS reports what PX4 does: SYS_STATUS without the GPS sensor present (PX4 marks GPS
+present only while its estimator fuses it: MAVSDK's health then has no global and no local position),
+GPS_RAW_INT without a fix, and GLOBAL_POSITION_INT on, as PX4 streams its estimator's dead-reckoned
+position; the failsafes of `mission.mock.failsafe` act on it and on the battery (whose SYS_STATUS health
+bit drops below BAT_LOW_THR, as PX4's battery check fails).
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from mission.items import RawItem
 from mission.mock.battery import Battery
+from mission.mock.failsafe import LOW, battery_level
 from mission.mock.faults import Faults
 from mission.mock.kinematics import Flight, FlightEvents, custom_mode, mode_named
 from mission.mock.link import UdpLink
@@ -133,6 +143,8 @@ class MockAutopilot:
         self._airborne_at: float | None = None  # simulated clock of the current flight's take-off
         self._flights = 0
         self._cut = False
+        self._gps_back_at: float | None = None  # wall clock the GNSS returns, while it is lost
+        self._gps_cut = False
         self._heard_at = time.monotonic()  # the last message from the ground station (wall clock)
         self._link_failsafe = False
         self._text_id = 0
@@ -176,12 +188,15 @@ class MockAutopilot:
                     log.exception("mock autopilot: failed to handle %s", msg.get_type())
             now = time.monotonic()
             with self._lock:
-                before = (self.flight.armed, self._landed_state())
+                before = (self.flight.armed, self._landed_state(), self.flight.mode)
                 self._simulate((now - last) * self.speedup)
+                self._count_flights()
                 self._link_faults()
+                self._gps_faults()
                 if (
                     self.flight.armed,
                     self._landed_state(),
+                    self.flight.mode,
                 ) != before:  # tell at once, not at the next period
                     self._send_stream(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
                     self._send_stream(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
@@ -210,19 +225,28 @@ class MockAutopilot:
                 self.battery.swap()
                 self.log.swaps += 1
 
+    def _count_flights(self) -> None:
+        f = self.flight
+        if f.on_ground:
+            self._airborne_at = None
+        elif self._airborne_at is None:
+            self._airborne_at, self._flights = f.clock, self._flights + 1
+
+    def _in_flight_for(self, flight: int) -> float | None:
+        """Simulated seconds since take-off, if flying flight number `flight`."""
+        if self._airborne_at is None or self._flights != flight:
+            return None
+        return self.flight.clock - self._airborne_at
+
     def _link_faults(self) -> None:
         """The in-flight link cut of `Faults`, and PX4's data-link-loss failsafe: after `COM_DL_LOSS_T`
         without the ground station, in the air, `NAV_DLL_ACT` 1 holds, 2 returns, 3 lands (0 does
         nothing: a mission flies on). That timer runs on the wall clock, whatever the speed-up: a ground
         station talks in real time (MAVSDK's heartbeat is once a second)."""
         f = self.flight
-        if f.on_ground:
-            self._airborne_at = None
-        elif self._airborne_at is None:
-            self._airborne_at, self._flights = f.clock, self._flights + 1
         after = self.faults.cut_link_after_s
-        flying = self._airborne_at is not None and self._flights == self.faults.cut_link_flight
-        if after is not None and flying and not self._cut and f.clock - (self._airborne_at or 0.0) >= after:
+        flown = self._in_flight_for(self.faults.cut_link_flight)
+        if after is not None and flown is not None and not self._cut and flown >= after:
             self._cut = True
             log.warning("mock autopilot: cutting the link for %.1f s (fault)", self.faults.cut_link_s)
             self.link.drop_for(self.faults.cut_link_s)
@@ -232,6 +256,20 @@ class MockAutopilot:
             self._link_failsafe = True
             self._on_status(WARNING, f"Connection to ground station lost, {DLL_MODES[action]}")
             f.set_mode(DLL_MODES[action])
+
+    def _gps_faults(self) -> None:
+        """The in-flight GNSS loss of `Faults`: lost `gps_loss_after_s` simulated seconds after take-off,
+        back `gps_loss_s` wall-clock seconds later (on the ground or in the air)."""
+        after = self.faults.gps_loss_after_s
+        flown = self._in_flight_for(self.faults.gps_loss_flight)
+        if after is not None and flown is not None and not self._gps_cut and flown >= after:
+            self._gps_cut = True
+            log.warning("mock autopilot: GNSS lost for %.1f s (fault)", self.faults.gps_loss_s)
+            self._gps_back_at = time.monotonic() + self.faults.gps_loss_s
+            self.flight.failsafes.lose_gps(self.flight)
+        if self._gps_back_at is not None and time.monotonic() >= self._gps_back_at:
+            self._gps_back_at = None
+            self.flight.failsafes.regain_gps(self.flight)
 
     def _on_mission(self, items: list[RawItem]) -> None:
         self.log.missions.append(items)
@@ -427,6 +465,10 @@ class MockAutopilot:
                 round(vd * 100),
                 round(f.heading_deg * 100) % 36000,
             )
+        elif msg_id == mavlink.MAVLINK_MSG_ID_GPS_RAW_INT and f.failsafes.gps_lost:
+            msg = m.gps_raw_int_encode(
+                boot_ms * 1000, mavlink.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 65535, 65535, 0, 0, 0
+            )
         elif msg_id == mavlink.MAVLINK_MSG_ID_GPS_RAW_INT:
             msg = m.gps_raw_int_encode(
                 boot_ms * 1000,
@@ -455,9 +497,8 @@ class MockAutopilot:
                 round(b.time_remaining_s),
             )
         elif msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
-            sensors = mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
             msg = m.sys_status_encode(
-                sensors, sensors, sensors, 100, round(b.voltage_v * 1000), -1, b.percent, 0, 0, 0, 0, 0, 0
+                *self._sensors(), 100, round(b.voltage_v * 1000), -1, b.percent, 0, 0, 0, 0, 0, 0
             )
         elif msg_id == mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
             msg = m.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, self._landed_state())
@@ -484,6 +525,22 @@ class MockAutopilot:
         else:
             return
         self.link.send(msg)
+
+    def _sensors(self) -> tuple[int, int, int]:
+        """SYS_STATUS (present, enabled, health), as PX4 fills them from its health report: GPS present only
+        while fused (then also enabled; when disarmed its failing check makes it enabled and unhealthy),
+        the battery unhealthy below BAT_LOW_THR."""
+        gps, battery = mavlink.MAV_SYS_STATUS_SENSOR_GPS, mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
+        present = enabled = health = battery
+        if battery_level(self.battery.remaining, self.params) >= LOW:
+            health = 0
+        if not self.flight.failsafes.gps_lost:
+            present, enabled, health = present | gps, enabled | gps, health | gps
+        elif not self.flight.armed:
+            enabled |= gps
+        else:
+            health |= gps
+        return present, enabled, health
 
     @property
     def boot_ms(self) -> int:

@@ -23,6 +23,10 @@ class Battery:
         self.in_air_s += airborne_s
         self.remaining = max(0.0, self.remaining - self.factor * airborne_s / self.endurance_s)
 
+    def time_to(self, fraction: float) -> float:
+        """Seconds in the air until the charge is down to `fraction` (0 if it is already)."""
+        return max(0.0, self.remaining - fraction) * self.endurance_s / self.factor
+
     def swap(self) -> None:
         """A full pack, as the hangar puts one in."""
         self.remaining = 1.0

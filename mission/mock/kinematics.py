@@ -26,7 +26,8 @@ Every rate comes from the PX4 parameters (`mission.mock.params.Params`), read on
   mock applies it only to a rejected mission, since at a speed-up of 1000 it would disarm any vehicle
   whose ground station takes more than 10 ms between arming and starting).
 
-Like PX4 it sets home on arming, and lands when the battery reaches BAT_EMERGEN_THR.
+Like PX4 it sets home on arming; its battery and position-loss failsafes are `mission.mock.failsafe`'s,
+run at every pass of `Flight.step` (Descend, their last resort, sinks at MPC_LAND_SPEED).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from mission.geodesy import bearing_deg, distance_m, offset
 from mission.items import RawItem
 from mission.mock.battery import Battery
+from mission.mock.failsafe import Failsafes
 from mission.mock.params import Params
 
 PX4_MODES: dict[str, tuple[int, int]] = {
@@ -199,7 +201,8 @@ class FlightEvents:
 
 @dataclass
 class _Phase:
-    """One step of a plan: climb (to alt), leg (to lat, lon, alt), hold (for `left` s), descend (to alt)."""
+    """One step of a plan: climb (to alt), leg (to lat, lon, alt), hold (for `left` s), descend (to alt,
+    as Land does), sink (to alt at MPC_LAND_SPEED, as Descend does)."""
 
     kind: str
     lat: float = 0.0
@@ -279,6 +282,7 @@ class Flight:
         self._checked = False
         self._ground_s = 0.0
         self._flown = False
+        self.failsafes = Failsafes()
 
     # --- parameters -----------------------------------------------------------------------------
 
@@ -417,6 +421,16 @@ class Flight:
         self._new_plan([_Phase("leg", lat, lon, alt), _Phase("hold", left=math.inf)])
         return True
 
+    def descend_in_place(self) -> None:
+        """PX4's Descend (no position estimate): straight down at MPC_LAND_SPEED; PX4 reports it as Land."""
+        self.mode = "land"
+        self._new_plan([_Phase("sink", alt=self.ground_at(self.lat, self.lon))])
+
+    @property
+    def sinking(self) -> bool:
+        """In Descend (see `descend_in_place`)."""
+        return self.mode == "land" and bool(self._plan and self._plan[0].kind == "sink")
+
     def _new_plan(self, plan: list[_Phase] | None) -> None:
         self._plan = plan
         self._leg = None
@@ -440,24 +454,18 @@ class Flight:
             self.velocity_ned = (0.0, 0.0, 0.0)
             return
         total = dt
-        for _ in range(10_000):  # each pass ends one item or phase, or spends all of dt
+        for _ in range(10_000):  # each pass ends one item or phase, a failsafe's wait, or spends all of dt
             if dt <= _EPS or not self.armed:
                 break
+            self.failsafes.check(self)
+            spend = min(dt, max(self.failsafes.horizon(self), 1e-6))
             airborne = not self.on_ground
             self.velocity_ned = (0.0, 0.0, 0.0)
             before = self.clock
-            left = self._advance(dt)  # moves the clock on as its phases spend time
-            used = dt - left
+            used = spend - self._advance(spend)  # moves the clock on as its phases spend time
             self.clock = before + used
             if airborne or not self.on_ground:
                 self.battery.drain(used)
-                if (
-                    not self.on_ground
-                    and self.battery.remaining <= self.params["BAT_EMERGEN_THR"]
-                    and self.mode != "land"
-                ):
-                    self._status(CRITICAL, "Emergency battery level, landing")
-                    self.set_mode("land")
             else:  # on the ground, armed: after a landing, or since arming (PX4's preflight auto-disarm)
                 limit = math.inf
                 if self._flown:
@@ -470,7 +478,7 @@ class Flight:
                         self._status(INFO, "Disarmed by auto preflight disarming")
                     self.disarm()
                 self._ground_s += used
-            dt = left
+            dt -= used
         self.clock = end
         if self.capturing_interval_s:
             self.photos += total / self.capturing_interval_s
@@ -501,7 +509,7 @@ class Flight:
             had = dt
             dt, done = self._phase(phase, dt)
             self.clock += had - dt  # so that events are stamped when they happen
-            if done and phase.kind == "descend" and not self.on_ground:
+            if done and phase.kind in ("descend", "sink") and not self.on_ground:
                 self._touch_down(phase.alt)
             if not done:
                 return 0.0
@@ -540,6 +548,18 @@ class Flight:
             if height <= _EPS:  # `_run` touches down, at the time it happens
                 return left, True
             self.velocity_ned = (0.0, 0.0, landing_speed(height, p))
+            return 0.0, False
+        if ph.kind == "sink":
+            if self.on_ground:
+                return dt, True
+            self.landing = True
+            v = max(0.05, p["MPC_LAND_SPEED"])
+            need = (self.alt - ph.alt) / v
+            if need <= dt:  # `_run` touches down
+                self.alt = ph.alt
+                return dt - need, True
+            self.alt -= v * dt
+            self.velocity_ned = (0.0, 0.0, v)
             return 0.0, False
         raise AssertionError(f"unknown phase {ph.kind}")
 

@@ -39,6 +39,7 @@ PX4_FLOATS: dict[str, float] = {
     "MIS_TAKEOFF_ALT": 2.5,
     "PLD_SRCH_TOUT": 10.0,
     "COM_RC_LOSS_T": 10.0,
+    "COM_FAIL_ACT_T": 5.0,  # the failsafe delay (mission.mock.failsafe), PX4's default
 }
 PX4_INTS: dict[str, int] = {
     "NAV_DLL_ACT": 0,
@@ -46,6 +47,7 @@ PX4_INTS: dict[str, int] = {
     "COM_LOW_BAT_ACT": 3,
     "NAV_RCL_ACT": 2,
     "RTL_TYPE": 0,
+    "EKF2_NOAID_TOUT": 5_000_000,  # us of dead reckoning after a GNSS loss, PX4's default
 }
 
 
