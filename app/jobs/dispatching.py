@@ -29,7 +29,7 @@ from mission.checks import Limits
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.flight import VehicleParams
 from mission.store import DispatchEvent as MissionEvent
-from mission.store import Status
+from mission.store import DispatchState, Status
 from mission.vehicle import Snapshot
 from mission.weather import WeatherLimits
 
@@ -121,6 +121,10 @@ class InProcessDispatchRunner:
                 raise ValueError("its plan or vehicle was deleted")
             flyable = mission_plan(session, plan)
             url, vehicle_id = vehicle.connection_url, vehicle.id
+            earlier = None if dispatch.continues_id is None else session.get(Dispatch, dispatch.continues_id)
+            continues = (
+                None if earlier is None or earlier.state is None else DispatchState.from_dict(earlier.state)
+            )
             dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
         store = DbDispatchStore(self.sessions, dispatch_id)
         return Dispatcher(
@@ -138,6 +142,7 @@ class InProcessDispatchRunner:
             weather_timeout_s=self.weather_timeout_s,
             link_timeout_s=self.link_timeout_s,
             link_wait_s=self.link_wait_s,
+            continues=continues,
         )
 
     def _store_params(self, vehicle_id: int, params: VehicleParams) -> None:

@@ -3,7 +3,8 @@
 `state` holds `mission.store.DispatchState` as JSON (steps per sortie, status, error), so a dispatch
 resumes where it stopped after a restart; events are appended, one row each. `telemetry` is the vehicle's
 latest report while the dispatch flies (`app.jobs.dispatching.TelemetryRecorder`), for the dashboard's
-live position."""
+live position. A new dispatch of a plan whose latest dispatch ended before its last sortie
+`continues_id` that one."""
 
 from __future__ import annotations
 
@@ -27,6 +28,11 @@ class Dispatch(Base):
     error: Mapped[str | None] = mapped_column(Text)
     telemetry: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     runner: Mapped[str] = mapped_column(String(200))
+    continues_id: Mapped[int | None] = mapped_column(
+        ForeignKey("dispatches.id", ondelete="RESTRICT"), unique=True, index=True
+    )
+    """The earlier dispatch of the plan this one continues: it flies only the sorties that one did not
+    finish (one continuation each)."""
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import model_validator
+from pydantic import StrictBool, model_validator
 
 from app.schemas.common import Id, Input, Output, Page
 
@@ -15,8 +15,13 @@ no telemetry from the vehicle in flight, which flies on by its failsafe while th
 
 
 class DispatchCreate(Input):
+    """A plan to fly on a vehicle. If the plan's latest dispatch failed or was aborted after finishing
+    some sorties, the new one continues it (flies the rest) unless `from_start`."""
+
     plan_id: Id
     vehicle_id: Id
+    from_start: StrictBool = False
+    """Fly every sortie again, even those an earlier dispatch of the plan finished."""
 
 
 class DispatchTelemetry(Output):
@@ -46,6 +51,8 @@ class DispatchPublic(Output):
     plan_id: int
     vehicle_id: int
     status: DispatchStatus
+    continues_id: int | None
+    """The earlier dispatch of the plan this one continues (it flies the sorties that one left)."""
     state: dict[str, Any] | None
     error: str | None
     telemetry: DispatchTelemetry | None

@@ -55,6 +55,9 @@ class PlanCreate(SolverSettings, WeightsIn):
     vehicle_id: Id | None = None
     """The vehicle that will fly it: the plan is priced at the PX4 parameters it last reported (its
     speed cap, climb and descent rates, landing profile) and starts at its home hangar by default."""
+    after_dispatch_id: Id | None = None
+    """Plan what a failed or aborted dispatch of the line left: only the towers it did not inspect,
+    from the hangar its vehicle landed in (unless `start_hangar_id` names another)."""
 
 
 class RouteEvaluate(WeightsIn):

@@ -4,15 +4,18 @@ them (their state and events are kept by `app.services.dispatch_store`)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
+from mission.geodesy import distance_m
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
 from planner.flight import Flight, wind_vector
@@ -76,8 +79,24 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
     return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind, legs)
 
 
+def _continued(session: Session, plan: Plan, from_start: bool) -> int | None:
+    """The dispatch a new one of `plan` continues: the plan's latest, if it failed or was aborted with
+    some sortie finished (None with `from_start`, or when there is none). A plan still being flown is
+    refused: its towers would be flown twice."""
+    latest = session.scalar(select(Dispatch).where(Dispatch.plan_id == plan.id).order_by(Dispatch.id.desc()))
+    if latest is None:
+        return None
+    if latest.status in ACTIVE:
+        raise Conflict(f"plan {plan.id} is being flown by dispatch {latest.id} (vehicle {latest.vehicle_id})")
+    done = latest.state is not None and "done" in latest.state.get("steps", [])
+    if from_start or latest.status not in ("failed", "aborted") or not done:
+        return None
+    return latest.id
+
+
 def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:
-    """Check the plan can be flown and the vehicle is free, store the dispatch, and start it."""
+    """Check the plan can be flown and the vehicle is free, store the dispatch, and start it; it
+    continues the plan's latest dispatch if that one stopped part-way (`_continued`)."""
     plan = session.get(Plan, data.plan_id)
     if plan is None:
         raise InvalidInput(f"plan_id: plan {data.plan_id} does not exist", "plan_id")
@@ -92,11 +111,73 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
     )
     if busy is not None:
         raise Conflict(f"vehicle {data.vehicle_id} is flying dispatch {busy}")
-    dispatch = Dispatch(plan_id=plan.id, vehicle_id=data.vehicle_id, status="pending", runner=replica)
+    continues = _continued(session, plan, data.from_start)
+    dispatch = Dispatch(
+        plan_id=plan.id, vehicle_id=data.vehicle_id, status="pending", runner=replica, continues_id=continues
+    )
     session.add(dispatch)
-    session.commit()
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        raise Conflict(f"dispatch {continues} of plan {plan.id} was continued by another dispatch") from None
     runner.start(dispatch.id)
     return dispatch
+
+
+AT_HANGAR_M = 25.0
+"""A landed vehicle this close to a hangar stands in it."""
+
+
+@dataclass(frozen=True)
+class Left:
+    """What a dispatch left: the tower numbers it did not inspect, and the hangar its vehicle last
+    stood in (None: it did not land at one, or never reported)."""
+
+    towers: list[str]
+    hangar: str | None
+
+
+def left_by(session: Session, dispatch_id: int, line_id: int, need_hangar: bool) -> Left:
+    """The towers ended dispatch `dispatch_id` of a plan of line `line_id` left, and where its vehicle
+    stands (`need_hangar`: it must stand in a hangar of its plan)."""
+    field = "after_dispatch_id"
+    dispatch = session.get(Dispatch, dispatch_id)
+    if dispatch is None:
+        raise InvalidInput(f"{field}: dispatch {dispatch_id} does not exist", field)
+    plan = session.get(Plan, dispatch.plan_id)
+    assert plan is not None  # plans.id is referenced ON DELETE RESTRICT
+    if plan.line_id != line_id:
+        raise InvalidInput(
+            f"{field}: dispatch {dispatch_id} flew line {plan.line_id}, not line {line_id}", field
+        )
+    if dispatch.status not in ("failed", "aborted"):
+        raise InvalidInput(
+            f"{field}: dispatch {dispatch_id} is {dispatch.status}; only what a failed or aborted dispatch "
+            "left can be planned",
+            field,
+        )
+    inspected = set((dispatch.state or {}).get("inspected", []))
+    towers = [t["id"] for t in plan.instance["towers"] if t["id"] not in inspected]
+    if not towers:
+        raise InvalidInput(f"{field}: dispatch {dispatch_id} inspected every tower of its plan", field)
+    t = dispatch.telemetry
+    hangar, where = None, "never reported where it stands"
+    if t is not None:
+        d, nearest = min(
+            (distance_m(t["latitude_deg"], t["longitude_deg"], h["lat"], h["lon"]), h["id"])
+            for h in plan.instance["hangars"]
+        )
+        hangar = nearest if d <= AT_HANGAR_M and t["landed_state"] == "ON_GROUND" else None
+        where = (
+            f"last stood {d:.0f} m from hangar '{nearest}' ({t['landed_state'].lower().replace('_', ' ')})"
+        )
+    if need_hangar and hangar is None:
+        raise InvalidInput(
+            f"{field}: the vehicle of dispatch {dispatch_id} {where}, in no hangar: name start_hangar_id",
+            field,
+        )
+    return Left(towers, hangar)
 
 
 def list_dispatches(
@@ -130,6 +211,14 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
     dispatch = get_dispatch(session, dispatch_id)
     if dispatch.status != "failed":
         raise Conflict(f"dispatch {dispatch_id} is {dispatch.status}; only a failed dispatch can be resumed")
+    newer = session.scalar(
+        select(Dispatch.id).where(Dispatch.plan_id == dispatch.plan_id, Dispatch.id > dispatch_id).limit(1)
+    )
+    if newer is not None:
+        raise Conflict(
+            f"dispatch {dispatch_id} cannot be resumed: plan {dispatch.plan_id} was dispatched again since "
+            f"(dispatch {newer}); resume or continue that one"
+        )
     plan = session.get(Plan, dispatch.plan_id)
     assert plan is not None  # plans.id is referenced ON DELETE RESTRICT
     try:

@@ -8,7 +8,7 @@ as it has battery sets; inspection time is the tower's override or the UAV profi
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import asdict
 from typing import Any
 
@@ -22,6 +22,7 @@ from app.models.base import utcnow
 from app.schemas.plan import PlanCreate, RouteEvaluate
 from app.services import crud
 from app.services import lines as line_service
+from app.services.dispatches import left_by
 from mission.flight import VehicleParams
 from planner import InstanceError, RouteError, Weights, evaluate, parse_instance, parse_route
 from planner.flight import Flight
@@ -50,10 +51,14 @@ def plan_hangars(session: Session, line_id: int, hangar_ids: Sequence[int] | Non
     return [found[i] for i in hangar_ids]
 
 
-def tower_nodes(session: Session, line: Line, profile: UavProfile) -> tuple[list[dict[str, Any]], int]:
-    """The line's towers as planner instance items (WGS84, risk, inspection time), and how many of
-    them have no risk assessment yet."""
+def tower_nodes(
+    session: Session, line: Line, profile: UavProfile, only: Collection[str] | None = None
+) -> tuple[list[dict[str, Any]], int]:
+    """The line's towers (those numbered in `only`, if given) as planner instance items (WGS84, risk,
+    inspection time), and how many of them have no risk assessment yet."""
     towers = line_service.line_towers(session, line.id)
+    if only is not None:
+        towers = [t for t in towers if str(t.number) in only]
     if not towers:
         raise InvalidInput(f"line {line.id} has no towers to plan", "line_id")
     risk = line_service.latest_risk(session, [t.id for t in towers])
@@ -91,9 +96,11 @@ def build_instance(
     profile: UavProfile,
     hangars: Sequence[Hangar],
     start: Hangar,
+    only: Collection[str] | None = None,
 ) -> tuple[dict[str, Any], int]:
-    """The planner instance for a line, and how many of its towers have no risk assessment yet."""
-    towers, unassessed = tower_nodes(session, line, profile)
+    """The planner instance for a line (its towers in `only`, if given), and how many of its towers have
+    no risk assessment yet."""
+    towers, unassessed = tower_nodes(session, line, profile, only)
     tower_ids = {t["id"] for t in towers}
     clash = sorted(h.name for h in hangars if h.name in tower_ids)
     if clash:
@@ -150,10 +157,11 @@ def line_instance(
     uav_profile_id: int,
     hangar_ids: Sequence[int] | None,
     start: int | str | None,
+    only: Collection[str] | None = None,
 ) -> tuple[dict[str, Any], Hangar, int]:
-    """The planner instance of a line with one UAV profile; `start` is a hangar id or name (default:
-    the hangar nearest the line's first tower). Returns the instance, the start hangar and the number of
-    unassessed towers."""
+    """The planner instance of a line with one UAV profile (of its towers numbered in `only`, if
+    given); `start` is a hangar id or name (default: the hangar nearest the line's first tower).
+    Returns the instance, the start hangar and the number of unassessed towers."""
     line = session.get(Line, line_id)
     if line is None:
         raise InvalidInput(f"line_id: line {line_id} does not exist", "line_id")
@@ -168,7 +176,7 @@ def line_instance(
             field = "start_hangar_id" if isinstance(start, int) else "route"
             raise InvalidInput(f"{field}: hangar {start} is not one of the plan's hangars", field)
         chosen = matches[0]
-    instance, unassessed = build_instance(session, line, profile, hangars, chosen)
+    instance, unassessed = build_instance(session, line, profile, hangars, chosen, only)
     return instance, chosen, unassessed
 
 
@@ -201,11 +209,20 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str
     """Validate the request against the database, store the plan with its instance, queue its job."""
     check_solver(data.solver)
     vehicle = None if data.vehicle_id is None else vehicle_for(session, data.vehicle_id, data.uav_profile_id)
-    start_id = data.start_hangar_id
+    start_id: int | str | None = data.start_hangar_id
     if start_id is None and vehicle is not None and vehicle.home_hangar_id is not None:
         start_id = vehicle.home_hangar_id
+    left = None
+    if data.after_dispatch_id is not None:
+        left = left_by(session, data.after_dispatch_id, data.line_id, data.start_hangar_id is None)
+        start_id = left.hangar if data.start_hangar_id is None else start_id
     instance, start, unassessed = line_instance(
-        session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id
+        session,
+        data.line_id,
+        data.uav_profile_id,
+        data.hangar_ids,
+        start_id,
+        None if left is None else left.towers,
     )
     if data.wind is not None and data.wind.speed_mps > 0:
         instance["wind"] = data.wind.model_dump()
@@ -225,7 +242,10 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str
         instance=instance,
         status="queued",
         runner=runner,
-        metrics={"unassessed_towers": unassessed},
+        metrics={
+            "unassessed_towers": unassessed,
+            **({} if left is None else {"after_dispatch_id": data.after_dispatch_id}),
+        },
     )
     session.add(plan)
     session.commit()

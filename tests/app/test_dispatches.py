@@ -108,8 +108,9 @@ def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicl
 
 
 def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot) -> None:
-    """While a dispatch flies the vehicle takes no other (409); aborting it ends it aborted."""
-    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    """While a dispatch flies the vehicle takes no other (409); aborting it ends it aborted, landed in
+    the nearest hangar, where a plan of what it left (`after_dispatch_id`) starts."""
+    made, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
     dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "airborne")
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
     busy = api.post("/dispatches", "dispatcher", json=body)
@@ -118,6 +119,12 @@ def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot
     dispatch = _wait(api, dispatch_id, {"aborted", "failed", "done"})
     assert dispatch["status"] == "aborted", dispatch["error"]
     assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 409
+    events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    landed_in = next(e["detail"]["hangar"] for e in events if e["kind"] == "abort: landed")
+    rest = post_plan(api, made, after_dispatch_id=dispatch_id)
+    assert rest.status_code == 202, rest.text
+    names = {h: api.get(f"/hangars/{h}").json()["name"] for h in made["hangar_ids"]}
+    assert names[api.get(f"/plans/{rest.json()['id']}").json()["start_hangar_id"]] == landed_in
 
 
 def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
@@ -212,6 +219,75 @@ def test_a_failed_dispatch_resumes_and_flies_only_the_sorties_it_left(
     assert len(vehicle.log.missions) + len(back.log.missions) <= 4 and len(back.log.missions) >= 1
     finished = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
     assert finished.status_code == 409 and "is done" in finished.json()["detail"]
+
+
+def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
+    api: Api, vehicle: MockAutopilot
+) -> None:
+    """A plan being flown cannot be dispatched again (409). Once its dispatch failed after sortie 1, a
+    new dispatch of the plan continues it: it flies sorties 2.. only and ends done, with every tower
+    inspected; the failed one can no longer be resumed (409); `from_start` flies every sortie. A plan
+    `after_dispatch_id` the failed one covers the towers it did not inspect, from where its vehicle
+    landed."""
+    made, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "done")
+    other = {
+        "name": "quad 2",
+        "connection_url": "udpout://127.0.0.1:9",
+        "uav_profile_id": made["uav_profile_id"],
+    }
+    other_id = api.post("/vehicles", "dispatcher", json=other).json()["id"]
+    twice = api.post("/dispatches", "dispatcher", json={**body, "vehicle_id": other_id})
+    assert twice.status_code == 409 and f"being flown by dispatch {dispatch_id}" in twice.json()["detail"]
+    vehicle.stop()
+    failed = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+    assert failed["status"] == "failed" and failed["state"]["steps"][0] == "done", failed
+
+    # what it left can be planned: only the towers it did not inspect, from the hangar it stands in
+    default = post_plan(api, made, after_dispatch_id=dispatch_id)
+    if failed["telemetry"]["landed_state"] == "ON_GROUND":  # it stood in H1: the plan starts there
+        assert default.status_code == 202, default.text
+    else:  # the link died as sortie 2 took off: where it stands is not known
+        assert default.status_code == 422 and "in no hangar: name start_hangar_id" in default.json()["detail"]
+    left = post_plan(api, made, after_dispatch_id=dispatch_id, start_hangar_id=made["hangar_ids"][0])
+    assert left.status_code == 202, left.text
+    rest = wait_for(api, left.json()["id"], {"done", "failed"})
+    assert rest["status"] == "done" and rest["start_hangar_id"] == made["hangar_ids"][0], rest
+    planned = sorted(t for s in rest["result"]["sorties"] for t in s["towers"])
+    assert planned == sorted({"0", "1", "2"} - set(failed["state"]["inspected"])) and len(planned) < 3
+    assert rest["metrics"]["after_dispatch_id"] == dispatch_id
+    unknown = post_plan(api, made, after_dispatch_id=999)
+    assert unknown.status_code == 422 and "after_dispatch_id: dispatch 999" in unknown.json()["detail"]
+
+    back = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=500, swap_s=30)
+    back.start()
+    try:
+        url = f"udpout://127.0.0.1:{back.address[1]}"
+        assert (
+            api.patch(f"/vehicles/{vehicle_id}", "dispatcher", json={"connection_url": url}).status_code
+            == 200
+        )
+        created = api.post("/dispatches", "dispatcher", json=body)
+        assert created.status_code == 202, created.text
+        assert created.json()["continues_id"] == dispatch_id
+        stale = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
+        assert stale.status_code == 409 and "dispatched again since" in stale.json()["detail"]
+        done = _wait(api, created.json()["id"], {"done", "failed", "aborted"})
+        assert done["status"] == "done", done["error"]
+        events = api.get(f"/dispatches/{done['id']}/events", params={"limit": 1000}).json()["data"]
+        landed = [e["sortie"] for e in events if e["kind"] == "landed"]
+        assert landed[0] >= 2 and landed == list(range(landed[0], 4))
+        assert sorted(done["state"]["inspected"]) == ["0", "1", "2"]
+        assert len(back.log.missions) == len(landed)
+
+        again = api.post("/dispatches", "dispatcher", json={**body, "from_start": True})
+        assert again.status_code == 202 and again.json()["continues_id"] is None
+        repeat = _wait(api, again.json()["id"], {"done", "failed", "aborted"})
+        assert repeat["status"] == "done", repeat["error"]
+        assert len(back.log.missions) == len(landed) + 3
+    finally:
+        back.stop()
 
 
 def test_the_vehicles_telemetry_is_stored_while_it_flies(api: Api, vehicle: MockAutopilot) -> None:
