@@ -8,15 +8,20 @@ from __future__ import annotations
 
 import asyncio
 import os
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Iterator
+from contextlib import asynccontextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
 
+from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
 from mission.plan import MissionPlan, from_evaluation, place_instance
+from mission.store import DispatchState, InMemoryStore
 from mission.vehicle import Vehicle
 from planner import Instance, evaluate, read_instance
 
@@ -118,3 +123,34 @@ def flight(paper20_local: Instance, paper_plan: MissionPlan) -> Iterator[tuple[E
         yield Endpoint(url_of(mock), mock, home), paper_plan
     finally:
         mock.stop()
+
+
+@asynccontextmanager
+async def mavsdk_to(mock: MockAutopilot) -> AsyncIterator[System]:
+    """A MAVSDK ground station connected to `mock`."""
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(f"udpout://127.0.0.1:{mock.address[1]}")
+    system = await sdk.first_autopilot(timeout_s=10)
+    assert system is not None
+    try:
+        yield system
+    finally:
+        sdk.destroy()
+
+
+def dispatch_on_mock(
+    plan: MissionPlan, faults: Faults, params: dict[str, float], speedup: float, **dispatcher: Any
+) -> tuple[DispatchState, InMemoryStore, MockAutopilot]:
+    """Dispatch `plan` to its end on a mock standing at its start hangar, with `faults` and PX4 `params`."""
+    h = plan.sorties[0].from_hangar
+    mock = MockAutopilot(
+        "udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, h.elevation_m), plan.uav, speedup=speedup, swap_s=120.0,
+        faults=faults, params=params,
+    ).start()  # fmt: skip
+    store = InMemoryStore()
+    d = Dispatcher(plan, url_of(mock), store, SimulatedHangar(0.2), flight_timeout_s=60.0, **dispatcher)
+    try:
+        state = asyncio.run(d.run())
+    finally:
+        mock.stop()
+    return state, store, mock

@@ -3,17 +3,15 @@ flies on by PX4's failsafe, and carries on from what the vehicle shows when the 
 
 from __future__ import annotations
 
-import asyncio
 from collections import Counter
 
 import pytest
 
-from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
 from mission.plan import MissionPlan
 from mission.store import DispatchState, InMemoryStore, Status, Step
-from tests.mission.conftest import EXTERNAL_URL, url_of
+from tests.mission.conftest import EXTERNAL_URL, dispatch_on_mock
 
 pytestmark = pytest.mark.skipif(bool(EXTERNAL_URL), reason="needs the mock's link cut")
 
@@ -26,27 +24,9 @@ def _fly(
     link_timeout_s: float = 1.0,
     link_wait_s: float = 30.0,
 ) -> tuple[DispatchState, InMemoryStore, MockAutopilot]:
-    """Dispatch `plan` on a mock at its start hangar with `faults` and PX4 `params`."""
-    h = plan.sorties[0].from_hangar
-    mock = MockAutopilot(
-        "udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, h.elevation_m), plan.uav, speedup=speedup, swap_s=120.0,
-        faults=faults, params=params,
-    ).start()  # fmt: skip
-    store = InMemoryStore()
-    dispatcher = Dispatcher(
-        plan,
-        url_of(mock),
-        store,
-        SimulatedHangar(0.2),
-        flight_timeout_s=60.0,
-        link_timeout_s=link_timeout_s,
-        link_wait_s=link_wait_s,
+    return dispatch_on_mock(
+        plan, faults, params, speedup, link_timeout_s=link_timeout_s, link_wait_s=link_wait_s
     )
-    try:
-        state = asyncio.run(dispatcher.run())
-    finally:
-        mock.stop()
-    return state, store, mock
 
 
 def test_a_link_cut_in_flight_is_waited_out_and_no_sortie_flies_twice(paper_plan: MissionPlan) -> None:

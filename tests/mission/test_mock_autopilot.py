@@ -5,12 +5,10 @@ from __future__ import annotations
 import asyncio
 import socket
 import time
-from collections.abc import AsyncIterator, Callable, Iterator
-from contextlib import asynccontextmanager
+from collections.abc import Callable, Iterator
 from dataclasses import astuple
 
 import pytest
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
 from mavsdk.asyncio.plugins.param import ParamAsync, ParamError
@@ -25,7 +23,7 @@ from mission.mock.kinematics import TAKEOFF_BELOW_HOME, custom_mode, mode_named
 from mission.mock.link import parse_url
 from mission.mock.params import PX4_FLOATS, PX4_INTS, bytewise_to_int
 from mission.plan import MissionPlan, UavProfile
-from tests.mission.conftest import start_mock
+from tests.mission.conftest import mavsdk_to, start_mock
 
 Message = mavlink.MAVLink_message
 
@@ -221,19 +219,6 @@ HANGAR_B = (38.004, -3.0, 0.0)
 
 def mock_at(home: tuple[float, float, float], speedup: float, **kw: object) -> MockAutopilot:
     return MockAutopilot("udpin://127.0.0.1:0", home, UAV, speedup=speedup, **kw).start()  # type: ignore[arg-type]
-
-
-@asynccontextmanager
-async def mavsdk_to(mock: MockAutopilot) -> AsyncIterator[System]:
-    """A MAVSDK ground station connected to `mock`."""
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpout://127.0.0.1:{mock.address[1]}")
-    system = await sdk.first_autopilot(timeout_s=10)
-    assert system is not None
-    try:
-        yield system
-    finally:
-        sdk.destroy()
 
 
 def to_mavsdk(items: list[RawItem]) -> list[MissionItem]:

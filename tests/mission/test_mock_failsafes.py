@@ -6,13 +6,11 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import AsyncGenerator, AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from collections.abc import AsyncGenerator, Callable
 from dataclasses import astuple, dataclass, field
 from typing import Any
 
 import pytest
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
 from mavsdk.asyncio.plugins.param import ParamAsync
@@ -27,7 +25,7 @@ from mission.mock.faults import Faults
 from mission.mock.kinematics import Flight, FlightEvents
 from mission.mock.params import Params
 from mission.plan import UavProfile
-from tests.mission.conftest import EXTERNAL_URL
+from tests.mission.conftest import EXTERNAL_URL, mavsdk_to
 
 pytestmark = pytest.mark.skipif(bool(EXTERNAL_URL), reason="needs the mock's battery and GNSS faults")
 
@@ -78,18 +76,6 @@ class Seen:
         return lat, lon
 
 
-@asynccontextmanager
-async def ground_station(mock: MockAutopilot) -> AsyncIterator[System]:
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpout://127.0.0.1:{mock.address[1]}")
-    system = await sdk.first_autopilot(timeout_s=10)
-    assert system is not None
-    try:
-        yield system
-    finally:
-        sdk.destroy()
-
-
 async def _follow(stream: AsyncGenerator[Any, None], on: Callable[[Any], None]) -> None:
     async for value in stream:
         on(value)
@@ -120,7 +106,7 @@ def fly(
         seen.in_air = flag
 
     async def main() -> None:
-        async with ground_station(mock) as system:
+        async with mavsdk_to(mock) as system:
             mission, action = MissionRawAsync(system), ActionAsync(system)
             param, t = ParamAsync(system), TelemetryAsync(system)
             watchers = [

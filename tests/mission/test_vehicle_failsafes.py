@@ -4,16 +4,12 @@ with the towers not inspected."""
 
 from __future__ import annotations
 
-import asyncio
-
 import pytest
 
-from mission.dispatch import Dispatcher, SimulatedHangar
-from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
 from mission.plan import MissionPlan
 from mission.store import DispatchState, InMemoryStore, Status, Step
-from tests.mission.conftest import EXTERNAL_URL, url_of
+from tests.mission.conftest import EXTERNAL_URL, dispatch_on_mock
 
 pytestmark = pytest.mark.skipif(bool(EXTERNAL_URL), reason="needs the mock's faults")
 
@@ -21,18 +17,7 @@ pytestmark = pytest.mark.skipif(bool(EXTERNAL_URL), reason="needs the mock's fau
 def _fly(
     plan: MissionPlan, faults: Faults, params: dict[str, float], speedup: float
 ) -> tuple[DispatchState, InMemoryStore]:
-    """Dispatch `plan` on a mock at its start hangar with `faults` and PX4 `params`."""
-    h = plan.sorties[0].from_hangar
-    mock = MockAutopilot(
-        "udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, h.elevation_m), plan.uav, speedup=speedup, swap_s=120.0,
-        faults=faults, params=params,
-    ).start()  # fmt: skip
-    store = InMemoryStore()
-    dispatcher = Dispatcher(plan, url_of(mock), store, SimulatedHangar(0.2), flight_timeout_s=60.0)
-    try:
-        state = asyncio.run(dispatcher.run())
-    finally:
-        mock.stop()
+    state, store, _ = dispatch_on_mock(plan, faults, params, speedup)
     return state, store
 
 
