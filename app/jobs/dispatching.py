@@ -1,5 +1,7 @@
 """Flying dispatches in the service: mission's `Dispatcher` on one asyncio loop in a background thread,
-its state, events and the vehicle's latest telemetry in the database, resumed after a restart.
+its state, events and the vehicle's latest telemetry in the database, resumed after a restart. A
+database outage does not stop a flying dispatch: its store keeps what it cannot write
+(`app.services.dispatch_store.DbDispatchStore`) and the runner writes it once the database is back.
 
 Hangars are simulated (`mission.dispatch.SimulatedHangar`, a battery swap takes `swap_s`): the service
 has no hangar integration yet. With a weather provider (`app.weather`), every dispatch holds a sortie on
@@ -13,15 +15,18 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import asdict
-from typing import Any
+from typing import Any, TypeVar
 
 from sqlalchemy import select, update
+from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.db import database_unavailable
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
-from app.services.dispatch_store import DbDispatchStore
+from app.services.dispatch_store import RETRY_FIRST_S, RETRY_MAX_S, DbDispatchStore, backoff
 from app.services.dispatches import ACTIVE, mission_plan
 from app.services.terrain import line_dem
 from app.weather import ForecastSource, WeatherProvider
@@ -34,6 +39,7 @@ from mission.vehicle import Snapshot
 from mission.weather import WeatherLimits
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 
 def _finite(x: float) -> float | None:
@@ -44,17 +50,21 @@ class TelemetryRecorder:
     """Stores a flying dispatch's latest vehicle snapshot in `dispatches.telemetry`: the first one, every
     change of landed state, arming or sortie, and otherwise one per `interval_s`, so the database sees
     about one small write a second however fast MAVSDK reports. Snapshots without a position are
-    skipped; an unknown battery is stored as null."""
+    skipped; an unknown battery is stored as null. While the database is unavailable snapshots are
+    skipped (it is only the latest position), trying again every `RETRY_MAX_S`."""
 
     def __init__(self, sessions: sessionmaker[Session], dispatch_id: int, interval_s: float):
         self.sessions, self.dispatch_id, self.interval_s = sessions, dispatch_id, interval_s
         self._last_at = -math.inf
         self._last_key: tuple[object, ...] | None = None
+        self._retry_at: float | None = None  # while the database is unavailable: when to try again
 
     def __call__(self, sortie: int, s: Snapshot) -> None:
         if not (math.isfinite(s.latitude_deg) and math.isfinite(s.longitude_deg)):
             return
         now, key = time.monotonic(), (sortie, s.landed_state, s.armed)
+        if self._retry_at is not None and now < self._retry_at:
+            return
         if key == self._last_key and now - self._last_at < self.interval_s:
             return
         self._last_at, self._last_key = now, key
@@ -70,11 +80,24 @@ class TelemetryRecorder:
             "mission_current": s.mission_current,
             "mission_total": s.mission_total,
         }
-        with self.sessions() as session:
-            session.execute(
-                update(Dispatch).where(Dispatch.id == self.dispatch_id).values(telemetry=telemetry)
-            )
-            session.commit()
+        try:
+            with self.sessions() as session:
+                session.execute(
+                    update(Dispatch).where(Dispatch.id == self.dispatch_id).values(telemetry=telemetry)
+                )
+                session.commit()
+        except SQLAlchemyError as exc:
+            if not database_unavailable(exc):
+                raise
+            if self._retry_at is None:
+                log.warning(
+                    "dispatch %s: telemetry not stored, the database is unavailable", self.dispatch_id
+                )
+            self._retry_at, self._last_key = now + RETRY_MAX_S, None  # the next try writes
+            return
+        if self._retry_at is not None:
+            log.info("dispatch %s: telemetry stored again", self.dispatch_id)
+            self._retry_at = None
 
 
 class InProcessDispatchRunner:
@@ -111,7 +134,7 @@ class InProcessDispatchRunner:
         self._flying: dict[int, Dispatcher] = {}
         self._tasks: dict[int, asyncio.Task[None]] = {}  # each dispatch's newest task (strong references)
 
-    def _dispatcher(self, dispatch_id: int) -> Dispatcher:
+    def _dispatcher(self, dispatch_id: int, store: DbDispatchStore) -> Dispatcher:
         with self.sessions() as session:
             dispatch = session.get(Dispatch, dispatch_id)
             assert dispatch is not None
@@ -126,7 +149,6 @@ class InProcessDispatchRunner:
                 None if earlier is None or earlier.state is None else DispatchState.from_dict(earlier.state)
             )
             dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
-        store = DbDispatchStore(self.sessions, dispatch_id)
         return Dispatcher(
             flyable,
             url,
@@ -146,51 +168,116 @@ class InProcessDispatchRunner:
         )
 
     def _store_params(self, vehicle_id: int, params: VehicleParams) -> None:
-        """Keep the PX4 parameters the vehicle reported, so plans made for it are priced at them."""
+        """Keep the PX4 parameters the vehicle reported, so plans made for it are priced at them (not
+        while the database is unavailable: the next dispatch reads them again)."""
+        try:
+            with self.sessions() as session:
+                session.execute(
+                    update(Vehicle)
+                    .where(Vehicle.id == vehicle_id)
+                    .values(flight_params={**asdict(params), "read_at": utcnow().isoformat()})
+                )
+                session.commit()
+        except SQLAlchemyError as exc:
+            if not database_unavailable(exc):
+                raise
+            log.warning("vehicle %s: its parameters not stored, the database is unavailable", vehicle_id)
+
+    async def _retrying(self, dispatch_id: int, what: Callable[[], T]) -> T:
+        """`what()`, tried again at the store's backoff while the database is unavailable."""
+        waits = backoff()
+        while True:
+            try:
+                return what()
+            except Exception as exc:
+                if not database_unavailable(exc):
+                    raise
+                wait = next(waits)
+                if wait == RETRY_FIRST_S:
+                    log.warning("dispatch %s: waiting for the database (%s)", dispatch_id, type(exc).__name__)
+            await asyncio.sleep(wait)
+
+    def _set_failed(self, dispatch_id: int, error: str) -> None:
         with self.sessions() as session:
             session.execute(
-                update(Vehicle)
-                .where(Vehicle.id == vehicle_id)
-                .values(flight_params={**asdict(params), "read_at": utcnow().isoformat()})
+                update(Dispatch)
+                .where(Dispatch.id == dispatch_id)
+                .values(status="failed", error=error, updated_at=utcnow())
             )
             session.commit()
 
-    def _fail(self, dispatch_id: int, error: str) -> None:
+    async def _fail(self, dispatch_id: int, store: DbDispatchStore, error: str) -> None:
         """End a dispatch its `Dispatcher` could not fly (its plan changed, an unexpected error): failed
-        in its stored state too, so a resume starts from the steps it had."""
-        store = DbDispatchStore(self.sessions, dispatch_id)
-        state = store.load()
+        in its stored state too, so a resume starts from the steps it had. Through the dispatch's store,
+        after what it left pending; a state the database cannot tell now is waited for."""
+        state = await self._retrying(dispatch_id, store.load)
         if state is None:
-            with self.sessions() as session:
-                session.execute(
-                    update(Dispatch)
-                    .where(Dispatch.id == dispatch_id)
-                    .values(status="failed", error=error, updated_at=utcnow())
-                )
-                session.commit()
+            await self._retrying(dispatch_id, lambda: self._set_failed(dispatch_id, error))
         else:
             state.status, state.error = Status.FAILED, error
             store.save(state)
         k = None if state is None else state.current
         store.append_event(MissionEvent("dispatch failed", None if k is None else k + 1, {"error": error}))
 
+    async def _fly(self, dispatch_id: int, store: DbDispatchStore, abort_only: bool) -> None:
+        """Fly (or abort) the dispatch; one that fails for another reason than the database is failed.
+        A start the database cannot serve (its plan, its stored state) is tried again at the backoff,
+        unless a newer task of the dispatch (an abort) waits to take over."""
+        waits = backoff()
+        while self._tasks.get(dispatch_id) is asyncio.current_task():
+            try:
+                dispatcher = self._dispatcher(dispatch_id, store)
+                self._flying[dispatch_id] = dispatcher
+                await (dispatcher.abort() if abort_only else dispatcher.run())
+                return
+            except Exception as exc:
+                self._flying.pop(dispatch_id, None)
+                if not database_unavailable(exc):
+                    log.exception("dispatch %s failed", dispatch_id)
+                    await self._fail(dispatch_id, store, f"{type(exc).__name__}: {exc}")
+                    return
+                wait = next(waits)
+                log.warning(
+                    "dispatch %s: the database is unavailable to start it; again in %g s", dispatch_id, wait
+                )
+            await asyncio.sleep(wait)
+
+    async def _resync(self, store: DbDispatchStore) -> None:
+        """While the dispatch flies, write what an outage left pending once the database is back (at
+        the store's backoff), though the dispatcher may not write again for a while (a long leg)."""
+        while True:
+            await asyncio.sleep(max(store.retry_in, RETRY_FIRST_S))
+            if store.pending and store.retry_in == 0:
+                store.flush()
+
+    @staticmethod
+    async def _written(store: DbDispatchStore) -> None:
+        """Return once nothing is pending, trying the database at the store's backoff."""
+        while not store.flush():
+            await asyncio.sleep(max(store.retry_in, RETRY_FIRST_S))
+
     async def _run(self, dispatch_id: int, abort_only: bool) -> None:
-        """Fly (or abort) one dispatch; a task of the same dispatch still closing its vehicle link (a
-        failed dispatch resumed at once) is awaited first, so one dispatch never flies twice."""
+        """Fly (or abort) one dispatch, then write what a database outage left pending; a task of the
+        same dispatch still closing its vehicle link (a failed dispatch resumed at once) or writing is
+        awaited first, so one dispatch never flies twice and its events stay in order. A shutdown
+        cancels a pending write: the next start resumes from what was stored."""
         task = asyncio.current_task()
         assert task is not None
         previous = self._tasks.get(dispatch_id)
         self._tasks[dispatch_id] = task
         if previous is not None:
             await asyncio.gather(previous, return_exceptions=True)
+        store = DbDispatchStore(self.sessions, dispatch_id)
+        resync = asyncio.create_task(self._resync(store))
         try:
-            dispatcher = self._dispatcher(dispatch_id)
-            self._flying[dispatch_id] = dispatcher
-            await (dispatcher.abort() if abort_only else dispatcher.run())
-        except Exception as exc:
-            log.exception("dispatch %s failed", dispatch_id)
-            self._fail(dispatch_id, f"{type(exc).__name__}: {exc}")
+            await self._fly(dispatch_id, store, abort_only)
+            resync.cancel()
+            await self._written(store)
         finally:
+            resync.cancel()
+            await asyncio.gather(resync, return_exceptions=True)
+            if store.pending:
+                log.warning("dispatch %s: stopped before the database took its last steps", dispatch_id)
             self._flying.pop(dispatch_id, None)
             if self._tasks.get(dispatch_id) is task:
                 del self._tasks[dispatch_id]
