@@ -1,8 +1,9 @@
 """What the mission side does under injected faults, on the mock autopilot over real UDP.
 
-    .venv/bin/python bench/faults.py [--uploads 10] [--links 5] [--speedup 100] [--cases 1 2 3]
+    .venv/bin/python bench/faults.py [--uploads 10] [--links 5] [--speedup 100] [--cases 1 2 3 4]
+        [--outages 30 120] [--postgres URL]
 
-Prints three markdown tables for paper20 (placed at Linares B1, flown along the paper's alpha = 1 route):
+Prints four markdown tables for paper20 (placed at Linares B1, flown along the paper's alpha = 1 route):
 
 1. Uploads of sortie 1's mission at 0, 20 and 35 % message loss each way (`Vehicle.upload`, 3 attempts,
    as the dispatcher uploads; spread over `--links` links side by side): successes, false failures
@@ -14,6 +15,12 @@ Prints three markdown tables for paper20 (placed at Linares B1, flown along the 
    "link regained" events, missions uploaded against sorties, landings per sortie, towers inspected.
 3. A battery draining 1.1, 1.5 and 2 times faster than the profile: status, the error's first words, the
    diversion to the nearest hangar, where the vehicle landed, towers skipped.
+4. The service's dispatch runner (`InProcessDispatchRunner`, its `DbDispatchStore`) flying the demo plan
+   (`towerpatrol demo load`: paper20 from hangar I, 6 sorties) with the database taken away 300 simulated
+   seconds into sortie 1 for 30 and 120 s of wall clock (SQLite: its directory moved away; PostgreSQL,
+   with `--postgres` naming a server where a scratch database may be made: connections refused and
+   backends ended): final status, what the vehicle flew meanwhile, the events held and whether any was
+   lost, written twice or out of order, and how long after the database returned they were written.
 
 Every mock listens on a port of its own choosing (udpin://127.0.0.1:0).
 """
@@ -22,20 +29,37 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import logging
+import tempfile
 import time
+import uuid
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
 
+from sqlalchemy import Engine, create_engine, select, text
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session, sessionmaker
+
+from app import db
+from app.jobs.dispatching import InProcessDispatchRunner
+from app.models import Dispatch, Hangar, Plan
+from app.models import DispatchEvent as DbEvent
+from app.models import Vehicle as DbVehicle
+from app.services.demo import VEHICLE_NAME, load_demo, point_vehicle
+from app.services.dispatch_store import DbDispatchStore
 from mission.build import build_plan
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.geodesy import distance_m
 from mission.items import RawItem, same_mission
 from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
-from mission.plan import MissionPlan
-from mission.store import DispatchEvent, DispatchState, InMemoryStore
+from mission.mock.params import PX4_FLOATS
+from mission.plan import MissionPlan, UavProfile
+from mission.store import DispatchEvent, DispatchState, InMemoryStore, Step
 from mission.vehicle import Vehicle, VehicleError
 from planner import read_instance
 from tests.mission.conftest import LINARES_B1, PAPER20, paper_plan_at, start_mock, url_of
@@ -44,6 +68,9 @@ LOSSES = (0.0, 0.2, 0.35)
 CUTS_S = (5.0, 30.0, 120.0)
 BATTERY_FACTORS = (1.1, 1.5, 2.0)
 CUT_AFTER_S = 300.0
+OUTAGES_S = (30.0, 120.0)
+OUTAGE_AFTER_S = 300.0
+ENDED = ("done", "failed", "aborted")
 
 
 def paper_plan() -> MissionPlan:
@@ -305,12 +332,272 @@ def case_battery(plan: MissionPlan, speedup: float) -> str:
     return table(header, rows) + "\n\nErrors:\n" + errors
 
 
+# --- 4. a database outage in flight --------------------------------------------------------------
+
+
+class SqliteAway:
+    """An SQLite database whose directory is moved away (no connection can open the file) and back."""
+
+    def __init__(self, root: Path):
+        self.home, self.away = root / "db", root / "db-away"
+        self.home.mkdir()
+        self.url = f"sqlite:///{self.home / 'bench.db'}"
+        self.name = "SQLite"
+
+    def down(self, engine: Engine) -> None:
+        self.home.rename(self.away)
+        engine.dispose()  # an open connection would still read the moved file
+
+    def up(self) -> None:
+        self.away.rename(self.home)
+
+    def close(self) -> None:
+        pass
+
+
+class PostgresAway:
+    """A scratch database on the server at `admin_url` that refuses connections, its backends ended,
+    and then accepts them again; dropped at `close`."""
+
+    def __init__(self, admin_url: str):
+        self.admin = create_engine(make_url(admin_url), isolation_level="AUTOCOMMIT")
+        self.db = f"tp_bench_outage_{uuid.uuid4().hex[:12]}"
+        with self.admin.connect() as conn:
+            conn.execute(text(f'CREATE DATABASE "{self.db}"'))
+        self.url = make_url(admin_url).set(database=self.db).render_as_string(hide_password=False)
+        self.name = "PostgreSQL"
+
+    def down(self, engine: Engine) -> None:
+        with self.admin.connect() as conn:
+            conn.execute(text(f'ALTER DATABASE "{self.db}" WITH ALLOW_CONNECTIONS false'))
+            conn.execute(
+                text("SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE datname = :name"),
+                {"name": self.db},
+            )
+
+    def up(self) -> None:
+        with self.admin.connect() as conn:
+            conn.execute(text(f'ALTER DATABASE "{self.db}" WITH ALLOW_CONNECTIONS true'))
+
+    def close(self) -> None:
+        self.up()
+        with self.admin.connect() as conn:
+            conn.execute(text(f'DROP DATABASE IF EXISTS "{self.db}" WITH (FORCE)'))
+        self.admin.dispose()
+
+
+class Keeping(InProcessDispatchRunner):
+    """The service's dispatch runner, keeping each event its dispatchers emit (with its wall time) and
+    the store they write through, to compare with what reaches the database."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self.emitted: list[tuple[float, DispatchEvent]] = []
+        self.stores: list[DbDispatchStore] = []
+
+    def _dispatcher(self, dispatch_id: int, store: DbDispatchStore) -> Dispatcher:
+        dispatcher = super()._dispatcher(dispatch_id, store)
+        dispatcher.on_event = lambda e: self.emitted.append((time.monotonic(), e))
+        self.stores.append(store)
+        return dispatcher
+
+
+class Said(logging.Handler):
+    """The store's log lines."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.INFO)
+        self.lines: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.lines.append(record.getMessage())
+
+
+@dataclass
+class Outage:
+    """One dispatch through one outage: its end, its events as emitted and as stored, the outage's wall
+    times, the store's log, and when its store held nothing after the database returned."""
+
+    database: str
+    outage_s: float
+    status: str
+    steps: list[str]
+    emitted: list[tuple[float, DispatchEvent]]
+    stored: list[DispatchEvent]
+    down_at: float
+    up_at: float
+    written_at: float | None
+    mock: MockAutopilot
+    wall_s: float
+    said: list[str] = field(default_factory=list)
+
+
+def _demo(sessions: sessionmaker[Session]) -> tuple[int, int]:
+    """The demo plan from hangar I and the vehicle sim-1."""
+    with sessions() as session:
+        hangar = session.scalars(select(Hangar.id).where(Hangar.name == "I")).one()
+        plan = session.scalars(
+            select(Plan.id).where(Plan.start_hangar_id == hangar, Plan.status == "done").limit(1)
+        ).one()
+        vehicle = session.scalars(select(DbVehicle.id).where(DbVehicle.name == VEHICLE_NAME)).one()
+    return plan, vehicle
+
+
+def _demo_mock(sessions: sessionmaker[Session], speedup: float) -> MockAutopilot:
+    """A mock of sim-1 in hangar I (its speeds and battery, as `towerpatrol run` starts it), sim-1
+    pointed at it."""
+    with sessions() as session:
+        sim = point_vehicle(session, "udpout://127.0.0.1:9")
+    speeds = {
+        "MPC_XY_CRUISE": sim.cruise_speed_mps,
+        "MPC_XY_VEL_MAX": max(PX4_FLOATS["MPC_XY_VEL_MAX"], sim.cruise_speed_mps),
+        "MPC_Z_V_AUTO_UP": sim.climb_mps,
+        "MPC_Z_VEL_MAX_UP": sim.climb_mps,
+        "MPC_Z_V_AUTO_DN": sim.descent_mps,
+        "MPC_Z_VEL_MAX_DN": sim.descent_mps,
+    }
+    uav = UavProfile(sim.cruise_speed_mps, sim.endurance_s, 0.0)
+    mock = MockAutopilot(
+        "udpin://127.0.0.1:0", sim.home, uav, speedup=speedup, swap_s=120.0, params=speeds
+    ).start()
+    with sessions() as session:
+        point_vehicle(session, url_of(mock))
+    return mock
+
+
+def _until(what: Callable[[], bool], timeout_s: float, why: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not what():
+        if time.monotonic() > deadline:
+            raise TimeoutError(why)
+        time.sleep(0.01)
+
+
+def through_outage(away: SqliteAway | PostgresAway, outage_s: float, speedup: float) -> Outage:
+    """Fly the demo plan with the runner; take the database away `OUTAGE_AFTER_S` simulated seconds
+    into sortie 1 for `outage_s` of wall clock; wait for the dispatch to end in the database."""
+    db.upgrade(away.url)
+    engine = db.make_engine(away.url)
+    sessions = db.session_factory(engine)
+    load_demo(engine)
+    plan_id, vehicle_id = _demo(sessions)
+    mock = _demo_mock(sessions, speedup)
+    said, store_log = Said(), logging.getLogger("app.services.dispatch_store")
+    store_log.addHandler(said)
+    store_log.setLevel(logging.INFO)
+    runner = Keeping(sessions, "bench", 0.2, 15.0, 1.0, link_timeout_s=3.0, link_wait_s=600.0)
+    began = time.monotonic()
+    try:
+        with sessions() as session:
+            row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="pending", runner="bench")
+            session.add(row)
+            session.commit()
+            dispatch_id = row.id
+        runner.start(dispatch_id)
+        _until(lambda: mock.locked(lambda m: not m.flight.on_ground) is True, 120, "no take-off")
+        time.sleep(OUTAGE_AFTER_S / speedup)
+        down_at = time.monotonic()
+        away.down(engine)
+        time.sleep(max(0.0, down_at + outage_s - time.monotonic()))
+        up_at = time.monotonic()
+        away.up()
+        store = runner.stores[-1]
+        _until(lambda: not store.pending, 120, "the store never wrote what it held")
+        written_at = time.monotonic()
+
+        def ended() -> bool:
+            with sessions() as session:
+                return session.scalar(select(Dispatch.status).where(Dispatch.id == dispatch_id)) in ENDED
+
+        _until(ended, 1800, "the dispatch did not end")
+        wall = time.monotonic() - began
+        with sessions() as session:
+            row = session.get_one(Dispatch, dispatch_id)
+            status, steps = row.status, list((row.state or {}).get("steps", []))
+            stored = [
+                DispatchEvent(e.kind, e.sortie, e.detail, e.time.isoformat())
+                for e in session.scalars(
+                    select(DbEvent).where(DbEvent.dispatch_id == dispatch_id).order_by(DbEvent.id)
+                )
+            ]
+    finally:
+        runner.shutdown()
+        mock.stop()
+        store_log.removeHandler(said)
+        store_log.setLevel(logging.NOTSET)
+        engine.dispose()
+    return Outage(
+        away.name, outage_s, status, steps, list(runner.emitted), stored, down_at, up_at, written_at,
+        mock, wall, said.lines,
+    )  # fmt: skip
+
+
+def _key(e: DispatchEvent) -> tuple[str, int | None, datetime]:
+    """What tells one event from another: its kind, sortie and time."""
+    return e.kind, e.sortie, datetime.fromisoformat(e.at)
+
+
+def outage_row(o: Outage) -> list[object]:
+    """One line of the outage table."""
+    emitted = [_key(e) for _, e in o.emitted]
+    stored = [_key(e) for e in o.stored]
+    lost = len(list((Counter(emitted) - Counter(stored)).elements()))
+    twice = len(list((Counter(stored) - Counter(emitted)).elements()))
+    in_order = [x for x in stored if x in set(emitted)] == emitted
+    held = [e for t, e in o.emitted if o.down_at <= t < o.up_at]
+    flown = Counter(e.kind for e in held)
+    during = (
+        f"{len(held)} events: sorties landed {[e.sortie for e in held if e.kind == 'landed'] or '-'}, "
+        f"uploaded {[e.sortie for e in held if e.kind == 'uploaded'] or '-'}, "
+        f"{flown['tower inspected']} towers inspected"
+    )
+    landed = Counter(e.sortie for e in o.stored if e.kind == "landed")
+    per_sortie = ",".join(str(landed.get(k, 0)) for k in range(1, len(o.steps) + 1))
+    resync = "-" if o.written_at is None else f"{o.written_at - o.up_at:.1f}"
+    return [
+        o.database,
+        f"{o.outage_s:g}",
+        o.status,
+        ", ".join(sorted(set(o.steps))) if set(o.steps) != {str(Step.DONE)} else f"{len(o.steps)} done",
+        during,
+        f"{lost} / {twice} / {'yes' if in_order else 'NO'}",
+        resync,
+        per_sortie,
+        f"{len(o.mock.log.missions)} / {len(o.steps)}",
+        f"{o.wall_s:.0f}",
+    ]
+
+
+def case_outage(speedup: float, outages: Sequence[float], postgres: str | None) -> str:
+    """Table 4: the database away in sortie 1 for each outage, on SQLite and (with a server) PostgreSQL."""
+    rows, said = [], []
+    kinds: list[str] = ["sqlite"] + (["postgres"] if postgres else [])
+    for kind in kinds:
+        for outage_s in outages:
+            with tempfile.TemporaryDirectory(prefix="tp-outage-") as tmp:
+                away = SqliteAway(Path(tmp)) if kind == "sqlite" else PostgresAway(postgres or "")
+                try:
+                    o = through_outage(away, outage_s, speedup)
+                finally:
+                    away.close()
+            rows.append(outage_row(o))
+            said += [f"- {o.database}, {o.outage_s:g} s: {line}" for line in o.said]
+    header = [
+        "database", "outage s (wall)", "status", "steps", "while the database was away",
+        "events lost / twice / in order", "s to write them after it returned", "'landed' per sortie",
+        "missions uploaded / sorties", "wall s",
+    ]  # fmt: skip
+    return table(header, rows) + "\n\nThe store's log:\n" + "\n".join(said)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--uploads", type=int, default=10, help="uploads per loss level")
     ap.add_argument("--links", type=int, default=5, help="links uploading side by side per loss level")
     ap.add_argument("--speedup", type=float, default=100.0, help="the mock's speed-up for the dispatches")
-    ap.add_argument("--cases", type=int, nargs="+", default=[1, 2, 3], choices=[1, 2, 3])
+    ap.add_argument("--cases", type=int, nargs="+", default=[1, 2, 3, 4], choices=[1, 2, 3, 4])
+    ap.add_argument("--outages", type=float, nargs="+", default=list(OUTAGES_S), help="case 4: wall s")
+    ap.add_argument("--postgres", help="case 4 on PostgreSQL too: a server URL where a database may be made")
     args = ap.parse_args()
     plan = paper_plan()
     began = time.monotonic()
@@ -324,6 +611,10 @@ def main() -> None:
     if 3 in args.cases:
         print(f"\n## Battery draining faster than planned, mock at {args.speedup:g}x\n")
         print(case_battery(plan, args.speedup), flush=True)
+    if 4 in args.cases:
+        what = f"{OUTAGE_AFTER_S:g} s (simulated) into sortie 1, mock at {args.speedup:g}x"
+        print(f"\n## Database outage {what}\n")
+        print(case_outage(args.speedup, args.outages, args.postgres), flush=True)
     print(f"\ntotal wall {time.monotonic() - began:.0f} s")
 
 
