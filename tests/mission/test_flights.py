@@ -242,7 +242,9 @@ def test_kill_9_mid_sortie_then_restart_resumes_and_flies_each_sortie_once(tmp_p
         assert [e.sortie for e in events if e.kind == "uploaded"] == [1, 2]
         assert [e.sortie for e in events if e.kind == "landed"] == [1, 2]
         after = events[events.index(resumed[0]) :]
-        assert any(e.kind == "airborne" and e.detail.get("resumed") for e in after)
+        assert any(e.kind == "airborne" and e.detail.get("resumed") for e in after), [
+            (e.kind, e.sortie, e.detail) for e in after
+        ]
         inspected = {e.detail["tower"] for e in events if e.kind == "tower inspected"}
         assert inspected == {"t1", "t2", "t3", "t4"}
         if site.mock is not None:
