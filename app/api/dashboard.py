@@ -3,20 +3,21 @@ needs beyond the resource routers: who the key is, a live stream of a dispatch, 
 
 from __future__ import annotations
 
-import asyncio
 import json
+import threading
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from anyio import to_thread
 from fastapi import APIRouter, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, Response, StreamingResponse
 from pydantic import BaseModel
 from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
 
-from app.api.deps import IdPath, SessionDep, Viewer
+from app.api.deps import IdPath, SessionDep, StreamViewer, Viewer
+from app.api.feeds import Feeds
 from app.api.problems import READ_ERRORS
 from app.errors import NotFound
 from app.models import DispatchEvent
@@ -31,7 +32,6 @@ router = APIRouter(tags=["dashboard"])
 ASSETS = Path(__file__).resolve().parents[1] / "dashboard"
 MEDIA = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".svg": "image/svg+xml"}
 FILES = {p.name: p for p in ASSETS.iterdir() if p.suffix in MEDIA}
-FINISHED = ("done", "failed", "aborted")
 POLL_S = 0.25
 KEEPALIVE_S = 15.0
 
@@ -68,9 +68,11 @@ def _sse(event: str, data: Any) -> bytes:
     return f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n".encode()
 
 
-def _read(request: Request, dispatch_id: int, after: int) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def _read(
+    sessions: sessionmaker[Session], dispatch_id: int, after: int
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """The dispatch and its events with id > `after`, in one short session."""
-    with request.app.state.sessions() as session:
+    with sessions() as session:
         dispatch = dispatch_service.get_dispatch(session, dispatch_id)
         rows = session.scalars(
             select(DispatchEvent)
@@ -83,37 +85,52 @@ def _read(request: Request, dispatch_id: int, after: int) -> tuple[dict[str, Any
         )
 
 
+_feeds_made = threading.Lock()
+
+
+def _feeds(request: Request) -> Feeds:
+    """The app's dispatch feeds, made on first use."""
+    state = request.app.state
+    with _feeds_made:
+        if not hasattr(state, "feeds"):
+            sessions = state.sessions
+            state.feeds = Feeds(lambda dispatch_id, after: _read(sessions, dispatch_id, after), POLL_S)
+    feeds: Feeds = state.feeds
+    return feeds
+
+
 @router.get(
     "/dispatches/{dispatch_id}/stream",
     responses=READ_ERRORS | {200: {"content": {"text/event-stream": {}}}},
     tags=["dispatches"],
 )
-def stream_dispatch(
-    request: Request, session: SessionDep, _key: Viewer, dispatch_id: IdPath
-) -> StreamingResponse:
+def stream_dispatch(request: Request, _key: StreamViewer, dispatch_id: IdPath) -> StreamingResponse:
     """Server-sent events of a dispatch: `event` for each of its events (all of them from the first),
     `dispatch` whenever its status, state or the vehicle's telemetry changes (about once a second in
-    flight); the stream ends once it is done, failed or aborted."""
-    dispatch_service.get_dispatch(session, dispatch_id)
+    flight); the stream ends once it is done, failed or aborted. It holds no database connection: one
+    poller per dispatch reads for all its streams (`app.api.feeds`), the key's check is a session of
+    its own."""
+    _read(request.app.state.sessions, dispatch_id, 2**31 - 1)  # 404 before the stream starts
+    feeds = _feeds(request)
 
     async def events() -> AsyncIterator[bytes]:
-        last_event, last_dispatch, idle = 0, None, 0.0
-        while not await request.is_disconnected():
-            dispatch, new = await to_thread.run_sync(_read, request, dispatch_id, last_event)
-            for e in new:
-                last_event = e["id"]
-                yield _sse("event", e)
-            seen = (dispatch["status"], dispatch["state"], dispatch["error"], dispatch["telemetry"])
-            if seen != last_dispatch:
-                last_dispatch, idle = seen, 0.0
-                yield _sse("dispatch", dispatch)
-            if dispatch["status"] in FINISHED:
-                return
-            if idle >= KEEPALIVE_S:
-                idle = 0.0
-                yield b": keep-alive\n\n"
-            await asyncio.sleep(POLL_S)
-            idle += POLL_S
+        sent, last_dispatch, version = 0, None, 0
+        async with feeds.watch(dispatch_id) as feed:
+            while not await request.is_disconnected():
+                if not await feed.moved(version, KEEPALIVE_S):
+                    yield b": keep-alive\n\n"
+                    continue
+                version = feed.version
+                for e in feed.events[sent:]:
+                    yield _sse("event", e)
+                sent = len(feed.events)
+                if feed.dispatch is not None:
+                    seen = tuple(feed.dispatch[k] for k in ("status", "state", "error", "telemetry"))
+                    if seen != last_dispatch:
+                        last_dispatch = seen
+                        yield _sse("dispatch", feed.dispatch)
+                if feed.ended:
+                    return
 
     return StreamingResponse(
         events(),

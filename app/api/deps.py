@@ -91,15 +91,31 @@ def get_rate_limits(request: Request) -> RateLimits:
     return limits
 
 
+def _authorize(request: Request, session: Session, secret: str | None, role: str) -> ApiKey:
+    """The key sent, counted against the rate limits (address first, then key), of at least `role`."""
+    limits = get_rate_limits(request)
+    limits.hit("address", request.client.host if request.client else "unknown")
+    key = access.authenticate(session, secret)
+    request.state.actor = (key.id, key.name)
+    limits.hit("key", str(key.id))
+    access.require_role(key, role)
+    return key
+
+
 def _role(role: str) -> Callable[..., ApiKey]:
     def check(request: Request, session: SessionDep, secret: str | None = Security(api_key_header)) -> ApiKey:
-        limits = get_rate_limits(request)
-        limits.hit("address", request.client.host if request.client else "unknown")
-        key = access.authenticate(session, secret)
-        request.state.actor = (key.id, key.name)
-        limits.hit("key", str(key.id))
-        access.require_role(key, role)
-        return key
+        return _authorize(request, session, secret, role)
+
+    return check
+
+
+def _role_at_once(role: str) -> Callable[..., ApiKey]:
+    """As `_role`, in a session of its own that is closed at once: a stream's request lasts as long as the
+    stream, and must hold no database connection meanwhile."""
+
+    def check(request: Request, secret: str | None = Security(api_key_header)) -> ApiKey:
+        with request.app.state.sessions() as session:
+            return _authorize(request, session, secret, role)
 
     return check
 
@@ -108,3 +124,4 @@ Viewer = Annotated[ApiKey, Depends(_role("viewer"))]
 Planner = Annotated[ApiKey, Depends(_role("planner"))]
 Dispatcher = Annotated[ApiKey, Depends(_role("dispatcher"))]
 Admin = Annotated[ApiKey, Depends(_role("admin"))]
+StreamViewer = Annotated[ApiKey, Depends(_role_at_once("viewer"))]
