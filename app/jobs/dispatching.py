@@ -26,8 +26,9 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.db import database_unavailable
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
+from app.models.dispatch import ACTIVE
 from app.services.dispatch_store import RETRY_FIRST_S, RETRY_MAX_S, DbDispatchStore, backoff
-from app.services.dispatches import ACTIVE, mission_plan
+from app.services.dispatches import mission_plan
 from app.services.terrain import line_dem
 from app.weather import ForecastSource, WeatherProvider
 from mission.checks import Limits

@@ -11,14 +11,29 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import JSON, ForeignKey, Integer, String, Text
+from sqlalchemy import JSON, ForeignKey, Index, Integer, String, Text, text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
 
+ACTIVE = ("pending", "running", "held", "link_lost")
+"""The statuses of a dispatch that has its vehicle: held waits for the weather, link_lost for the vehicle
+to be heard again."""
+_ACTIVE_SQL = text("status IN ({})".format(", ".join(f"'{s}'" for s in ACTIVE)))
+
 
 class Dispatch(Base):
     __tablename__ = "dispatches"
+    __table_args__ = (
+        # one active dispatch per vehicle, whichever replica inserts it
+        Index(
+            "uq_dispatches_active_vehicle",
+            "vehicle_id",
+            unique=True,
+            sqlite_where=_ACTIVE_SQL,
+            postgresql_where=_ACTIVE_SQL,
+        ),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     plan_id: Mapped[int] = mapped_column(ForeignKey("plans.id", ondelete="RESTRICT"), index=True)

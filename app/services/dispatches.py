@@ -13,15 +13,13 @@ from sqlalchemy.orm import Session
 
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
+from app.models.dispatch import ACTIVE
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
 from mission.geodesy import distance_m
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
 from planner.flight import Flight, wind_vector
-
-# the vehicle is the dispatch's: held waits for the weather, link_lost for the vehicle to be heard again
-ACTIVE = ("pending", "running", "held", "link_lost")
 
 
 class DispatchRunner(Protocol):
@@ -94,6 +92,20 @@ def _continued(session: Session, plan: Plan, from_start: bool) -> int | None:
     return latest.id
 
 
+def _commit_active(session: Session, vehicle_id: int, otherwise: str) -> None:
+    """Commit a dispatch made active; the database refuses a second active dispatch of the vehicle
+    (`uq_dispatches_active_vehicle`, whichever replica inserts it): 409 naming the one that flies, or
+    `otherwise` for the other constraint that can refuse it."""
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        busy = session.scalar(
+            select(Dispatch.id).where(Dispatch.vehicle_id == vehicle_id, Dispatch.status.in_(ACTIVE))
+        )
+        raise Conflict(f"vehicle {vehicle_id} is flying dispatch {busy}" if busy else otherwise) from None
+
+
 def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:
     """Check the plan can be flown and the vehicle is free, store the dispatch, and start it; it
     continues the plan's latest dispatch if that one stopped part-way (`_continued`)."""
@@ -106,21 +118,14 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
         mission_plan(session, plan)
     except ValueError as exc:
         raise InvalidInput(f"plan_id: plan {plan.id} cannot be flown: {exc}", "plan_id") from None
-    busy = session.scalar(
-        select(Dispatch.id).where(Dispatch.vehicle_id == data.vehicle_id, Dispatch.status.in_(ACTIVE))
-    )
-    if busy is not None:
-        raise Conflict(f"vehicle {data.vehicle_id} is flying dispatch {busy}")
     continues = _continued(session, plan, data.from_start)
     dispatch = Dispatch(
         plan_id=plan.id, vehicle_id=data.vehicle_id, status="pending", runner=replica, continues_id=continues
     )
     session.add(dispatch)
-    try:
-        session.commit()
-    except IntegrityError:
-        session.rollback()
-        raise Conflict(f"dispatch {continues} of plan {plan.id} was continued by another dispatch") from None
+    _commit_active(
+        session, data.vehicle_id, f"dispatch {continues} of plan {plan.id} was continued by another"
+    )
     runner.start(dispatch.id)
     return dispatch
 
@@ -225,17 +230,8 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
         mission_plan(session, plan)
     except (InvalidInput, ValueError) as exc:
         raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
-    busy = session.scalar(
-        select(Dispatch.id).where(
-            Dispatch.vehicle_id == dispatch.vehicle_id,
-            Dispatch.status.in_(ACTIVE),
-            Dispatch.id != dispatch_id,
-        )
-    )
-    if busy is not None:
-        raise Conflict(f"vehicle {dispatch.vehicle_id} is flying dispatch {busy}")
     dispatch.status, dispatch.error, dispatch.runner = "pending", None, replica
-    session.commit()
+    _commit_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
     runner.start(dispatch.id)
     return dispatch
 

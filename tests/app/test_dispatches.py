@@ -3,15 +3,18 @@ events in the database; abort in flight; plans that cannot be flown are refused.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import pytest
 from sqlalchemy import update
+from sqlalchemy.exc import IntegrityError
 
 from app import db
-from app.models import Plan
+from app.models import Dispatch, Plan
 from mission.mock.autopilot import MockAutopilot
 from mission.plan import UavProfile
 from tests.app.conftest import BOTH, Api, small_line
@@ -125,6 +128,39 @@ def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot
     assert rest.status_code == 202, rest.text
     names = {h: api.get(f"/hangars/{h}").json()["name"] for h in made["hangar_ids"]}
     assert names[api.get(f"/plans/{rest.json()['id']}").json()["start_hangar_id"]] == landed_in
+
+
+def test_one_active_dispatch_per_vehicle_is_enforced_by_the_database(api: Api, db_url: str) -> None:
+    """Two requests racing to dispatch two plans to one vehicle: one is accepted, the other is 409
+    naming it; the database itself refuses a second active dispatch of the vehicle, whoever inserts it
+    (another replica), and takes one again once the first has ended."""
+    made = small_line(api, towers=2)
+    plans = [post_plan(api, made, seed=k).json()["id"] for k in range(2)]
+    for plan_id in plans:
+        assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
+    body = {"name": "far", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]  # nobody answers there
+    barrier = threading.Barrier(2)
+
+    def dispatch(plan_id: int) -> Any:
+        barrier.wait()
+        return api.post("/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id})
+
+    with ThreadPoolExecutor(2) as pool:
+        answers = list(pool.map(dispatch, plans))
+    codes = sorted(a.status_code for a in answers)
+    assert codes == [202, 409], [a.text for a in answers]
+    won = next(a for a in answers if a.status_code == 202).json()["id"]
+    lost = next(a for a in answers if a.status_code == 409).json()
+    assert f"vehicle {vehicle_id} is flying dispatch {won}" in lost["detail"]
+
+    sessions = db.session_factory(db.make_engine(db_url))
+    with sessions() as session, pytest.raises(IntegrityError):  # another replica, past any check
+        session.add(Dispatch(plan_id=plans[1], vehicle_id=vehicle_id, status="running", runner="other"))
+        session.commit()
+    assert _wait(api, won, {"failed", "done", "aborted"})["status"] == "failed"  # no vehicle answered
+    again = api.post("/dispatches", "dispatcher", json={"plan_id": plans[1], "vehicle_id": vehicle_id})
+    assert again.status_code == 202, again.text
 
 
 def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
