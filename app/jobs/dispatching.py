@@ -117,11 +117,13 @@ class InProcessDispatchRunner:
         weather_cache_s: float = 3600.0,
         link_timeout_s: float = 20.0,
         link_wait_s: float = 600.0,
+        abort_poll_s: float = 1.0,
     ):
         """`weather` (None: no weather gate) is asked for a forecast per hangar at most every
         `weather_cache_s` seconds; a held sortie polls it every `weather_poll_s` and its dispatch fails
         after `weather_timeout_s` of holding. A vehicle not heard for `link_timeout_s` in flight makes
-        its dispatch `link_lost` for up to `link_wait_s` (`mission.dispatch.Dispatcher`)."""
+        its dispatch `link_lost` for up to `link_wait_s` (`mission.dispatch.Dispatcher`). An abort asked
+        through the database reaches a dispatch flying here within `abort_poll_s`."""
         self.sessions, self.replica = sessions, replica
         self.swap_s, self.connect_timeout_s = swap_s, connect_timeout_s
         self.telemetry_interval_s = telemetry_interval_s
@@ -129,6 +131,7 @@ class InProcessDispatchRunner:
         self.weather_limits = weather_limits or WeatherLimits()
         self.weather_poll_s, self.weather_timeout_s = weather_poll_s, weather_timeout_s
         self.link_timeout_s, self.link_wait_s = link_timeout_s, link_wait_s
+        self.abort_poll_s = abort_poll_s
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, name="dispatch-loop", daemon=True)
         self._thread.start()
@@ -228,8 +231,13 @@ class InProcessDispatchRunner:
         while self._tasks.get(dispatch_id) is asyncio.current_task():
             try:
                 dispatcher = self._dispatcher(dispatch_id, store)
+                abort_only = abort_only or self._abort_asked(dispatch_id)
                 self._flying[dispatch_id] = dispatcher
-                await (dispatcher.abort() if abort_only else dispatcher.run())
+                watch = asyncio.create_task(self._watch_abort(dispatch_id, dispatcher))
+                try:
+                    await (dispatcher.abort() if abort_only else dispatcher.run())
+                finally:
+                    watch.cancel()
                 return
             except Exception as exc:
                 self._flying.pop(dispatch_id, None)
@@ -242,6 +250,27 @@ class InProcessDispatchRunner:
                     "dispatch %s: the database is unavailable to start it; again in %g s", dispatch_id, wait
                 )
             await asyncio.sleep(wait)
+
+    def _abort_asked(self, dispatch_id: int) -> bool:
+        """Whether an abort of the dispatch was asked (of any replica: `abort_requested_at`)."""
+        with self.sessions() as session:
+            at = session.scalar(select(Dispatch.abort_requested_at).where(Dispatch.id == dispatch_id))
+        return at is not None
+
+    async def _watch_abort(self, dispatch_id: int, dispatcher: Dispatcher) -> None:
+        """Tell the dispatcher to abort once an abort is asked through the database, by whichever
+        replica: every `abort_poll_s` (an outage only delays it)."""
+        while True:
+            await asyncio.sleep(self.abort_poll_s)
+            try:
+                asked = await asyncio.to_thread(self._abort_asked, dispatch_id)
+            except SQLAlchemyError as exc:
+                if not database_unavailable(exc):
+                    raise
+                continue
+            if asked:
+                dispatcher.request_abort()
+                return
 
     async def _resync(self, store: DbDispatchStore) -> None:
         """While the dispatch flies, write what an outage left pending once the database is back (at
@@ -287,11 +316,17 @@ class InProcessDispatchRunner:
         asyncio.run_coroutine_threadsafe(self._run(dispatch_id, False), self._loop)
 
     def abort(self, dispatch_id: int) -> None:
-        """A dispatch flying here is told to land at the nearest hangar; another is aborted directly."""
+        """The abort is asked in the database already (`abort_requested_at`): a dispatch flying here is
+        told at once to land at the nearest hangar; one of this replica that no task flies is aborted
+        directly; one of another replica is left to it (its runner sees the request), so that only the
+        replica flying a dispatch ever writes its state."""
         dispatcher = self._flying.get(dispatch_id)
         if dispatcher is not None:
             self._loop.call_soon_threadsafe(dispatcher.request_abort)
-        else:
+            return
+        with self.sessions() as session:
+            owner = session.scalar(select(Dispatch.runner).where(Dispatch.id == dispatch_id))
+        if owner == self.replica:
             asyncio.run_coroutine_threadsafe(self._run(dispatch_id, True), self._loop)
 
     def recover_on_start(self) -> list[int]:

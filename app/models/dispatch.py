@@ -48,6 +48,8 @@ class Dispatch(Base):
     )
     """The earlier dispatch of the plan this one continues: it flies only the sorties that one did not
     finish (one continuation each)."""
+    abort_requested_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    """When an abort was asked (of any replica): the one flying the dispatch sees it and lands."""
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
 

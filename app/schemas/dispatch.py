@@ -56,6 +56,8 @@ class DispatchPublic(Output):
     state: dict[str, Any] | None
     error: str | None
     telemetry: DispatchTelemetry | None
+    abort_requested_at: datetime | None
+    """When an abort was asked; the replica flying the dispatch lands the vehicle and ends it aborted."""
     created_at: datetime
     updated_at: datetime
 

@@ -7,12 +7,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
+from app.models.base import utcnow
 from app.models.dispatch import ACTIVE
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
@@ -231,14 +232,24 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
     except (InvalidInput, ValueError) as exc:
         raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
     dispatch.status, dispatch.error, dispatch.runner = "pending", None, replica
+    dispatch.abort_requested_at = None  # an abort asked before it failed is no abort of the resumed one
     _commit_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
     runner.start(dispatch.id)
     return dispatch
 
 
 def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -> Dispatch:
+    """Ask the dispatch to abort, through the database (`abort_requested_at`): whichever replica flies
+    it sees that and lands the vehicle; this replica's runner is told at once too."""
     dispatch = get_dispatch(session, dispatch_id)
     if dispatch.status not in ACTIVE:
         raise Conflict(f"dispatch {dispatch_id} is already {dispatch.status}")
+    session.execute(
+        update(Dispatch)
+        .where(Dispatch.id == dispatch_id, Dispatch.abort_requested_at.is_(None))
+        .values(abort_requested_at=utcnow())
+    )
+    session.commit()
     runner.abort(dispatch_id)
+    session.refresh(dispatch)
     return dispatch

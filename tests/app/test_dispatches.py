@@ -10,14 +10,17 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import pytest
+from fastapi.testclient import TestClient
 from sqlalchemy import update
 from sqlalchemy.exc import IntegrityError
 
 from app import db
+from app.main import create_app
 from app.models import Dispatch, Plan
 from mission.mock.autopilot import MockAutopilot
 from mission.plan import UavProfile
-from tests.app.conftest import BOTH, Api, small_line
+from tests.app.conftest import BOTH, Api, service_settings, small_line
+from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
 
 pytestmark = BOTH
@@ -161,6 +164,29 @@ def test_one_active_dispatch_per_vehicle_is_enforced_by_the_database(api: Api, d
     assert _wait(api, won, {"failed", "done", "aborted"})["status"] == "failed"  # no vehicle answered
     again = api.post("/dispatches", "dispatcher", json={"plan_id": plans[1], "vehicle_id": vehicle_id})
     assert again.status_code == 202, again.text
+
+
+def test_an_abort_asked_of_another_replica_reaches_the_one_flying(
+    api: Api, db_url: str, vehicle: MockAutopilot
+) -> None:
+    """Replica B (another service on the same database) is asked to abort a dispatch replica A flies:
+    B starts no dispatcher of its own, A sees the request, lands the vehicle at the nearest hangar and
+    ends the dispatch aborted, once (nothing overwrites it)."""
+    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "airborne")
+    other = create_app(service_settings(db_url, replica_name="replica-b"), solve=sortie_per_tower)
+    with TestClient(other) as b:
+        asked = b.post(f"/dispatches/{dispatch_id}/abort", headers=api.headers("dispatcher"))
+        assert asked.status_code == 202, asked.text
+        assert asked.json()["abort_requested_at"] is not None
+        assert not other.state.dispatch_runner._tasks  # B flies nothing
+        dispatch = _wait(api, dispatch_id, {"aborted", "failed", "done"})
+        time.sleep(1.5)  # a second writer, if there were one, would have written by now
+        again = b.get(f"/dispatches/{dispatch_id}", headers=api.headers("viewer")).json()
+    assert dispatch["status"] == again["status"] == "aborted", dispatch["error"]
+    events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    kinds = [e["kind"] for e in events]
+    assert kinds.count("dispatch aborted") == 1 and kinds.count("abort: landed") == 1
 
 
 def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
