@@ -18,39 +18,43 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.pool import NullPool
 
 from app.errors import SchemaOutdated
 
 MIGRATIONS = Path(__file__).resolve().parents[1] / "migrations"
 CONNECT_TIMEOUT_S = 5
+ENGINE_TABLE_PREFIX = "procrastinate_"
 # SQLite result codes (and their extended codes) that say the file cannot be used now, not that the
 # statement is at fault: it cannot be opened, it stayed locked past the busy timeout, or its disk failed
 SQLITE_UNAVAILABLE = ("SQLITE_CANTOPEN", "SQLITE_BUSY", "SQLITE_LOCKED", "SQLITE_IOERR", "SQLITE_FULL")
 
 
-def make_engine(url: str) -> Engine:
-    """An engine for `url`; for an SQLite file its directory is created."""
+def make_engine(url: str, pooled: bool = True) -> Engine:
+    """An engine for `url`; for an SQLite file its directory is created. An engine not `pooled` keeps no
+    idle connection (a planning process: an outage then leaves no stale connection behind)."""
     parsed = make_url(url)
+    pool: dict[str, Any] = {} if pooled else {"poolclass": NullPool}
     if parsed.get_backend_name() != "sqlite":
         connect_args: dict[str, Any] = {}
         if parsed.get_backend_name() == "postgresql" and "connect_timeout" not in parsed.query:
             connect_args["connect_timeout"] = CONNECT_TIMEOUT_S
-        return create_engine(
-            url, pool_pre_ping=True, pool_size=10, max_overflow=20, connect_args=connect_args
-        )
+        if pooled:
+            pool.update(pool_pre_ping=True, pool_size=10, max_overflow=20)
+        return create_engine(url, connect_args=connect_args, **pool)
     if parsed.database and parsed.database != ":memory:":
         Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
-    engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
-
-    @event.listens_for(engine, "connect")
-    def _pragmas(dbapi_conn: Any, _record: Any) -> None:
-        cur = dbapi_conn.cursor()
-        cur.execute("PRAGMA foreign_keys=ON")
-        cur.execute("PRAGMA journal_mode=WAL")
-        cur.execute("PRAGMA busy_timeout=30000")
-        cur.close()
-
+    engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30}, **pool)
+    event.listen(engine, "connect", _sqlite_pragmas)
     return engine
+
+
+def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
+    cur = dbapi_conn.cursor()
+    cur.execute("PRAGMA foreign_keys=ON")
+    cur.execute("PRAGMA journal_mode=WAL")
+    cur.execute("PRAGMA busy_timeout=30000")
+    cur.close()
 
 
 def database_unavailable(exc: BaseException) -> bool:
@@ -67,6 +71,11 @@ def database_unavailable(exc: BaseException) -> bool:
     if errorname is not None:
         return str(errorname).startswith(SQLITE_UNAVAILABLE)
     return isinstance(exc, OperationalError | InterfaceError)
+
+
+def ours(_object: Any, name: str | None, type_: str, _reflected: bool, _compare_to: Any) -> bool:
+    """Alembic's `include_object`: the job engine's tables (migration 0010) are not our models'."""
+    return not (type_ == "table" and (name or "").startswith(ENGINE_TABLE_PREFIX))
 
 
 def session_factory(engine: Engine) -> sessionmaker[Session]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from functools import partial
 
 from fastapi import FastAPI
 
@@ -13,9 +14,8 @@ from app.api.middleware import AuditLog, BodyLimit
 from app.api.problems import install
 from app.db import check_schema, make_engine, session_factory
 from app.jobs.dispatching import InProcessDispatchRunner
-from app.jobs.inprocess import InProcessJobQueue
+from app.jobs.local import LocalJobQueue
 from app.jobs.planning import SolveFn, planner_solve
-from app.jobs.queue import JobQueue
 from app.jobs.scheduler import Clock, Scheduler, system_clock
 from app.jobs.warmup import KernelLoader, WarmUp
 from app.settings import Settings
@@ -39,14 +39,15 @@ def create_app(
     clock: Clock = system_clock,
     warm_up: WarmUp | None = ensure_compiled,
 ) -> FastAPI:
-    """Build the service. Each start (lifespan) checks the schema, starts loading the planner kernels
-    (`warm_up`, in the background; None when `solve` needs none), makes the job queue, the dispatch
-    runner and the scheduler, and recovers what a previous run left; each stop ends them. The weather
-    provider the settings name is made at once, so a missing weather file stops the service here."""
+    """Build the service. Each start (lifespan) checks the schema, makes the job queue (its planning
+    processes load the planner kernels by `warm_up`, waited for in the background; None when `solve`
+    needs none), the dispatch runner and the scheduler, and recovers what a previous run left; each stop
+    ends them. The weather provider the settings name is made at once, so a missing weather file stops
+    the service here."""
     settings = settings or Settings()
     engine = make_engine(settings.database_url)
     sessions = session_factory(engine)
-    kernels = KernelLoader(warm_up)
+    kernels = KernelLoader()
     weather = make_provider(settings.weather_provider, settings.weather_file, settings.weather_url)
     weather_limits = WeatherLimits(
         settings.weather_max_wind_mps, settings.weather_max_gust_mps, settings.weather_max_precipitation_mm_h
@@ -55,9 +56,9 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         check_schema(engine)
-        kernels.start()
-        jobs: JobQueue = InProcessJobQueue(
+        jobs = LocalJobQueue(
             sessions,
+            settings.database_url,
             settings.replica_name,
             settings.job_workers,
             solve,
@@ -80,6 +81,7 @@ def create_app(
             link_timeout_s=settings.link_timeout_s,
             link_wait_s=settings.link_wait_s,
         )
+        kernels.start(None if warm_up is None else partial(jobs.warmed, warm_up))
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()
         runner.recover_on_start()

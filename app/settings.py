@@ -23,7 +23,7 @@ class Settings(BaseSettings):
     scheduler_enabled: bool = True
     scheduler_tick_s: float = Field(default=30.0, gt=0)
     progress_interval_s: float = Field(default=0.5, ge=0)
-    # how often the job queue settles plans whose job a database outage cut short (app.jobs.inprocess)
+    # how often the job queue settles plans whose job a database outage cut short (app.jobs.local)
     job_sweep_s: float = Field(default=10.0, gt=0)
     hangar_swap_s: float = Field(default=0.0, ge=0)
     vehicle_connect_timeout_s: float = Field(default=15.0, gt=0)

@@ -12,7 +12,7 @@ import typer
 
 from app import db
 from app.cli.db import migrated_engine
-from app.jobs.inprocess import InProcessJobQueue
+from app.jobs.local import LocalJobQueue
 from app.jobs.scheduler import Scheduler
 from app.settings import Settings
 from planner.warmup import ensure_compiled
@@ -28,8 +28,9 @@ def worker() -> None:
     typer.echo("worker: loading the planner kernels", err=True)
     typer.echo(f"worker: planner kernels ready ({ensure_compiled():.1f} s)", err=True)
     sessions = db.session_factory(engine)
-    queue = InProcessJobQueue(
+    queue = LocalJobQueue(
         sessions,
+        settings.database_url,
         settings.replica_name,
         settings.job_workers,
         progress_interval_s=settings.progress_interval_s,

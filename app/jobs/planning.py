@@ -39,6 +39,10 @@ class OutcomeNotStored(Exception):
         self.plan_id = plan_id
         self.write = write
 
+    def __reduce__(self) -> tuple[type[OutcomeNotStored], tuple[int, Outcome]]:
+        # raised in a planning process, it is pickled back to the queue that keeps `write`
+        return OutcomeNotStored, (self.plan_id, self.write)
+
 
 class SolveFn(Protocol):
     """Plans an instance and returns the plan-result JSON of DESIGN.md; `on_progress` returning False
@@ -81,6 +85,11 @@ def _finish(session: Session, plan_id: int, **values: Any) -> str:
         .values(finished_at=utcnow(), **values)
     )
     return str(values["status"]) if done.rowcount else "gone"  # type: ignore[attr-defined]
+
+
+def fail_running(session: Session, plan_id: int, reason: str) -> str:
+    """Fail a plan that is still running (its job was lost), saying why."""
+    return _finish(session, plan_id, status="failed", status_reason=reason)
 
 
 def _requeue(session: Session, plan_id: int) -> str:
@@ -207,9 +216,8 @@ def run_plan(
         outcome = partial(_finish, plan_id=plan_id, status="failed", status_reason=reason)
     else:
         if cancelled or stop.is_set():
-            reason = getattr(stop, "reason", None) or "cancelled on request while running"
-            status = "failed" if getattr(stop, "reason", None) else "cancelled"
-            outcome = partial(_finish, plan_id=plan_id, status=status, status_reason=reason)
+            reason = "cancelled on request while running"
+            outcome = partial(_finish, plan_id=plan_id, status="cancelled", status_reason=reason)
         else:
             outcome = partial(_store_result, plan=plan, result=result, instance=instance)
     return store_outcome(sessions, plan_id, outcome)

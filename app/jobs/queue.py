@@ -1,7 +1,7 @@
 """The one interface routes and services use to run planning jobs.
 
-An implementation may run jobs in this process (`InProcessJobQueue`) or hand them to a distributed task
-queue (Procrastinate on the same PostgreSQL, Celery); the job itself is `app.jobs.planning.run_plan`."""
+An implementation runs jobs on this machine (`LocalJobQueue`, in planning processes) or hands them to
+the job engine (Procrastinate, on the same PostgreSQL); the job itself is `app.jobs.planning.run_plan`."""
 
 from __future__ import annotations
 

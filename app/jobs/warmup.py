@@ -1,5 +1,5 @@
-"""The planner kernels loaded in a background thread when the service starts: liveness (`/health`) answers
-at once, readiness (`/health/ready`) once plans no longer pay for compilation."""
+"""The planner kernels loaded when the service starts, waited for in a background thread: liveness
+(`/health`) answers at once, readiness (`/health/ready`) once plans no longer pay for compilation."""
 
 from __future__ import annotations
 
@@ -13,11 +13,11 @@ WarmUp = Callable[[], float]
 
 
 class KernelLoader:
-    """Runs `warm_up` (e.g. `planner.warmup.ensure_compiled`) once started; None means there is nothing
-    to load (a stand-in solver), so it is ready at once. A failed warm-up is logged and stays not ready."""
+    """Runs `warm_up` once started (the job queue loading `planner.warmup.ensure_compiled` in a planning
+    process); None means there is nothing to load (a stand-in solver), so it is ready at once. A failed
+    warm-up is logged and stays not ready."""
 
-    def __init__(self, warm_up: WarmUp | None):
-        self._warm_up = warm_up
+    def __init__(self) -> None:
         self._ready = threading.Event()
         self.error: str | None = None
 
@@ -25,12 +25,12 @@ class KernelLoader:
     def ready(self) -> bool:
         return self._ready.is_set()
 
-    def start(self) -> None:
-        if self._warm_up is None:
+    def start(self, warm_up: WarmUp | None) -> None:
+        if warm_up is None:
             self._ready.set()
         elif not self.ready:
             self.error = None
-            thread = threading.Thread(target=self._run, args=(self._warm_up,), name="kernels", daemon=True)
+            thread = threading.Thread(target=self._run, args=(warm_up,), name="kernels", daemon=True)
             thread.start()
 
     def _run(self, warm_up: WarmUp) -> None:

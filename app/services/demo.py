@@ -17,11 +17,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import Engine, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.errors import DomainError
-from app.jobs.inprocess import InProcessJobQueue
+from app.jobs.local import LocalJobQueue
 from app.models import Hangar, Line, Plan, RiskAssessment, UavProfile, Vehicle
 from app.schemas.fleet import UavProfileCreate, VehicleCreate, VehicleUpdate
 from app.schemas.line import LineCreate
@@ -254,11 +254,12 @@ def _vehicle(session: Session, url: str) -> None:
     )
 
 
-def _paper20_plan(bind: Any) -> None:
+def _paper20_plan(bind: Engine) -> None:
     """A done plan of paper20 from hangar I, where sim-1 stands, so that it can be dispatched at once
     (a plan's default start is the hangar nearest the first tower, III here)."""
     sessions = sessionmaker(bind, expire_on_commit=False)
-    queue = InProcessJobQueue(sessions, "demo load", progress_interval_s=1.0)
+    database_url = bind.url.render_as_string(hide_password=False)
+    queue = LocalJobQueue(sessions, database_url, "demo load", progress_interval_s=1.0)
     try:
         with sessions() as session:
             line_id = session.scalars(select(Line.id).where(Line.name == PAPER20_LINE)).one()
@@ -287,7 +288,7 @@ def _paper20_plan_exists(session: Session) -> bool:
     return session.scalar(stmt.limit(1)) is not None
 
 
-def load_demo(bind: Any, shared: Path | None = None, vehicle_url: str = DEFAULT_VEHICLE_URL) -> DemoReport:
+def load_demo(bind: Engine, shared: Path | None = None, vehicle_url: str = DEFAULT_VEHICLE_URL) -> DemoReport:
     """Load every demo dataset that is not there yet, each in its own transaction."""
     shared = shared or shared_dir()
     report = DemoReport()

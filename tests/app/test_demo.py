@@ -65,7 +65,7 @@ def test_missing_shared_data_is_a_clear_error(tmp_path: Path, monkeypatch: pytes
 
 def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
     """`towerpatrol run` prints the dashboard URL and a dispatcher key; the dashboard answers, the key
-    lists both demo lines; SIGINT ends it and its two children."""
+    lists both demo lines; SIGINT ends it and its children (the mock and the service)."""
     env = os.environ | {
         "PYTHONPATH": str(REPO),
         "TOWERPATROL_DATABASE_URL": f"sqlite:///{tmp_path / 'run.db'}",
@@ -93,7 +93,9 @@ def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
         children = [
             int(p) for p in subprocess.check_output(["pgrep", "-P", str(proc.pid)], text=True).split()
         ]
-        assert len(children) == 2
+        commands = [Path(f"/proc/{p}/cmdline").read_bytes().split(b"\0") for p in children]
+        # besides the two, the demo load's planning left multiprocessing's forkserver (it ends with us)
+        assert sum(b"mock-autopilot" in c or b"serve" in c for c in commands) == 2, commands
         proc.send_signal(signal.SIGINT)
         assert proc.wait(60) == 0
         deadline = time.monotonic() + 10

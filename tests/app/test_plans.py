@@ -3,6 +3,8 @@ result in one transaction; progress, cancel, failures, and recovery of jobs a re
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -14,7 +16,7 @@ from app import db
 from app.main import create_app
 from app.models import Plan, RiskAssessment, Tower
 from tests.app.conftest import BOTH, Api, make_keys, service_settings, small_line
-from tests.app.solvers import Blocking, failing
+from tests.app.solvers import Blocking, InProcess, failing
 
 pytestmark = BOTH
 
@@ -186,6 +188,27 @@ def test_queued_plan_is_cancelled_before_it_starts(blocking_api: tuple[Api, Bloc
     solver.release.set()
     assert wait_for(api, first, {"done"})["status"] == "done"
     assert api.get(f"/plans/{second}").json()["started_at"] is None
+
+
+def test_a_plan_runs_in_a_planning_process_and_one_killed_fails_its_plan_only(db_url: str) -> None:
+    """The job runs in another process than the API's; a kill -9 of that process fails its plan saying
+    so (never left running), and the next plan is planned by a new process."""
+    solver = InProcess()
+    with TestClient(create_app(service_settings(db_url), solve=solver, warm_up=None)) as client:
+        api = Api(client, make_keys(db_url))
+        made = small_line(api, towers=2)
+        first = post_plan(api, made).json()["id"]
+        assert solver.blocking.started.wait(20)
+        pid = int(solver.pid_file.read_text())
+        assert pid != os.getpid()
+        os.kill(pid, signal.SIGKILL)
+        failed = wait_for(api, first, {"failed", "done", "cancelled"})
+        assert failed["status"] == "failed", failed
+        assert "planning process of this service ended" in failed["status_reason"]
+        solver.blocking.release.set()
+        second = wait_for(api, post_plan(api, made).json()["id"], {"failed", "done"})
+        assert second["status"] == "done", second["status_reason"]
+        assert int(solver.pid_file.read_text()) not in (pid, os.getpid())
 
 
 def test_a_failing_solver_fails_the_plan_with_the_reason(db_url: str) -> None:

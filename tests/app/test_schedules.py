@@ -11,7 +11,7 @@ from typing import Any
 from sqlalchemy import func, select
 
 from app import db
-from app.jobs.inprocess import InProcessJobQueue
+from app.jobs.local import LocalJobQueue
 from app.jobs.scheduler import Scheduler, latest_slot, run_due
 from app.models import Plan, ScheduleRun
 from tests.app.conftest import BOTH, Api, small_line
@@ -57,7 +57,7 @@ def test_one_plan_per_line_per_slot(api: Api, db_url: str) -> None:
     _schedule(api, other)
     created = datetime.fromisoformat(first["created_at"])
     sessions = db.session_factory(db.make_engine(db_url))
-    queue = InProcessJobQueue(sessions, "replica-a", solve=sortie_per_tower, progress_interval_s=0)
+    queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower, progress_interval_s=0)
     assert run_due(sessions, queue, created - timedelta(hours=1), "replica-a") == []
     night = _tomorrow_at(created, 2, 0)
     assert len(run_due(sessions, queue, night + timedelta(seconds=30), "replica-a")) == 2
@@ -83,12 +83,12 @@ def test_two_replicas_never_plan_the_same_slot(api: Api, db_url: str) -> None:
     replicas = []
     for name in ("replica-a", "replica-b"):
         sessions = db.session_factory(db.make_engine(db_url))
-        replicas.append((name, sessions, InProcessJobQueue(sessions, name, solve=sortie_per_tower)))
+        replicas.append((name, sessions, LocalJobQueue(sessions, db_url, name, solve=sortie_per_tower)))
     nights = [_tomorrow_at(created, 2, 1) + timedelta(days=d) for d in range(4)]
     made_runs: dict[str, list[int]] = {name: [] for name, _, _ in replicas}
     barrier = threading.Barrier(2)
 
-    def tick(name: str, sessions: Any, queue: InProcessJobQueue) -> None:
+    def tick(name: str, sessions: Any, queue: LocalJobQueue) -> None:
         for now in nights:
             barrier.wait()
             made_runs[name] += run_due(sessions, queue, now, name)
@@ -110,7 +110,7 @@ def test_the_scheduler_thread_runs_due_slots_by_its_clock(api: Api, db_url: str)
     made = small_line(api, towers=2)
     created = datetime.fromisoformat(_schedule(api, made, cron="30 3 * * *")["created_at"])
     sessions = db.session_factory(db.make_engine(db_url))
-    queue = InProcessJobQueue(sessions, "replica-a", solve=sortie_per_tower)
+    queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower)
     scheduler = Scheduler(
         sessions, queue, "replica-a", tick_s=0.01, clock=lambda: _tomorrow_at(created, 3, 45)
     )
@@ -134,7 +134,7 @@ def test_a_run_that_cannot_plan_records_why(api: Api, db_url: str) -> None:
         _schedule(api, {"line_id": bare, "uav_profile_id": profile})["created_at"]
     )
     sessions = db.session_factory(db.make_engine(db_url))
-    queue = InProcessJobQueue(sessions, "replica-a", solve=sortie_per_tower)
+    queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower)
     assert len(run_due(sessions, queue, _tomorrow_at(created, 2, 5), "replica-a")) == 1
     assert run_due(sessions, queue, _tomorrow_at(created, 2, 6), "replica-a") == []
     queue.shutdown()
@@ -168,7 +168,7 @@ def test_a_run_refreshes_risk_before_planning(api: Api, db_url: str) -> None:
     assert api.post("/risk-models", "planner", json={"folds": 3}).status_code == 201
     created = datetime.fromisoformat(_schedule(api, made)["created_at"])
     sessions = db.session_factory(db.make_engine(db_url))
-    queue = InProcessJobQueue(sessions, "replica-a", solve=sortie_per_tower)
+    queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower)
     (run_id,) = run_due(sessions, queue, _tomorrow_at(created, 2, 1), "replica-a")
     queue.shutdown()
     assessed = api.get("/risk-assessments", params={"line_id": made["line_id"]}).json()

@@ -1,0 +1,39 @@
+"""What a planning process runs: its own engine (made once, when the process starts) and the planning
+job of one plan at a time, so that planning never takes the API process's CPU or GIL.
+
+A cancel reaches the job through the plan row (`cancel_requested`, read at each progress report); the
+queue that started the process stops a job at shutdown by ending the process."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.db import make_engine, session_factory
+from app.jobs.planning import SolveFn, run_plan
+from app.jobs.warmup import WarmUp
+
+_sessions: sessionmaker[Session] | None = None
+
+
+def start(database_url: str) -> None:
+    """The process's initializer: an engine that keeps no idle connection (a job writes progress about
+    twice a second, and an outage must leave no stale connection behind)."""
+    global _sessions
+    _sessions = session_factory(make_engine(database_url, pooled=False))
+
+
+def warm(warm_up: WarmUp) -> float:
+    """Load the planner kernels in this process (from numba's cache, or compiled and cached); returns
+    the seconds it took. Other processes load them from the cache at their first plan."""
+    began = time.perf_counter()
+    warm_up()
+    return time.perf_counter() - began
+
+
+def plan(plan_id: int, solve: SolveFn, progress_interval_s: float) -> str:
+    """Run one plan's job in this process; returns the plan's status after it."""
+    assert _sessions is not None, "the planning process was not started with `start`"
+    return run_plan(_sessions, plan_id, threading.Event(), solve, progress_interval_s)
