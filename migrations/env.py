@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from alembic import context
 
-from app.db import make_engine
+from app.db import make_engine, ours
 from app.models import Base
 from app.settings import Settings
 
@@ -21,7 +21,9 @@ def run_migrations_offline() -> None:
 def run_migrations_online() -> None:
     engine = make_engine(url)
     with engine.connect() as connection:
-        context.configure(connection=connection, target_metadata=Base.metadata, render_as_batch=True)
+        context.configure(
+            connection=connection, target_metadata=Base.metadata, render_as_batch=True, include_object=ours
+        )
         with context.begin_transaction():
             context.run_migrations()
     engine.dispose()

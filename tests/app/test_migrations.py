@@ -17,10 +17,15 @@ pytestmark = BOTH
 
 
 def test_upgrade_makes_every_table_and_downgrade_removes_them(empty_db_url: str) -> None:
-    """upgrade head creates exactly the models' tables; downgrade base leaves only alembic_version."""
+    """upgrade head creates exactly the models' tables (and on PostgreSQL the job engine's); downgrade
+    base leaves only alembic_version."""
     db.upgrade(empty_db_url)
     engine = db.make_engine(empty_db_url)
-    assert set(inspect(engine).get_table_names()) == set(Base.metadata.tables) | {"alembic_version"}
+    engine_tables = set()
+    if engine.dialect.name == "postgresql":
+        engine_tables = {f"procrastinate_{t}" for t in ("jobs", "events", "periodic_defers", "workers")}
+    tables = set(Base.metadata.tables) | {"alembic_version"} | engine_tables
+    assert set(inspect(engine).get_table_names()) == tables
     assert db.current_revision(engine) == db.head_revision()
     db.downgrade(empty_db_url, "base")
     engine.dispose()
@@ -39,7 +44,8 @@ def test_migrated_schema_matches_the_models(empty_db_url: str) -> None:
     db.upgrade(empty_db_url)
     engine = db.make_engine(empty_db_url)
     with engine.connect() as conn:
-        diff = compare_metadata(MigrationContext.configure(conn), Base.metadata)
+        context = MigrationContext.configure(conn, opts={"include_object": db.ours})
+        diff = compare_metadata(context, Base.metadata)
     engine.dispose()
     assert diff == []
 
