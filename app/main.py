@@ -14,8 +14,10 @@ from app.api.middleware import AuditLog, BodyLimit
 from app.api.problems import install
 from app.db import check_schema, make_engine, session_factory
 from app.jobs.dispatching import InProcessDispatchRunner
+from app.jobs.engine import EngineJobQueue
 from app.jobs.local import LocalJobQueue
 from app.jobs.planning import SolveFn, planner_solve
+from app.jobs.queue import JobQueue
 from app.jobs.scheduler import Clock, Scheduler, system_clock
 from app.jobs.warmup import KernelLoader, WarmUp
 from app.settings import Settings
@@ -56,15 +58,22 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         check_schema(engine)
-        jobs = LocalJobQueue(
-            sessions,
-            settings.database_url,
-            settings.replica_name,
-            settings.job_workers,
-            solve,
-            settings.progress_interval_s,
-            settings.job_sweep_s,
-        )
+        jobs: JobQueue
+        if settings.job_engine == "procrastinate":
+            jobs = EngineJobQueue(settings.database_url)
+            kernels.start(None)  # the workers plan, not the service
+        else:
+            local = LocalJobQueue(
+                sessions,
+                settings.database_url,
+                settings.replica_name,
+                settings.job_workers,
+                solve,
+                settings.progress_interval_s,
+                settings.job_sweep_s,
+            )
+            kernels.start(None if warm_up is None else partial(local.warmed, warm_up))
+            jobs = local
         runner = InProcessDispatchRunner(
             sessions,
             settings.replica_name,
@@ -81,12 +90,11 @@ def create_app(
             link_timeout_s=settings.link_timeout_s,
             link_wait_s=settings.link_wait_s,
         )
-        kernels.start(None if warm_up is None else partial(jobs.warmed, warm_up))
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()
         runner.recover_on_start()
         scheduler = Scheduler(sessions, jobs, settings.replica_name, settings.scheduler_tick_s, clock)
-        if settings.scheduler_enabled:
+        if settings.scheduler_enabled and settings.job_engine == "local":  # else the engine's tick
             scheduler.start()
         try:
             yield

@@ -17,6 +17,16 @@ class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="TOWERPATROL_", extra="ignore")
 
     database_url: str = "sqlite:///./var/towerpatrol.db"
+    # Where jobs run (README "Where jobs run"): "local" plans in planning processes of the service
+    # (app.jobs.local; SQLite, `make run`); "procrastinate" defers them to `towerpatrol worker`
+    # processes through PostgreSQL (app.jobs.engine), and the service plans nothing itself.
+    job_engine: Literal["local", "procrastinate"] = "local"
+    # the engine's workers: heartbeat, when a worker without one counts as stopped and its jobs are
+    # retried, how often a plan is tried, and the tick's cron (a sixth field counts seconds)
+    heartbeat_s: float = Field(default=10.0, gt=0)
+    stalled_after_s: float = Field(default=30.0, gt=0)
+    plan_attempts: int = Field(default=2, ge=1)
+    tick_cron: str = "* * * * *"
     max_body_bytes: int = Field(default=8 * 1024 * 1024, ge=1024)
     job_workers: int = Field(default=1, ge=1)
     replica_name: str = Field(default_factory=socket.gethostname, min_length=1)
@@ -45,6 +55,15 @@ class Settings(BaseSettings):
     # Requests a minute each API key, and each client address, may make (0: no limit); counted in each
     # process. 1200 leaves a dashboard polling a plan every 300 ms six times the room it needs.
     rate_limit_per_minute: int = Field(default=1200, ge=0)
+
+    @model_validator(mode="after")
+    def _engine_on_postgresql(self) -> Settings:
+        if self.job_engine == "procrastinate" and not self.database_url.startswith("postgresql"):
+            raise ValueError(
+                "TOWERPATROL_JOB_ENGINE=procrastinate needs a PostgreSQL TOWERPATROL_DATABASE_URL "
+                "(postgresql+psycopg://...); on SQLite jobs run in the service (job_engine local)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _weather_file_given(self) -> Settings:

@@ -1,33 +1,90 @@
-"""`towerpatrol worker`: the nightly scheduler and its planning jobs without HTTP, for a deployment whose
-API replicas run with TOWERPATROL_SCHEDULER_ENABLED=false (docker/compose.yaml)."""
+"""`towerpatrol worker`: the jobs without HTTP.
+
+With TOWERPATROL_JOB_ENGINE=procrastinate (PostgreSQL) it is one of the engine's workers
+(`app.jobs.engine`) on the queues `--queues` names, one job at a time: run as many as there should be
+plans at once, on any machines. On SQLite (job engine local) it runs the nightly scheduler and its
+planning processes, for a service started with TOWERPATROL_SCHEDULER_ENABLED=false."""
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import os
 import signal
 import threading
 from types import FrameType
+from typing import Annotated
 
 import typer
+from sqlalchemy.orm import Session, sessionmaker
 
 from app import db
 from app.cli.db import migrated_engine
+from app.jobs.engine import PLANNING, QUEUES, EngineJobQueue, Work, worker_app
 from app.jobs.local import LocalJobQueue
 from app.jobs.scheduler import Scheduler
 from app.settings import Settings
 from planner.warmup import ensure_compiled
 
 
-def worker() -> None:
-    """Run the schedules (and the plans they make) until SIGINT or SIGTERM.
-
-    The planner kernels are loaded first, so that no job pays for their compilation."""
+def worker(
+    queues: Annotated[
+        str,
+        typer.Option(
+            help=f"the engine's queues this worker takes jobs from, comma-separated: {', '.join(QUEUES)}"
+        ),
+    ] = ",".join(QUEUES),
+) -> None:
+    """Run jobs until SIGINT or SIGTERM. The planner kernels are loaded first, so that no job pays for
+    their compilation. A stopped engine worker lets its running job end first."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     settings = Settings()
+    names = [q.strip() for q in queues.split(",") if q.strip()]
+    unknown = sorted(set(names) - set(QUEUES)) or ([] if names else ["(none)"])
+    if unknown:
+        typer.echo(f"error: unknown queue {', '.join(unknown)}; the queues are {', '.join(QUEUES)}", err=True)
+        raise typer.Exit(2)
     engine = migrated_engine(settings.database_url)
-    typer.echo("worker: loading the planner kernels", err=True)
-    typer.echo(f"worker: planner kernels ready ({ensure_compiled():.1f} s)", err=True)
+    if PLANNING in names or settings.job_engine == "local":
+        typer.echo("worker: loading the planner kernels", err=True)
+        typer.echo(f"worker: planner kernels ready ({ensure_compiled():.1f} s)", err=True)
     sessions = db.session_factory(engine)
+    try:
+        if settings.job_engine == "procrastinate":
+            asyncio.run(_engine_worker(settings, sessions, names))
+        else:
+            _local_worker(settings, sessions)
+    finally:
+        engine.dispose()
+
+
+async def _engine_worker(settings: Settings, sessions: sessionmaker[Session], queues: list[str]) -> None:
+    name = f"{settings.replica_name}/{os.getpid()}"
+    queue = EngineJobQueue(settings.database_url)
+    work = Work(
+        sessions,
+        queue,
+        name,
+        progress_interval_s=settings.progress_interval_s,
+        stalled_after_s=settings.stalled_after_s,
+        plan_attempts=settings.plan_attempts,
+    )
+    app = worker_app(settings.database_url, work, settings.tick_cron)
+    typer.echo(f"worker {name}: queues {', '.join(queues)}", err=True)
+    try:
+        async with app.open_async():
+            await app.run_worker_async(
+                queues=queues,
+                concurrency=1,
+                name=name,
+                update_heartbeat_interval=settings.heartbeat_s,
+                stalled_worker_timeout=settings.stalled_after_s,
+            )
+    finally:
+        queue.shutdown()
+
+
+def _local_worker(settings: Settings, sessions: sessionmaker[Session]) -> None:
     queue = LocalJobQueue(
         sessions,
         settings.database_url,
@@ -53,7 +110,6 @@ def worker() -> None:
     finally:
         scheduler.stop()
         queue.shutdown()
-        engine.dispose()
 
 
 def register(cli: typer.Typer) -> None:

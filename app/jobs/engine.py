@@ -1,0 +1,172 @@
+"""The job engine on PostgreSQL: Procrastinate's tasks and queues for the workers (`towerpatrol worker`),
+and the `JobQueue` the API and the scheduler use to defer to them.
+
+Queues: `planning` (the plan job, CPU-bound: a worker process runs one job at a time, so several
+planning workers, on any machines, plan several plans at once) and `schedule` (the tick). The tick is a
+periodic task (`tick_cron`, every minute by default; Procrastinate defers each tick once whichever
+workers run). Each tick
+- retries the jobs of workers whose heartbeat stopped (`stalled_after_s`): a plan is queued again and
+  re-run by any planning worker, or failed saying why once it has been tried `plan_attempts` times;
+- defers a job for each plan still queued without one (a service that stopped between storing a plan
+  and deferring it);
+- plans the schedules' due slots (`app.jobs.scheduler.run_due`; the claim in `schedule_runs` runs each
+  slot once).
+
+A cancel reaches a running plan through its row (`cancel_requested`), whichever worker runs it."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+
+from procrastinate import App, PsycopgConnector, SyncPsycopgConnector
+from procrastinate.exceptions import AlreadyEnqueued
+from procrastinate.jobs import Job, Status
+from sqlalchemy import select, update
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.jobs.planning import (
+    OutcomeNotStored,
+    SolveFn,
+    fail_running,
+    planner_solve,
+    run_plan,
+    store_outcome,
+)
+from app.jobs.scheduler import run_due
+from app.models import Plan
+from app.models.base import utcnow
+from app.services.dispatch_store import backoff
+
+log = logging.getLogger(__name__)
+
+PLANNING, SCHEDULE = "planning", "schedule"
+QUEUES = (PLANNING, SCHEDULE)
+# a plan queued this long without a job gets one (the service that stored it is given time to defer)
+UNDEFERRED_AFTER_S = 30.0
+
+
+def conninfo(database_url: str) -> str:
+    """The libpq URL of a SQLAlchemy PostgreSQL URL (`postgresql+psycopg://...`)."""
+    return make_url(database_url).set(drivername="postgresql").render_as_string(hide_password=False)
+
+
+class EngineJobQueue:
+    """`JobQueue` that defers plan jobs to the planning workers; a plan has at most one job waiting
+    (`queueing_lock` plan:<id>)."""
+
+    def __init__(self, database_url: str):
+        self.app = App(connector=SyncPsycopgConnector(conninfo=conninfo(database_url), max_size=4))
+        self.app.open()
+
+    def submit(self, plan_id: int) -> None:
+        task = self.app.configure_task("plan", queue=PLANNING, queueing_lock=f"plan:{plan_id}")
+        with contextlib.suppress(AlreadyEnqueued):  # its job waits already
+            task.defer(plan_id=plan_id)
+
+    def cancel(self, plan_id: int) -> None:
+        """Nothing to do here: the job reads the plan's `cancel_requested` at its next progress report."""
+
+    def recover_on_start(self) -> list[int]:
+        """Nothing belongs to this process: the tick settles what stopped workers left."""
+        return []
+
+    def shutdown(self) -> None:
+        self.app.close()
+
+
+@dataclass(frozen=True)
+class Work:
+    """What a worker's tasks run with."""
+
+    sessions: sessionmaker[Session]
+    queue: EngineJobQueue
+    worker: str
+    solve: SolveFn = planner_solve
+    progress_interval_s: float = 0.5
+    stalled_after_s: float = 30.0
+    plan_attempts: int = 2
+
+
+def worker_app(database_url: str, work: Work, tick_cron: str = "* * * * *") -> App:
+    """The engine's app for a worker, with its tasks."""
+    app = App(connector=PsycopgConnector(conninfo=conninfo(database_url)))
+
+    @app.task(name="plan", queue=PLANNING)
+    def plan(plan_id: int) -> str:
+        """Plan one plan; an outcome the database is unavailable to store is stored once it is back."""
+        try:
+            return run_plan(work.sessions, plan_id, threading.Event(), work.solve, work.progress_interval_s)
+        except OutcomeNotStored as lost:
+            return _store_when_back(work.sessions, lost)
+
+    @app.periodic(cron=tick_cron, periodic_id="tick")
+    @app.task(name="tick", queue=SCHEDULE)
+    async def tick(timestamp: int) -> list[int]:
+        """Retry stalled jobs, defer the jobs of plans without one, run the due schedule slots; returns
+        the ids of the schedule runs made."""
+        await _retry_stalled(app, work)
+        await asyncio.to_thread(_defer_undeferred, work)
+        now = datetime.fromtimestamp(timestamp, UTC)
+        return await asyncio.to_thread(run_due, work.sessions, work.queue, now, work.worker)
+
+    return app
+
+
+def _store_when_back(sessions: sessionmaker[Session], lost: OutcomeNotStored) -> str:
+    log.warning("%s; trying again until it is back", lost)
+    for wait in backoff():
+        time.sleep(wait)
+        try:
+            return store_outcome(sessions, lost.plan_id, lost.write)
+        except OutcomeNotStored:
+            continue
+    raise AssertionError("backoff() never ends")
+
+
+async def _retry_stalled(app: App, work: Work) -> None:
+    stalled = await app.job_manager.get_stalled_jobs(seconds_since_heartbeat=work.stalled_after_s)
+    for job in stalled:
+        if job.task_name == "plan":
+            again = job.attempts + 1 < work.plan_attempts
+            await asyncio.to_thread(_settle_stalled_plan, work, job, again)
+            if not again:
+                await app.job_manager.finish_job(job, Status.FAILED, delete_job=False)
+                continue
+        log.warning("job %s (%s): its worker stopped; retried", job.id, job.task_name)
+        await app.job_manager.retry_job(job)
+
+
+def _settle_stalled_plan(work: Work, job: Job, again: bool) -> None:
+    plan_id = int(job.task_kwargs["plan_id"])  # type: ignore[arg-type]
+    now = utcnow().isoformat(timespec="seconds")
+    stopped = f"the worker planning it stopped (no heartbeat for {work.stalled_after_s:g} s)"
+    with work.sessions() as session:
+        if again:
+            session.execute(
+                update(Plan)
+                .where(Plan.id == plan_id, Plan.status == "running")
+                .values(status="queued", started_at=None, status_reason=f"queued again at {now}: {stopped}")
+            )
+        else:
+            attempts = job.attempts + 1
+            fail_running(session, plan_id, f"interrupted: {stopped}, {attempts} times. Post the plan again.")
+        session.commit()
+
+
+def _defer_undeferred(work: Work) -> None:
+    """Defer a job for each plan queued for a while: one whose job waits already is not deferred twice
+    (`queueing_lock`), and a job of a plan that is no longer queued ends at once."""
+    before = utcnow() - timedelta(seconds=UNDEFERRED_AFTER_S)
+    with work.sessions() as session:
+        queued = session.scalars(
+            select(Plan.id).where(Plan.status == "queued", Plan.created_at < before).order_by(Plan.id)
+        ).all()
+    for plan_id in queued:
+        work.queue.submit(plan_id)
