@@ -13,16 +13,16 @@ from app.api import router
 from app.api.middleware import AuditLog, BodyLimit
 from app.api.problems import install
 from app.db import check_schema, make_engine, session_factory
-from app.jobs.dispatching import InProcessDispatchRunner
-from app.jobs.engine import EngineJobQueue
+from app.jobs.dispatching import flights
+from app.jobs.engine import EngineDispatchRunner, EngineJobQueue
 from app.jobs.local import LocalJobQueue
 from app.jobs.planning import SolveFn, planner_solve
 from app.jobs.queue import JobQueue
 from app.jobs.scheduler import Clock, Scheduler, system_clock
 from app.jobs.warmup import KernelLoader, WarmUp
+from app.services.dispatches import DispatchRunner
 from app.settings import Settings
 from app.weather import make_provider
-from mission.weather import WeatherLimits
 from planner.warmup import ensure_compiled
 
 DESCRIPTION = """Inspection planning for power-line towers from UAV hangars.
@@ -51,9 +51,6 @@ def create_app(
     sessions = session_factory(engine)
     kernels = KernelLoader()
     weather = make_provider(settings.weather_provider, settings.weather_file, settings.weather_url)
-    weather_limits = WeatherLimits(
-        settings.weather_max_wind_mps, settings.weather_max_gust_mps, settings.weather_max_precipitation_mm_h
-    )
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -74,21 +71,10 @@ def create_app(
             )
             kernels.start(None if warm_up is None else partial(local.warmed, warm_up))
             jobs = local
-        runner = InProcessDispatchRunner(
-            sessions,
-            settings.replica_name,
-            settings.hangar_swap_s,
-            settings.vehicle_connect_timeout_s,
-            settings.telemetry_interval_s,
-            weather=weather,
-            weather_limits=weather_limits,
-            weather_poll_s=settings.weather_poll_s,
-            weather_timeout_s=settings.weather_timeout_s,
-            # a saved file is read again at every poll (an operator may have saved a newer one); the API
-            # is asked at most once an hour per hangar
-            weather_cache_s=0.0 if settings.weather_provider == "file" else 3600.0,
-            link_timeout_s=settings.link_timeout_s,
-            link_wait_s=settings.link_wait_s,
+        runner: DispatchRunner = (
+            EngineDispatchRunner(settings.database_url, sessions)
+            if settings.job_engine == "procrastinate"
+            else flights(settings, sessions, weather)
         )
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()

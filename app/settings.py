@@ -27,6 +27,8 @@ class Settings(BaseSettings):
     stalled_after_s: float = Field(default=30.0, gt=0)
     plan_attempts: int = Field(default=2, ge=1)
     tick_cron: str = "* * * * *"
+    # flights a dispatch worker follows at once (each holds a MAVLink link and waits on it)
+    dispatch_flights: int = Field(default=16, ge=1)
     max_body_bytes: int = Field(default=8 * 1024 * 1024, ge=1024)
     job_workers: int = Field(default=1, ge=1)
     replica_name: str = Field(default_factory=socket.gethostname, min_length=1)

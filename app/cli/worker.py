@@ -13,17 +13,19 @@ import os
 import signal
 import threading
 from types import FrameType
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from sqlalchemy.orm import Session, sessionmaker
 
 from app import db
 from app.cli.db import migrated_engine
-from app.jobs.engine import PLANNING, QUEUES, EngineJobQueue, Work, worker_app
+from app.jobs.dispatching import flights
+from app.jobs.engine import DISPATCH, PLANNING, QUEUES, SCHEDULE, EngineJobQueue, Work, worker_app
 from app.jobs.local import LocalJobQueue
 from app.jobs.scheduler import Scheduler
 from app.settings import Settings
+from app.weather import make_provider
 from planner.warmup import ensure_compiled
 
 
@@ -33,7 +35,7 @@ def worker(
         typer.Option(
             help=f"the engine's queues this worker takes jobs from, comma-separated: {', '.join(QUEUES)}"
         ),
-    ] = ",".join(QUEUES),
+    ] = f"{PLANNING},{SCHEDULE}",
 ) -> None:
     """Run jobs until SIGINT or SIGTERM. The planner kernels are loaded first, so that no job pays for
     their compilation. A stopped engine worker lets its running job end first."""
@@ -43,6 +45,13 @@ def worker(
     unknown = sorted(set(names) - set(QUEUES)) or ([] if names else ["(none)"])
     if unknown:
         typer.echo(f"error: unknown queue {', '.join(unknown)}; the queues are {', '.join(QUEUES)}", err=True)
+        raise typer.Exit(2)
+    if PLANNING in names and DISPATCH in names:
+        typer.echo(
+            "error: run the dispatch queue in a worker of its own: a planning worker runs one job at a "
+            "time, and a flight takes hours",
+            err=True,
+        )
         raise typer.Exit(2)
     engine = migrated_engine(settings.database_url)
     if PLANNING in names or settings.job_engine == "local":
@@ -61,27 +70,35 @@ def worker(
 async def _engine_worker(settings: Settings, sessions: sessionmaker[Session], queues: list[str]) -> None:
     name = f"{settings.replica_name}/{os.getpid()}"
     queue = EngineJobQueue(settings.database_url)
+    weather = make_provider(settings.weather_provider, settings.weather_file, settings.weather_url)
     work = Work(
         sessions,
         queue,
         name,
+        flights=flights(settings, sessions, weather) if DISPATCH in queues else None,
         progress_interval_s=settings.progress_interval_s,
         stalled_after_s=settings.stalled_after_s,
         plan_attempts=settings.plan_attempts,
     )
     app = worker_app(settings.database_url, work, settings.tick_cron)
-    typer.echo(f"worker {name}: queues {', '.join(queues)}", err=True)
+    concurrency = settings.dispatch_flights if work.flights is not None else 1
+    typer.echo(f"worker {name}: queues {', '.join(queues)}, {concurrency} job(s) at a time", err=True)
     try:
         async with app.open_async():
+            # a planning job is let end; flights are handed on to another worker (`HAND_ON`)
+            grace: dict[str, Any] = {} if work.flights is None else {"shutdown_graceful_timeout": 2.0}
             await app.run_worker_async(
                 queues=queues,
-                concurrency=1,
+                concurrency=concurrency,
                 name=name,
                 update_heartbeat_interval=settings.heartbeat_s,
                 stalled_worker_timeout=settings.stalled_after_s,
+                **grace,
             )
     finally:
         queue.shutdown()
+        if work.flights is not None:
+            work.flights.shutdown()
 
 
 def _local_worker(settings: Settings, sessions: sessionmaker[Session]) -> None:

@@ -16,6 +16,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import Future
 from dataclasses import asdict
 from typing import Any, TypeVar
 
@@ -30,6 +31,7 @@ from app.models.dispatch import ACTIVE
 from app.services.dispatch_store import RETRY_FIRST_S, RETRY_MAX_S, DbDispatchStore, backoff
 from app.services.dispatches import mission_plan
 from app.services.terrain import line_dem
+from app.settings import Settings
 from app.weather import ForecastSource, WeatherProvider
 from mission.checks import Limits
 from mission.dispatch import Dispatcher, SimulatedHangar
@@ -313,7 +315,11 @@ class InProcessDispatchRunner:
                 del self._tasks[dispatch_id]
 
     def start(self, dispatch_id: int) -> None:
-        asyncio.run_coroutine_threadsafe(self._run(dispatch_id, False), self._loop)
+        self.fly(dispatch_id)
+
+    def fly(self, dispatch_id: int) -> Future[None]:
+        """Fly the dispatch (or abort it, if that was asked); the future ends when it does."""
+        return asyncio.run_coroutine_threadsafe(self._run(dispatch_id, False), self._loop)
 
     def abort(self, dispatch_id: int) -> None:
         """The abort is asked in the database already (`abort_requested_at`): a dispatch flying here is
@@ -356,3 +362,29 @@ class InProcessDispatchRunner:
         asyncio.run_coroutine_threadsafe(cancel_all(), self._loop).result(timeout=60)
         self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(10)
+
+
+def flights(
+    settings: Settings, sessions: sessionmaker[Session], weather: WeatherProvider | None
+) -> InProcessDispatchRunner:
+    """The dispatch runner the settings describe, in the service (job engine local) or in a dispatch
+    worker; `weather` is the provider they name (`app.weather.make_provider`)."""
+    limits = WeatherLimits(
+        settings.weather_max_wind_mps, settings.weather_max_gust_mps, settings.weather_max_precipitation_mm_h
+    )
+    return InProcessDispatchRunner(
+        sessions,
+        settings.replica_name,
+        settings.hangar_swap_s,
+        settings.vehicle_connect_timeout_s,
+        settings.telemetry_interval_s,
+        weather=weather,
+        weather_limits=limits,
+        weather_poll_s=settings.weather_poll_s,
+        weather_timeout_s=settings.weather_timeout_s,
+        # a saved file is read again at every poll (an operator may have saved a newer one); the API is
+        # asked at most once an hour per hangar
+        weather_cache_s=0.0 if settings.weather_provider == "file" else 3600.0,
+        link_timeout_s=settings.link_timeout_s,
+        link_wait_s=settings.link_wait_s,
+    )

@@ -6,13 +6,16 @@ planning workers, on any machines, plan several plans at once) and `schedule` (t
 periodic task (`tick_cron`, every minute by default; Procrastinate defers each tick once whichever
 workers run). Each tick
 - retries the jobs of workers whose heartbeat stopped (`stalled_after_s`): a plan is queued again and
-  re-run by any planning worker, or failed saying why once it has been tried `plan_attempts` times;
+  re-run by any planning worker, or failed saying why once it has been tried `plan_attempts` times; a
+  dispatch is resumed by another dispatch worker from its stored state (no finished sortie flies again);
 - defers a job for each plan still queued without one (a service that stopped between storing a plan
   and deferring it);
 - plans the schedules' due slots (`app.jobs.scheduler.run_due`; the claim in `schedule_runs` runs each
   slot once).
 
-A cancel reaches a running plan through its row (`cancel_requested`), whichever worker runs it."""
+A cancel reaches a running plan through its row (`cancel_requested`), and an abort a flight through its
+row (`abort_requested_at`), whichever worker runs it. A dispatch worker stopped by a signal hands its
+flights on: their jobs are retried at once (the vehicles fly on meanwhile, as on a lost link)."""
 
 from __future__ import annotations
 
@@ -21,16 +24,18 @@ import contextlib
 import logging
 import threading
 import time
+from asyncio import CancelledError
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
-from procrastinate import App, PsycopgConnector, SyncPsycopgConnector
+from procrastinate import App, PsycopgConnector, RetryStrategy, SyncPsycopgConnector
 from procrastinate.exceptions import AlreadyEnqueued
 from procrastinate.jobs import Job, Status
 from sqlalchemy import select, update
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.jobs.dispatching import InProcessDispatchRunner
 from app.jobs.planning import (
     OutcomeNotStored,
     SolveFn,
@@ -40,14 +45,18 @@ from app.jobs.planning import (
     store_outcome,
 )
 from app.jobs.scheduler import run_due
-from app.models import Plan
+from app.models import Dispatch, Plan
 from app.models.base import utcnow
+from app.models.dispatch import ACTIVE
 from app.services.dispatch_store import backoff
 
 log = logging.getLogger(__name__)
 
-PLANNING, SCHEDULE = "planning", "schedule"
-QUEUES = (PLANNING, SCHEDULE)
+PLANNING, SCHEDULE, DISPATCH = "planning", "schedule", "dispatch"
+QUEUES = (PLANNING, SCHEDULE, DISPATCH)
+# a dispatch worker stopped by a signal cancels its flights (the engine's shutdown): their jobs are
+# retried at once, by another worker; nothing else retries a flight
+HAND_ON = RetryStrategy(max_attempts=1000, retry_exceptions={CancelledError})  # type: ignore[arg-type]
 # a plan queued this long without a job gets one (the service that stored it is given time to defer)
 UNDEFERRED_AFTER_S = 30.0
 
@@ -81,6 +90,36 @@ class EngineJobQueue:
         self.app.close()
 
 
+class EngineDispatchRunner:
+    """`DispatchRunner` that defers a fly job per dispatch to the dispatch workers."""
+
+    def __init__(self, database_url: str, sessions: sessionmaker[Session]):
+        self.sessions = sessions
+        self.app = App(connector=SyncPsycopgConnector(conninfo=conninfo(database_url), max_size=4))
+        self.app.open()
+
+    def start(self, dispatch_id: int) -> None:
+        with self.sessions() as session:
+            vehicle_id = session.scalar(select(Dispatch.vehicle_id).where(Dispatch.id == dispatch_id))
+        task = self.app.configure_task(
+            "fly", queue=DISPATCH, lock=f"vehicle:{vehicle_id}", queueing_lock=f"dispatch:{dispatch_id}"
+        )
+        with contextlib.suppress(AlreadyEnqueued):  # its job waits already
+            task.defer(dispatch_id=dispatch_id)
+
+    def abort(self, dispatch_id: int) -> None:
+        """The abort is asked in the database already: the worker flying the dispatch sees it; a
+        dispatch no worker flies now (its job waiting) is aborted by its job, deferred here if need be."""
+        self.start(dispatch_id)
+
+    def recover_on_start(self) -> list[int]:
+        """Nothing belongs to this process: the tick retries the flights of stopped workers."""
+        return []
+
+    def shutdown(self) -> None:
+        self.app.close()
+
+
 @dataclass(frozen=True)
 class Work:
     """What a worker's tasks run with."""
@@ -88,6 +127,7 @@ class Work:
     sessions: sessionmaker[Session]
     queue: EngineJobQueue
     worker: str
+    flights: InProcessDispatchRunner | None = None  # a worker on the dispatch queue flies with it
     solve: SolveFn = planner_solve
     progress_interval_s: float = 0.5
     stalled_after_s: float = 30.0
@@ -106,6 +146,14 @@ def worker_app(database_url: str, work: Work, tick_cron: str = "* * * * *") -> A
         except OutcomeNotStored as lost:
             return _store_when_back(work.sessions, lost)
 
+    @app.task(name="fly", queue=DISPATCH, retry=HAND_ON)
+    async def fly(dispatch_id: int) -> str:
+        """Fly (or abort, or resume) one dispatch to its end; returns its status."""
+        assert work.flights is not None, "a worker on the dispatch queue flies with `Work.flights`"
+        if await asyncio.to_thread(_status, work.sessions, dispatch_id) in ACTIVE:
+            await asyncio.wrap_future(work.flights.fly(dispatch_id))
+        return await asyncio.to_thread(_status, work.sessions, dispatch_id)
+
     @app.periodic(cron=tick_cron, periodic_id="tick")
     @app.task(name="tick", queue=SCHEDULE)
     async def tick(timestamp: int) -> list[int]:
@@ -117,6 +165,11 @@ def worker_app(database_url: str, work: Work, tick_cron: str = "* * * * *") -> A
         return await asyncio.to_thread(run_due, work.sessions, work.queue, now, work.worker)
 
     return app
+
+
+def _status(sessions: sessionmaker[Session], dispatch_id: int) -> str:
+    with sessions() as session:
+        return session.scalar(select(Dispatch.status).where(Dispatch.id == dispatch_id)) or "deleted"
 
 
 def _store_when_back(sessions: sessionmaker[Session], lost: OutcomeNotStored) -> str:

@@ -24,11 +24,16 @@ from planner.flight import Flight, wind_vector
 
 
 class DispatchRunner(Protocol):
-    """Where dispatches fly (`app.jobs.dispatching.InProcessDispatchRunner` in the service)."""
+    """Where dispatches fly: in the service (`app.jobs.dispatching.InProcessDispatchRunner`) or in the
+    engine's dispatch workers (`app.jobs.engine.EngineDispatchRunner`)."""
 
     def start(self, dispatch_id: int) -> None: ...
 
     def abort(self, dispatch_id: int) -> None: ...
+
+    def recover_on_start(self) -> list[int]: ...
+
+    def shutdown(self) -> None: ...
 
 
 def mission_plan(session: Session, plan: Plan) -> MissionPlan:

@@ -1,5 +1,6 @@
-"""The job engine on PostgreSQL: the service defers, `towerpatrol worker` processes plan; a worker
-killed mid-plan has its plan retried by another; every schedule slot runs once across two workers."""
+"""The job engine on PostgreSQL: the service defers, `towerpatrol worker` processes plan and fly; a
+worker killed mid-plan or mid-flight has its job taken on by another; every schedule slot runs once
+across two workers."""
 
 from __future__ import annotations
 
@@ -22,9 +23,14 @@ from app import db
 from app.jobs.engine import conninfo
 from app.main import create_app
 from app.models import Plan, Schedule, ScheduleRun
+from mission.mock.autopilot import MockAutopilot
+from mission.plan import UavProfile
 from tests.app.conftest import REPO, Api, fresh_postgres_database, make_keys, service_settings, small_line
+from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
 
+HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
+FINAL = {"done", "failed", "aborted"}
 ENGINE = {
     "TOWERPATROL_JOB_ENGINE": "procrastinate",
     "TOWERPATROL_HEARTBEAT_S": "0.5",
@@ -171,3 +177,83 @@ def test_every_schedule_slot_runs_once_across_two_workers(pg_url: str, tmp_path:
     assert [r.slot_time for r in runs] == slots and all(r.schedule_id == schedule.id for r in runs)
     assert len(plans) == len(runs) and {r.plan_id for r in runs} == {p.id for p in plans}
     assert all(p.status == "done" for p in plans), [(p.id, p.status, p.status_reason) for p in plans]
+
+
+@pytest.fixture
+def vehicle() -> Iterator[MockAutopilot]:
+    """A mock quadrotor, 300x faster than life, standing in hangar 1 of the small test line."""
+    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=300, swap_s=30)
+    mock.start()
+    yield mock
+    mock.stop()
+
+
+def _flight(url: str, mock: MockAutopilot) -> tuple[int, int]:
+    """A done plan of a small line, a sortie per tower (planned by a service with the local job queue
+    and the stand-in solver), and a vehicle on the mock."""
+    with TestClient(create_app(service_settings(url), solve=sortie_per_tower, warm_up=None)) as client:
+        api = Api(client, make_keys(url))
+        made = small_line(api, towers=3)
+        plan_id = post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"]
+        assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
+        link = f"udpout://127.0.0.1:{mock.address[1]}"
+        body = {"name": "quad 1", "connection_url": link, "uav_profile_id": made["uav_profile_id"]}
+        return plan_id, api.post("/vehicles", "dispatcher", json=body).json()["id"]
+
+
+def _dispatch(api: Api, dispatch_id: int) -> dict[str, Any]:
+    return dict(api.get(f"/dispatches/{dispatch_id}").json())
+
+
+def _kinds(api: Api, dispatch_id: int) -> list[str]:
+    events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    return [e["kind"] for e in events]
+
+
+def _until(api: Api, dispatch_id: int, done: Any, timeout_s: float = 120) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout_s
+    while not done(d := _dispatch(api, dispatch_id)):
+        assert time.monotonic() < deadline, d
+        time.sleep(0.05)
+    return d
+
+
+def test_a_dispatch_flies_in_a_dispatch_worker_and_an_abort_reaches_it(
+    pg_url: str, tmp_path: Path, vehicle: MockAutopilot
+) -> None:
+    """The service defers the flight; a dispatch worker flies it; an abort asked of the service reaches
+    the worker through the database and the dispatch ends aborted, landed in a hangar."""
+    plan_id, vehicle_id = _flight(pg_url, vehicle)
+    with engine_api(pg_url) as api:
+        body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+        with worker(pg_url, tmp_path / "dispatch.log", queues="dispatch,schedule"):
+            dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
+            _until(api, dispatch_id, lambda _d: "airborne" in _kinds(api, dispatch_id))
+            assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 202
+            ended = _until(api, dispatch_id, lambda d: d["status"] in FINAL)
+            events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    assert ended["status"] == "aborted", ended["error"]
+    assert "abort: landed" in [e["kind"] for e in events]
+
+
+@pytest.mark.parametrize("stop", [signal.SIGKILL, signal.SIGTERM], ids=["kill -9", "SIGTERM"])
+def test_a_stopped_dispatch_worker_has_its_flight_resumed_by_another(
+    pg_url: str, tmp_path: Path, vehicle: MockAutopilot, stop: signal.Signals
+) -> None:
+    """The dispatch worker is killed (its heartbeat stops; the tick retries its job) or stopped (it
+    hands its flight on) after sortie 1 has landed: another dispatch worker resumes the dispatch from
+    its stored state to done, and no sortie is flown twice."""
+    plan_id, vehicle_id = _flight(pg_url, vehicle)
+    with engine_api(pg_url) as api, ExitStack() as stack:
+        first = stack.enter_context(worker(pg_url, tmp_path / "first.log", queues="dispatch"))
+        body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+        dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
+        _until(api, dispatch_id, lambda d: d["state"] is not None and d["state"]["steps"][0] == "done")
+        first.send_signal(stop)
+        assert first.wait(20) == (-signal.SIGKILL if stop == signal.SIGKILL else 0)
+        stack.enter_context(worker(pg_url, tmp_path / "second.log", queues="dispatch,schedule"))
+        ended = _until(api, dispatch_id, lambda d: d["status"] in FINAL, timeout_s=180)
+        events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+    assert ended["status"] == "done", ended["error"]
+    assert "dispatch resumed" in [e["kind"] for e in events]
+    assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2, 3]
