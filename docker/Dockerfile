@@ -1,5 +1,5 @@
 # towerpatrol service image: `docker build -f docker/Dockerfile -t towerpatrol .` from the repository root.
-# Commands (see docker/entrypoint.sh): api (migrate, then serve on :8000) and worker (scheduler).
+# Commands (see docker/entrypoint.sh): api (migrate, then serve on :8000) and worker [--queues ...].
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Container entry point. `api`: apply the migrations, then serve the REST API (and dashboard);
-# `worker`: wait for the schema, then run the nightly scheduler and its planning jobs; anything else is
-# run as given. Configuration is only environment variables (TOWERPATROL_*, see README.md).
+# `worker [--queues ...]`: wait for the schema, then run the job engine's worker on those queues (or,
+# on SQLite, the nightly scheduler and its planning processes); anything else is run as given. Configuration is only environment variables (TOWERPATROL_*, see README.md).
 set -euo pipefail
 
 : "${TOWERPATROL_DATABASE_URL:?set TOWERPATROL_DATABASE_URL, e.g. postgresql+psycopg://user:password@db/towerpatrol}"
@@ -31,7 +31,7 @@ case "${1:-api}" in
     worker)
         # The api service applies the migrations; the worker starts once the schema is current.
         retry bash -c '"$@" db current | grep -Eq "database: (\S+)  code: \1$"' _ "${CLI[@]}"
-        exec "${CLI[@]}" worker
+        exec "${CLI[@]}" worker "${@:2}"
         ;;
     *)
         exec "$@"

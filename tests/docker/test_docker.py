@@ -34,20 +34,23 @@ def compose() -> dict[str, Any]:
     return doc
 
 
-def test_compose_wires_db_api_and_worker(compose: dict[str, Any]) -> None:
-    """db is postgres:15 with a health check; api and worker wait for it, share one database URL, and only
-    the worker runs the scheduler; the api is health-checked."""
+def test_compose_wires_db_api_and_workers(compose: dict[str, Any]) -> None:
+    """db is postgres:15 with a health check; the api and the workers wait for it and share one database
+    URL and the job engine; planning workers (two) take the planning and schedule queues, the dispatch
+    worker the dispatch queue; the api is health-checked."""
     services = compose["services"]
-    assert set(services) == {"db", "api", "worker"}
+    assert set(services) == {"db", "api", "planner", "dispatcher"}
     assert services["db"]["image"] == "postgres:15" and "healthcheck" in services["db"]
-    api, worker = services["api"], services["worker"]
-    assert api["command"] == ["api"] and worker["command"] == ["worker"]
-    for service in (api, worker):
+    api, planner, dispatcher = services["api"], services["planner"], services["dispatcher"]
+    assert api["command"] == ["api"]
+    assert planner["command"] == ["worker", "--queues", "planning,schedule"]
+    assert planner["deploy"]["replicas"] == 2
+    assert dispatcher["command"] == ["worker", "--queues", "dispatch"]
+    for service in (api, planner, dispatcher):
         assert service["depends_on"]["db"]["condition"] == "service_healthy"
         assert service["environment"]["TOWERPATROL_DATABASE_URL"].startswith("postgresql+psycopg://")
+        assert service["environment"]["TOWERPATROL_JOB_ENGINE"] == "procrastinate"
         assert service["build"]["dockerfile"] == "docker/Dockerfile"
-    assert api["environment"]["TOWERPATROL_SCHEDULER_ENABLED"] == "false"
-    assert "TOWERPATROL_SCHEDULER_ENABLED" not in worker["environment"]
     assert "/health" in " ".join(api["healthcheck"]["test"])
 
 
@@ -55,7 +58,7 @@ def test_compose_sets_only_known_variables(compose: dict[str, Any]) -> None:
     """Every TOWERPATROL_* variable the compose file sets is a setting of app/settings.py or one the
     entrypoint reads, so that no setting is silently ignored."""
     known = {f"TOWERPATROL_{name.upper()}" for name in Settings.model_fields} | ENTRYPOINT_VARS
-    for name in ("api", "worker"):
+    for name in ("api", "planner", "dispatcher"):
         names = set(compose["services"][name]["environment"])
         assert names <= known, names - known
 
@@ -158,3 +161,95 @@ def test_entrypoint_migrates_serves_and_runs_the_worker(pg_database: str) -> Non
                 proc.send_signal(signal.SIGTERM)
     assert api.wait(30) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal after a clean shutdown
     assert worker is not None and worker.wait(30) == 0
+
+
+def _service_env(compose: dict[str, Any], name: str, url: str) -> dict[str, str]:
+    """A compose service's environment, on the test's database instead of the `db` service."""
+    env = {k: str(v) for k, v in compose["services"][name]["environment"].items()}
+    return env | {"TOWERPATROL_DATABASE_URL": url}
+
+
+def _start(compose: dict[str, Any], name: str, url: str, log: Path, **extra: str) -> subprocess.Popen[bytes]:
+    """A compose service's command, run through the image's entrypoint as a process of this machine."""
+    env = os.environ | _service_env(compose, name, url) | extra
+    env |= {"PYTHONPATH": str(REPO), "TOWERPATROL_CLI": f"{sys.executable} -m app.cli"}
+    command = compose["services"][name]["command"]
+    with log.open("ab") as out:
+        return subprocess.Popen(
+            ["bash", str(DOCKER / "entrypoint.sh"), *command], env=env, stdout=out, stderr=out
+        )
+
+
+def test_the_compose_services_run_as_processes_plan_and_fly(
+    compose: dict[str, Any], pg_database: str, tmp_path: Path
+) -> None:
+    """The compose file's api, planner (its replicas) and dispatcher, each started as a process with the
+    file's command and environment against PostgreSQL: a plan posted to the api is planned by a planner
+    worker, and its dispatch is flown to done on the mock vehicle by the dispatch worker."""
+    import httpx
+
+    from mission.mock.autopilot import MockAutopilot
+    from mission.plan import UavProfile
+    from tests.app.conftest import Api, make_keys, small_line
+    from tests.app.test_plans import post_plan
+
+    port = _free_port()
+    procs = [
+        _start(
+            compose,
+            "api",
+            pg_database,
+            tmp_path / "api.log",
+            TOWERPATROL_HOST="127.0.0.1",
+            TOWERPATROL_PORT=str(port),
+        )
+    ]
+    mock = MockAutopilot("udpin://127.0.0.1:0", (-17.4, -66.149, 0.0), UavProfile(15, 1800, 0.2), speedup=300)
+    mock.start()
+    try:
+        assert _health(port, time.monotonic() + 90, "/health/ready") is not None, (
+            tmp_path / "api.log"
+        ).read_text()
+        replicas = compose["services"]["planner"]["deploy"]["replicas"]
+        for k in range(replicas):
+            procs.append(_start(compose, "planner", pg_database, tmp_path / f"planner-{k}.log"))
+        procs.append(_start(compose, "dispatcher", pg_database, tmp_path / "dispatcher.log"))
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as client:
+            api = Api(client, make_keys(pg_database))  # type: ignore[arg-type]
+            made = small_line(api, towers=3)
+            plan_id = post_plan(api, made, start_hangar_id=made["hangar_ids"][0], time_limit_s=1.0).json()[
+                "id"
+            ]
+            plan = _until(lambda: api.get(f"/plans/{plan_id}").json(), {"done", "failed"}, 180)
+            assert plan["status"] == "done", plan["status_reason"]
+            link = f"udpout://127.0.0.1:{mock.address[1]}"
+            body = {"name": "quad 1", "connection_url": link, "uav_profile_id": made["uav_profile_id"]}
+            vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+            accepted = api.post(
+                "/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id}
+            )
+            assert accepted.status_code == 202, accepted.text
+            dispatch_id = accepted.json()["id"]
+            dispatch = _until(
+                lambda: api.get(f"/dispatches/{dispatch_id}").json(), {"done", "failed", "aborted"}, 180
+            )
+        assert dispatch["status"] == "done", dispatch["error"]
+    finally:
+        mock.stop()
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        for proc in procs:
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    assert all(p.returncode in (0, -signal.SIGTERM) for p in procs), [p.returncode for p in procs]
+
+
+def _until(read: Any, statuses: set[str], timeout_s: float) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout_s
+    while (got := read())["status"] not in statuses:
+        assert time.monotonic() < deadline, got
+        time.sleep(0.1)
+    return dict(got)
