@@ -1,7 +1,7 @@
 """The job engine on PostgreSQL: Procrastinate's tasks and queues for the workers (`towerpatrol worker`),
 and the `JobQueue` the API and the scheduler use to defer to them.
 
-Queues: `planning` (the plan job, CPU-bound: a worker process runs one job at a time, so several
+Queues: `planning` (the plan and siting jobs, CPU-bound: a worker process runs one job at a time, so several
 planning workers, on any machines, plan several plans at once) and `schedule` (the tick). The tick is a
 periodic task (`tick_cron`, every minute by default; Procrastinate defers each tick once whichever
 workers run). Each tick
@@ -39,13 +39,13 @@ from app.jobs.dispatching import InProcessDispatchRunner
 from app.jobs.planning import (
     OutcomeNotStored,
     SolveFn,
-    fail_running,
     planner_solve,
     run_plan,
     store_outcome,
 )
 from app.jobs.scheduler import run_due
-from app.models import Dispatch, Plan
+from app.jobs.siting import run_siting
+from app.models import Dispatch, Plan, SitingRun
 from app.models.base import utcnow
 from app.models.dispatch import ACTIVE
 from app.services.dispatch_store import backoff
@@ -78,6 +78,11 @@ class EngineJobQueue:
         task = self.app.configure_task("plan", queue=PLANNING, queueing_lock=f"plan:{plan_id}")
         with contextlib.suppress(AlreadyEnqueued):  # its job waits already
             task.defer(plan_id=plan_id)
+
+    def site(self, siting_id: int) -> None:
+        task = self.app.configure_task("site", queue=PLANNING, queueing_lock=f"site:{siting_id}")
+        with contextlib.suppress(AlreadyEnqueued):  # its job waits already
+            task.defer(siting_id=siting_id)
 
     def cancel(self, plan_id: int) -> None:
         """Nothing to do here: the job reads the plan's `cancel_requested` at its next progress report."""
@@ -146,6 +151,11 @@ def worker_app(database_url: str, work: Work, tick_cron: str = "* * * * *") -> A
         except OutcomeNotStored as lost:
             return _store_when_back(work.sessions, lost)
 
+    @app.task(name="site", queue=PLANNING)
+    def site(siting_id: int) -> str:
+        """Plan the layouts of one siting run."""
+        return run_siting(work.sessions, siting_id)
+
     @app.task(name="fly", queue=DISPATCH, retry=HAND_ON)
     async def fly(dispatch_id: int) -> str:
         """Fly (or abort, or resume) one dispatch to its end; returns its status."""
@@ -186,9 +196,9 @@ def _store_when_back(sessions: sessionmaker[Session], lost: OutcomeNotStored) ->
 async def _retry_stalled(app: App, work: Work) -> None:
     stalled = await app.job_manager.get_stalled_jobs(seconds_since_heartbeat=work.stalled_after_s)
     for job in stalled:
-        if job.task_name == "plan":
+        if job.task_name in RUNS:
             again = job.attempts + 1 < work.plan_attempts
-            await asyncio.to_thread(_settle_stalled_plan, work, job, again)
+            await asyncio.to_thread(_settle_stalled, work, job, again)
             if not again:
                 await app.job_manager.finish_job(job, Status.FAILED, delete_job=False)
                 continue
@@ -196,20 +206,26 @@ async def _retry_stalled(app: App, work: Work) -> None:
         await app.job_manager.retry_job(job)
 
 
-def _settle_stalled_plan(work: Work, job: Job, again: bool) -> None:
-    plan_id = int(job.task_kwargs["plan_id"])  # type: ignore[arg-type]
+# the rows of the jobs that plan: a stalled one is queued again, or failed
+RUNS: dict[str, tuple[type[Plan] | type[SitingRun], str]] = {
+    "plan": (Plan, "plan_id"),
+    "site": (SitingRun, "siting_id"),
+}
+
+
+def _settle_stalled(work: Work, job: Job, again: bool) -> None:
+    model, key = RUNS[job.task_name]
+    row_id = int(job.task_kwargs[key])  # type: ignore[arg-type]
     now = utcnow().isoformat(timespec="seconds")
     stopped = f"the worker planning it stopped (no heartbeat for {work.stalled_after_s:g} s)"
+    if again:
+        values: dict[str, object] = {"status": "queued", "started_at": None}
+        values["status_reason"] = f"queued again at {now}: {stopped}"
+    else:
+        values = {"status": "failed", "finished_at": utcnow()}
+        values["status_reason"] = f"interrupted: {stopped}, {job.attempts + 1} times. Post it again."
     with work.sessions() as session:
-        if again:
-            session.execute(
-                update(Plan)
-                .where(Plan.id == plan_id, Plan.status == "running")
-                .values(status="queued", started_at=None, status_reason=f"queued again at {now}: {stopped}")
-            )
-        else:
-            attempts = job.attempts + 1
-            fail_running(session, plan_id, f"interrupted: {stopped}, {attempts} times. Post the plan again.")
+        session.execute(update(model).where(model.id == row_id, model.status == "running").values(**values))
         session.commit()
 
 

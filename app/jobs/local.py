@@ -24,6 +24,8 @@ from app.jobs.planning import (
     recover_plans,
     store_outcome,
 )
+from app.jobs.siting import fail_running as fail_siting
+from app.jobs.siting import recover_siting
 from app.jobs.warmup import WarmUp
 
 log = logging.getLogger(__name__)
@@ -31,7 +33,7 @@ log = logging.getLogger(__name__)
 SHUT_DOWN = "interrupted: the service shut down while this job was running"
 DIED = (
     "interrupted: a planning process of this service ended while this job was running (killed, or out of "
-    "memory). Post the plan again to re-run it."
+    "memory). Post it again to re-run it."
 )
 
 
@@ -84,6 +86,30 @@ class LocalJobQueue:
             self._jobs[plan_id] = job
         job.add_done_callback(partial(self._ended, plan_id))
 
+    def site(self, siting_id: int) -> None:
+        """Run the siting run's job in a planning process; a process that dies fails the run."""
+        with self._lock:
+            if self._closing.is_set():
+                return
+            try:
+                job = self._pool.submit(plan_process.site, siting_id)
+            except BrokenProcessPool:
+                self._pool = _pool(self.workers, self.database_url)
+                job = self._pool.submit(plan_process.site, siting_id)
+        job.add_done_callback(partial(self._sited, siting_id))
+
+    def _sited(self, siting_id: int, job: Future[str]) -> None:
+        if job.cancelled():
+            return
+        try:
+            job.result()
+        except BrokenProcessPool:
+            with self.sessions() as session:
+                fail_siting(session, siting_id, SHUT_DOWN if self._closing.is_set() else DIED)
+                session.commit()
+        except Exception:
+            log.exception("the job of siting run %s failed", siting_id)
+
     def _ended(self, plan_id: int, job: Future[str]) -> None:
         try:
             if job.cancelled():
@@ -126,9 +152,12 @@ class LocalJobQueue:
     def recover_on_start(self) -> list[int]:
         with self.sessions() as session:
             queued = recover_plans(session, self.replica)
+            sitings = recover_siting(session, self.replica)
             session.commit()
         for plan_id in queued:
             self.submit(plan_id)
+        for siting_id in sitings:
+            self.site(siting_id)
         if self.sweep_s is not None and self._sweeper is None:
             self._sweeper = threading.Thread(
                 target=self._sweep_every, args=(self.sweep_s,), name="plan-sweep", daemon=True

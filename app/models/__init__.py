@@ -9,6 +9,7 @@ from app.models.line import Line, Tower
 from app.models.plan import PLAN_STATUSES, Plan, PlanSortie
 from app.models.risk import RiskAssessment, RiskModel, RiskRecord
 from app.models.schedule import Schedule, ScheduleRun
+from app.models.siting import SitingRun
 from app.models.terrain import TerrainRaster
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "RiskRecord",
     "Schedule",
     "ScheduleRun",
+    "SitingRun",
     "TerrainRaster",
     "Tower",
     "UavProfile",

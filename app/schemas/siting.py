@@ -1,8 +1,9 @@
-"""Hangar siting for a line: the request and the compared layouts."""
+"""Hangar siting for a line: the request, and the run that compares the layouts."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from datetime import datetime
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -28,11 +29,29 @@ class SitingRequest(Input):
     battery_sets: Annotated[int, Field(ge=1, le=1000), NotBool] = 4
 
 
-class SitingResult(Output):
-    """Each layout as `planner.siting` reports it, its hangars also in WGS84; the chosen one; the
-    hangars created when applied."""
+SitingStatus = Literal["queued", "running", "done", "failed"]
 
+
+class SitingAccepted(Output):
+    """The answer to `POST /lines/{id}/siting`: the queued run and where to poll it."""
+
+    id: int
+    status: SitingStatus
+    url: str
+
+
+class SitingPublic(Output):
+    """A siting run: its request and status; once done each layout as `planner.siting` reports it (its
+    hangars also in WGS84), the chosen one, and the hangars created when applied."""
+
+    id: int
     line_id: int
-    layouts: list[dict[str, Any]]
+    request: dict[str, Any]
+    status: SitingStatus
+    status_reason: str | None
+    layouts: list[dict[str, Any]] | None
     chosen: int | None
-    created_hangar_ids: list[int]
+    created_hangar_ids: list[int] | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None

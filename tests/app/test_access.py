@@ -13,7 +13,7 @@ from app.models import ApiKey, AuditEntry
 from app.models.access import AuditRefusal
 from app.services.access import hash_key
 from tests.app.conftest import BOTH, Api, small_line
-from tests.app.test_risk_and_siting import decision_table
+from tests.app.test_risk_and_siting import decision_table, sited
 
 pytestmark = BOTH
 MUTATING = {"post", "put", "patch", "delete"}
@@ -121,13 +121,13 @@ def test_hangar_changes_and_uploads_need_a_dispatcher(api: Api) -> None:
     made = small_line(api, towers=6)
     line_id = made["line_id"]
     siting = {"uav_profile_id": made["uav_profile_id"], "k": [1], "fewest": False, "time_limit_s": 0.5}
-    assert api.post(f"/lines/{line_id}/siting", "planner", json=siting).status_code == 200
+    assert sited(api, api.post(f"/lines/{line_id}/siting", "planner", json=siting))["status"] == "done"
     applied = siting | {"apply": True}
     refused = api.post(f"/lines/{line_id}/siting", "planner", json=applied)
     assert refused.status_code == 403 and "dispatcher role" in refused.json()["detail"]
     assert len(api.get("/hangars", params={"line_id": line_id}).json()["data"]) == 2
-    sited = api.post(f"/lines/{line_id}/siting", "dispatcher", json=applied)
-    assert sited.status_code == 200 and len(sited.json()["created_hangar_ids"]) == 1, sited.text
+    run = sited(api, api.post(f"/lines/{line_id}/siting", "dispatcher", json=applied))
+    assert run["status"] == "done" and len(run["created_hangar_ids"]) == 1, run
 
     files = {"file": ("table.csv", decision_table(6), "text/csv")}
     assert api.post(f"/lines/{line_id}/risk-records/import", "planner", files=files).status_code == 403

@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 
 from app.main import create_app
 from tests.app.conftest import BOTH, LINE_CSV, Api, make_keys, service_settings
-from tests.app.test_risk_and_siting import decision_table
+from tests.app.test_risk_and_siting import decision_table, sited
 
 pytestmark = BOTH
 OSM = "© OpenStreetMap contributors"
@@ -46,11 +46,13 @@ def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
 
     # k-means with 10 hangars serves every tower of this line (bench/README.md, "Hangar siting").
     siting = {"uav_profile_id": profile["id"], "k": [10], "fewest": False, "time_limit_s": 1}
-    sited = api.post(
-        f"/lines/{line['id']}/siting", "dispatcher", json=siting | {"apply": True, "battery_sets": 60}
+    run = sited(
+        api,
+        api.post(
+            f"/lines/{line['id']}/siting", "dispatcher", json=siting | {"apply": True, "battery_sets": 60}
+        ),
     )
-    assert sited.status_code == 200, sited.text
-    assert len(sited.json()["created_hangar_ids"]) == 10
+    assert run["status"] == "done" and len(run["created_hangar_ids"]) == 10, run
 
     body = {"line_id": line["id"], "uav_profile_id": profile["id"], "time_limit_s": 3, "alpha": 1, "beta": 0}
     assert api.post("/plans", "viewer", json=body).status_code == 403

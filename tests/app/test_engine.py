@@ -28,6 +28,7 @@ from mission.plan import UavProfile
 from tests.app.conftest import REPO, Api, fresh_postgres_database, make_keys, service_settings, small_line
 from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
+from tests.app.test_risk_and_siting import sited
 
 HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
 FINAL = {"done", "failed", "aborted"}
@@ -104,6 +105,15 @@ def test_the_service_defers_and_a_worker_process_plans(pg_url: str, tmp_path: Pa
             plan = wait_for(api, plan_id, {"done", "failed"}, timeout=120)
         assert plan["status"] == "done" and plan["result"]["feasible"], plan["status_reason"]
     assert _job(pg_url, plan_id)["status"] == "succeeded"
+
+
+def test_siting_is_a_job_of_the_planning_workers(pg_url: str, tmp_path: Path) -> None:
+    """A siting request is queued by the service and its layouts compared by a planning worker."""
+    with engine_api(pg_url) as api, worker(pg_url, tmp_path / "worker.log", queues="planning"):
+        made = small_line(api, towers=6)
+        body = {"uav_profile_id": made["uav_profile_id"], "k": [1], "time_limit_s": 0.5}
+        run = sited(api, api.post(f"/lines/{made['line_id']}/siting", "planner", json=body))
+    assert run["status"] == "done" and run["layouts"][0]["k"] == 1, run
 
 
 def test_a_killed_planning_worker_has_its_plan_retried_by_another(pg_url: str, tmp_path: Path) -> None:

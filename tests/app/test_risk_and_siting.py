@@ -3,6 +3,7 @@ siting for a line (compare layouts, apply the chosen one)."""
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from planner.risk import RiskModel, score
@@ -88,13 +89,24 @@ def _site(api: Api, made: dict[str, Any], **extra: Any) -> Any:
     return api.post(f"/lines/{made['line_id']}/siting", role, json=body)
 
 
+def sited(api: Api, accepted: Any, timeout_s: float = 120) -> dict[str, Any]:
+    """The siting run a 202 queued, once its job has ended."""
+    assert accepted.status_code == 202, accepted.text
+    assert accepted.headers["location"] == accepted.json()["url"]
+    deadline = time.monotonic() + timeout_s
+    while (run := api.get(accepted.json()["url"]).json())["status"] in ("queued", "running"):
+        assert time.monotonic() < deadline, run
+        time.sleep(0.05)
+    return dict(run)
+
+
 def test_siting_compares_layouts_and_applies_the_chosen_one(api: Api) -> None:
-    """Siting a 10-tower line compares k = 1, 2 and the fewest hangars; applied, the chosen layout becomes
-    the line's hangars, and a plan over just those hangars is done and feasible."""
+    """Siting a 10-tower line is a job that compares k = 1, 2 and the fewest hangars; applied, the chosen
+    layout becomes the line's hangars, and a plan over just those hangars is done and feasible; siting
+    it again the same way fails, naming the hangars in the way."""
     made = small_line(api, towers=10)
-    sited = _site(api, made, apply=True, battery_sets=10)
-    assert sited.status_code == 200, sited.text
-    result = sited.json()
+    result = sited(api, _site(api, made, apply=True, battery_sets=10))
+    assert result["status"] == "done", result["status_reason"]
     assert [layout["k"] for layout in result["layouts"]][:2] == [1, 2]
     chosen = result["layouts"][result["chosen"]]
     assert chosen["serves_all"] and len(result["created_hangar_ids"]) == chosen["k"]
@@ -105,15 +117,20 @@ def test_siting_compares_layouts_and_applies_the_chosen_one(api: Api) -> None:
     assert all(h["line_id"] == made["line_id"] and h["battery_sets"] == 10 for h in hangars)
     plan_id = post_plan(api, made, hangar_ids=result["created_hangar_ids"]).json()["id"]
     assert wait_for(api, plan_id, {"done", "failed"})["result"]["feasible"]
-    again = _site(api, made, apply=True)
-    assert again.status_code == 409
+    again = sited(api, _site(api, made, apply=True))
+    assert again["status"] == "failed" and "exist: delete them" in again["status_reason"]
+    assert again["created_hangar_ids"] is None
 
 
 def test_siting_validation(api: Api) -> None:
-    """A missing profile, nothing to compare, a k not compared, or more hangars than tower groups is 422."""
+    """A missing profile, nothing to compare, a k not compared or more hangars than tower groups is 422
+    at once; a choice among layouts the job did not make fails the run, saying so."""
     made = small_line(api, towers=3)
     assert _site(api, made, uav_profile_id=999).json()["errors"][0]["field"] == "uav_profile_id"
     assert _site(api, made, k=[], fewest=False).json()["errors"][0]["field"] == "k"
-    assert _site(api, made, k=[1], choose_k=5).json()["errors"][0]["field"] == "choose_k"
+    assert _site(api, made, k=[1], fewest=False, choose_k=5).json()["errors"][0]["field"] == "choose_k"
     too_many = _site(api, made, k=[2])
     assert too_many.status_code == 422 and "k=2 is larger" in too_many.json()["detail"]
+    not_made = sited(api, _site(api, made, k=[1], choose_k=5))
+    assert not_made["status"] == "failed"
+    assert not_made["status_reason"] == "choose_k: no layout with k = 5 was compared"
