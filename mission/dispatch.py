@@ -37,7 +37,7 @@ from typing import NoReturn, Protocol
 from mission.build import MissionOptions, SortieMission, build_plan, land_at
 from mission.checks import Limits, MissionCheckError, check_missions, mission_time_s
 from mission.flight import Leg, VehicleParams, legs
-from mission.health import HealthWatch
+from mission.health import RETURN_MODE, HealthWatch
 from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
@@ -529,7 +529,7 @@ class Dispatcher:
         sortie = mission.sortie
         home, arrival = sortie.from_hangar, sortie.to_hangar
         near = s.distance_to_m(home.lat_deg, home.lon_deg) <= self.arrival_tolerance_m
-        returned = s.flight_mode == "RETURN_TO_LAUNCH"  # PX4 keeps the mode after landing: a round trip too
+        returned = s.flight_mode == RETURN_MODE  # PX4 keeps the mode after landing: a round trip too
         return near and (
             returned or s.distance_to_m(arrival.lat_deg, arrival.lon_deg) > self.arrival_tolerance_m
         )

@@ -11,8 +11,10 @@ from dataclasses import dataclass, field
 from mission.flight import VehicleParams
 from mission.vehicle import Snapshot, VehicleText
 
+RETURN_MODE = "RETURN_TO_LAUNCH"
+"""PX4's return flight mode, as MAVSDK names it: the vehicle flies back to its launch hangar."""
 FAILSAFE_MODES = {
-    "RETURN_TO_LAUNCH": "returns to its launch hangar",
+    RETURN_MODE: "returns to its launch hangar",
     "LAND": "lands where it is",
     "HOLD": "holds its position",
 }

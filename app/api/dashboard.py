@@ -110,7 +110,8 @@ def stream_dispatch(request: Request, _key: StreamViewer, dispatch_id: IdPath) -
     flight); the stream ends once it is done, failed or aborted. It holds no database connection: one
     poller per dispatch reads for all its streams (`app.api.feeds`), the key's check is a session of
     its own."""
-    _read(request.app.state.sessions, dispatch_id, 2**31 - 1)  # 404 before the stream starts
+    with request.app.state.sessions() as session:  # 404 before the stream starts, in a session closed at once
+        dispatch_service.get_dispatch(session, dispatch_id)
     feeds = _feeds(request)
 
     async def events() -> AsyncIterator[bytes]:

@@ -4,6 +4,7 @@ test client, one API key per role, and small named lines."""
 from __future__ import annotations
 
 import os
+import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -21,6 +22,7 @@ from app.main import create_app
 from app.models import ROLES
 from app.services import access
 from app.settings import Settings
+from mission.mock.autopilot import MockAutopilot
 from tests.app.solvers import sortie_per_tower
 
 POSTGRES_ENV = "TOWERPATROL_TEST_POSTGRES_URL"
@@ -163,3 +165,42 @@ def small_line(api: Api, towers: int = 6, name: str = "test line") -> dict[str, 
     )
     assert profile.status_code == 201, profile.text
     return {"line_id": line_id, "hangar_ids": hangars, "uav_profile_id": profile.json()["id"]}
+
+
+HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
+
+
+def fly_setup(api: Api, mock: MockAutopilot, towers: int) -> tuple[dict[str, Any], int, int]:
+    """A small line of `towers` towers, a done plan of it, and `mock` registered as its vehicle."""
+    from tests.app.test_plans import post_plan, wait_for  # imports this module: not at its top
+
+    made = small_line(api, towers=towers)
+    plan_id = post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"]
+    assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
+    url = f"udpout://127.0.0.1:{mock.address[1]}"
+    body = {"name": "quad 1", "connection_url": url, "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+    return made, plan_id, vehicle_id
+
+
+def wait_dispatch(api: Api, dispatch_id: int, until: set[str], timeout: float = 90) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        d = api.get(f"/dispatches/{dispatch_id}").json()
+        if d["status"] in until:
+            return dict(d)
+        time.sleep(0.05)
+    raise AssertionError(f"dispatch {dispatch_id} never reached {until}: {d}")
+
+
+def dispatch_until(api: Api, plan_id: int, vehicle_id: int, kind: str) -> tuple[int, list[str]]:
+    """Start a dispatch and wait (60 s at most) until it has an event of `kind`; its id and event kinds."""
+    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
+    dispatch_id = int(api.post("/dispatches", "dispatcher", json=body).json()["id"])
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
+        if kind in kinds:
+            break
+        time.sleep(0.02)
+    return dispatch_id, kinds

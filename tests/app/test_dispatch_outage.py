@@ -24,9 +24,17 @@ from mission.plan import UavProfile
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import DispatchState, Status, Step
 from tests.app import test_outage
-from tests.app.conftest import Api, make_keys, service_settings, small_line
+from tests.app.conftest import (
+    HOME,
+    Api,
+    dispatch_until,
+    fly_setup,
+    make_keys,
+    service_settings,
+    small_line,
+    wait_dispatch,
+)
 from tests.app.solvers import sortie_per_tower
-from tests.app.test_dispatches import HOME, _dispatch_until, _fly_setup, _wait
 from tests.app.test_outage import Outage, _assert_unavailable
 from tests.app.test_plans import post_plan, wait_for
 
@@ -68,8 +76,8 @@ def test_a_dispatch_flies_through_an_outage_and_is_written_once_the_database_is_
     try:
         with _service(outage) as client:
             api = Api(client, keys)
-            _, plan_id, vehicle_id = _fly_setup(api, mock, towers=2)
-            dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "airborne")
+            _, plan_id, vehicle_id = fly_setup(api, mock, towers=2)
+            dispatch_id, _ = dispatch_until(api, plan_id, vehicle_id, "airborne")
 
             def flown() -> tuple[int, int, bool]:
                 return mock.locked(  # type: ignore[return-value]
@@ -87,7 +95,7 @@ def test_a_dispatch_flies_through_an_outage_and_is_written_once_the_database_is_
             _assert_unavailable(api.get(f"/dispatches/{dispatch_id}/events"))
             up_at = datetime.now(UTC)
             outage.up()
-            dispatch = _wait(api, dispatch_id, {"done", "failed", "aborted"}, timeout=30)
+            dispatch = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"}, timeout=30)
             events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
     finally:
         mock.stop()

@@ -19,12 +19,20 @@ from app.main import create_app
 from app.models import Dispatch, Plan
 from mission.mock.autopilot import MockAutopilot
 from mission.plan import UavProfile
-from tests.app.conftest import BOTH, Api, service_settings, small_line
+from tests.app.conftest import (
+    BOTH,
+    HOME,
+    Api,
+    dispatch_until,
+    fly_setup,
+    service_settings,
+    small_line,
+    wait_dispatch,
+)
 from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
 
 pytestmark = BOTH
-HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
 
 
 @pytest.fixture
@@ -36,47 +44,14 @@ def vehicle() -> Iterator[MockAutopilot]:
     mock.stop()
 
 
-def _fly_setup(api: Api, mock: MockAutopilot, towers: int) -> tuple[dict[str, Any], int, int]:
-    made = small_line(api, towers=towers)
-    plan_id = post_plan(api, made, start_hangar_id=made["hangar_ids"][0]).json()["id"]
-    assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
-    url = f"udpout://127.0.0.1:{mock.address[1]}"
-    body = {"name": "quad 1", "connection_url": url, "uav_profile_id": made["uav_profile_id"]}
-    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
-    return made, plan_id, vehicle_id
-
-
-def _wait(api: Api, dispatch_id: int, until: set[str], timeout: float = 90) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        d = api.get(f"/dispatches/{dispatch_id}").json()
-        if d["status"] in until:
-            return dict(d)
-        time.sleep(0.05)
-    raise AssertionError(f"dispatch {dispatch_id} never reached {until}: {d}")
-
-
-def _dispatch_until(api: Api, plan_id: int, vehicle_id: int, kind: str) -> tuple[int, list[str]]:
-    """Start a dispatch and wait (60 s at most) until it has an event of `kind`; its id and event kinds."""
-    body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
-    dispatch_id = int(api.post("/dispatches", "dispatcher", json=body).json()["id"])
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        kinds = [e["kind"] for e in api.get(f"/dispatches/{dispatch_id}/events").json()["data"]]
-        if kind in kinds:
-            break
-        time.sleep(0.02)
-    return dispatch_id, kinds
-
-
 def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: MockAutopilot) -> None:
     """POST /dispatches flies every sortie; the stored state ends done and every tower was inspected."""
-    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=2)
+    _, plan_id, vehicle_id = fly_setup(api, vehicle, towers=2)
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
     assert api.post("/dispatches", "planner", json=body).status_code == 403
     started = api.post("/dispatches", "dispatcher", json=body)
     assert started.status_code == 202, started.text
-    dispatch = _wait(api, started.json()["id"], {"done", "failed", "aborted"})
+    dispatch = wait_dispatch(api, started.json()["id"], {"done", "failed", "aborted"})
     assert dispatch["status"] == "done", dispatch["error"]
     assert dispatch["state"]["steps"] == ["done", "done"]
     events = api.get(f"/dispatches/{dispatch['id']}/events", params={"limit": 1000}).json()["data"]
@@ -90,9 +65,11 @@ def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicl
     """A dispatch stores the PX4 parameters the vehicle reports; a plan made for that vehicle is priced
     at them (the profile's 15 m/s capped at its MPC_XY_VEL_MAX, its climb and landing speeds) and starts
     at its home hangar; a vehicle of another profile is a 422 naming vehicle_id."""
-    made, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=2)
+    made, plan_id, vehicle_id = fly_setup(api, vehicle, towers=2)
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
-    done = _wait(api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"})
+    done = wait_dispatch(
+        api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"}
+    )
     assert done["status"] == "done", done["error"]
     params = api.get(f"/vehicles/{vehicle_id}").json()["flight_params"]
     assert params["MPC_XY_VEL_MAX"] == vehicle.params.get("MPC_XY_VEL_MAX") and "read_at" in params
@@ -100,7 +77,9 @@ def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicl
     api.patch(f"/vehicles/{vehicle_id}", "dispatcher", json={"home_hangar_id": home})
     slow = {"MPC_XY_VEL_MAX": 9.0, "MPC_Z_V_AUTO_UP": 2.0, "MPC_Z_VEL_MAX_UP": 2.0}
     vehicle.locked(lambda m: [m.params.set(k, v) for k, v in slow.items()])
-    again = _wait(api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"})
+    again = wait_dispatch(
+        api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"}
+    )
     assert again["status"] == "done", again["error"]  # and the vehicle reported its new parameters
     priced = post_plan(api, made, vehicle_id=vehicle_id).json()["id"]
     plan = wait_for(api, priced, {"done", "failed"})
@@ -116,13 +95,13 @@ def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicl
 def test_abort_in_flight_lands_and_ends_aborted(api: Api, vehicle: MockAutopilot) -> None:
     """While a dispatch flies the vehicle takes no other (409); aborting it ends it aborted, landed in
     the nearest hangar, where a plan of what it left (`after_dispatch_id`) starts."""
-    made, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
-    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "airborne")
+    made, plan_id, vehicle_id = fly_setup(api, vehicle, towers=3)
+    dispatch_id, _ = dispatch_until(api, plan_id, vehicle_id, "airborne")
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
     busy = api.post("/dispatches", "dispatcher", json=body)
     assert busy.status_code == 409
     assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 202
-    dispatch = _wait(api, dispatch_id, {"aborted", "failed", "done"})
+    dispatch = wait_dispatch(api, dispatch_id, {"aborted", "failed", "done"})
     assert dispatch["status"] == "aborted", dispatch["error"]
     assert api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher").status_code == 409
     events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
@@ -161,26 +140,35 @@ def test_one_active_dispatch_per_vehicle_is_enforced_by_the_database(api: Api, d
     with sessions() as session, pytest.raises(IntegrityError):  # another replica, past any check
         session.add(Dispatch(plan_id=plans[1], vehicle_id=vehicle_id, status="running", runner="other"))
         session.commit()
-    assert _wait(api, won, {"failed", "done", "aborted"})["status"] == "failed"  # no vehicle answered
+    assert wait_dispatch(api, won, {"failed", "done", "aborted"})["status"] == "failed"  # no vehicle answered
     again = api.post("/dispatches", "dispatcher", json={"plan_id": plans[1], "vehicle_id": vehicle_id})
     assert again.status_code == 202, again.text
 
 
+@pytest.fixture
+def slow_vehicle() -> Iterator[MockAutopilot]:
+    """The mock at 50x: a sortie lasts seconds, longer than an abort takes through the database."""
+    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=50, swap_s=30)
+    mock.start()
+    yield mock
+    mock.stop()
+
+
 def test_an_abort_asked_of_another_replica_reaches_the_one_flying(
-    api: Api, db_url: str, vehicle: MockAutopilot
+    api: Api, db_url: str, slow_vehicle: MockAutopilot
 ) -> None:
     """Replica B (another service on the same database) is asked to abort a dispatch replica A flies:
     B starts no dispatcher of its own, A sees the request, lands the vehicle at the nearest hangar and
     ends the dispatch aborted, once (nothing overwrites it)."""
-    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
-    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "airborne")
+    _, plan_id, vehicle_id = fly_setup(api, slow_vehicle, towers=3)
+    dispatch_id, _ = dispatch_until(api, plan_id, vehicle_id, "airborne")
     other = create_app(service_settings(db_url, replica_name="replica-b"), solve=sortie_per_tower)
     with TestClient(other) as b:
         asked = b.post(f"/dispatches/{dispatch_id}/abort", headers=api.headers("dispatcher"))
         assert asked.status_code == 202, asked.text
         assert asked.json()["abort_requested_at"] is not None
         assert not other.state.dispatch_runner._tasks  # B flies nothing
-        dispatch = _wait(api, dispatch_id, {"aborted", "failed", "done"})
+        dispatch = wait_dispatch(api, dispatch_id, {"aborted", "failed", "done"})
         time.sleep(1.5)  # a second writer, if there were one, would have written by now
         again = b.get(f"/dispatches/{dispatch_id}", headers=api.headers("viewer")).json()
     assert dispatch["status"] == again["status"] == "aborted", dispatch["error"]
@@ -220,7 +208,7 @@ def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockA
     keys = make_keys(db_url)
     with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
         api = Api(client, keys)
-        _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+        _, plan_id, vehicle_id = fly_setup(api, vehicle, towers=3)
         dispatch_id = api.post(
             "/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id}
         ).json()["id"]
@@ -234,7 +222,7 @@ def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockA
         api = Api(client, keys)
         interrupted = api.get(f"/dispatches/{dispatch_id}").json()
         assert interrupted["state"]["steps"][0] == "done"
-        dispatch = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+        dispatch = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})
         events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
     assert dispatch["status"] == "done", dispatch["error"]
     assert "dispatch resumed" in [e["kind"] for e in events]
@@ -247,10 +235,10 @@ def test_a_failed_dispatch_resumes_and_flies_only_the_sorties_it_left(
     """The vehicle goes away after sortie 1: the dispatch fails and its last telemetry is no longer live.
     Resumed on the vehicle that came back, it flies only the sorties it left (each sortie lands once)
     and ends done; only a failed dispatch can be resumed (409)."""
-    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
-    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "done")
+    _, plan_id, vehicle_id = fly_setup(api, vehicle, towers=3)
+    dispatch_id, _ = dispatch_until(api, plan_id, vehicle_id, "done")
     vehicle.stop()  # sortie 1 done; every sortie of the test plan departs from and returns to HOME
-    failed = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+    failed = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})
     assert failed["status"] == "failed", failed
     assert failed["state"]["steps"][0] == "done" and failed["state"]["steps"][2] == "pending"
     assert failed["telemetry"] is not None and failed["telemetry"]["live"] is False
@@ -267,7 +255,7 @@ def test_a_failed_dispatch_resumes_and_flies_only_the_sorties_it_left(
         assert resumed.json()["status"] == "pending" and resumed.json()["error"] is None
         again = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
         assert again.status_code == 409 and "only a failed dispatch" in again.json()["detail"]
-        done = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+        done = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})
     finally:
         back.stop()
     assert done["status"] == "done", done["error"]
@@ -291,9 +279,9 @@ def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
     inspected; the failed one can no longer be resumed (409); `from_start` flies every sortie. A plan
     `after_dispatch_id` the failed one covers the towers it did not inspect, from where its vehicle
     landed."""
-    made, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    made, plan_id, vehicle_id = fly_setup(api, vehicle, towers=3)
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
-    dispatch_id, _ = _dispatch_until(api, plan_id, vehicle_id, "done")
+    dispatch_id, _ = dispatch_until(api, plan_id, vehicle_id, "done")
     other = {
         "name": "quad 2",
         "connection_url": "udpout://127.0.0.1:9",
@@ -303,7 +291,7 @@ def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
     twice = api.post("/dispatches", "dispatcher", json={**body, "vehicle_id": other_id})
     assert twice.status_code == 409 and f"being flown by dispatch {dispatch_id}" in twice.json()["detail"]
     vehicle.stop()
-    failed = _wait(api, dispatch_id, {"done", "failed", "aborted"})
+    failed = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})
     assert failed["status"] == "failed" and failed["state"]["steps"][0] == "done", failed
 
     # what it left can be planned: only the towers it did not inspect, from the hangar it stands in
@@ -335,7 +323,7 @@ def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
         assert created.json()["continues_id"] == dispatch_id
         stale = api.post(f"/dispatches/{dispatch_id}/resume", "dispatcher")
         assert stale.status_code == 409 and "dispatched again since" in stale.json()["detail"]
-        done = _wait(api, created.json()["id"], {"done", "failed", "aborted"})
+        done = wait_dispatch(api, created.json()["id"], {"done", "failed", "aborted"})
         assert done["status"] == "done", done["error"]
         events = api.get(f"/dispatches/{done['id']}/events", params={"limit": 1000}).json()["data"]
         landed = [e["sortie"] for e in events if e["kind"] == "landed"]
@@ -345,7 +333,7 @@ def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
 
         again = api.post("/dispatches", "dispatcher", json={**body, "from_start": True})
         assert again.status_code == 202 and again.json()["continues_id"] is None
-        repeat = _wait(api, again.json()["id"], {"done", "failed", "aborted"})
+        repeat = wait_dispatch(api, again.json()["id"], {"done", "failed", "aborted"})
         assert repeat["status"] == "done", repeat["error"]
         assert len(back.log.missions) == len(landed) + 3
     finally:
@@ -357,7 +345,7 @@ def test_the_vehicles_telemetry_is_stored_while_it_flies(api: Api, vehicle: Mock
     a sortie flies, and at the end on the ground, disarmed, at the last sortie's arrival hangar."""
     from mission.geodesy import distance_m
 
-    _, plan_id, vehicle_id = _fly_setup(api, vehicle, towers=3)
+    _, plan_id, vehicle_id = fly_setup(api, vehicle, towers=3)
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
     dispatch_id = api.post("/dispatches", "dispatcher", json=body).json()["id"]
     seen: list[dict[str, Any]] = []
@@ -464,11 +452,13 @@ def test_a_service_stopped_during_an_upload_shuts_down_cleanly_and_resumes(db_ur
     try:
         with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
             api = Api(client, keys)
-            _, plan_id, vehicle_id = _fly_setup(api, mock, towers=2)
-            dispatch_id, kinds = _dispatch_until(api, plan_id, vehicle_id, "pre-flight ok")
+            _, plan_id, vehicle_id = fly_setup(api, mock, towers=2)
+            dispatch_id, kinds = dispatch_until(api, plan_id, vehicle_id, "pre-flight ok")
             assert "uploaded" not in kinds, "the upload ended before the service stopped"
         with TestClient(create_app(service_settings(db_url), solve=sortie_per_tower)) as client:
-            dispatch = _wait(Api(client, keys), dispatch_id, {"done", "failed", "aborted"}, timeout=120)
+            dispatch = wait_dispatch(
+                Api(client, keys), dispatch_id, {"done", "failed", "aborted"}, timeout=120
+            )
     finally:
         mock.stop()
     assert dispatch["status"] == "done", dispatch["error"]

@@ -24,7 +24,7 @@ from app.dem import Dem, DemError, read_raster
 from app.models import Hangar, Line, Tower
 from app.services import terrain
 from app.services.demo import REAL_LINE, load_demo, point_vehicle
-from tests.app.conftest import BOTH, SHARED, Api, small_line
+from tests.app.conftest import BOTH, SHARED, Api, small_line, wait_dispatch
 
 HGT = SHARED / "data" / "dem" / "N36W119.hgt"
 ELEVATION_CSV = SHARED / "data" / "lines" / "santivanez_palca_230kv_elevation.csv"
@@ -415,7 +415,6 @@ def test_a_ridge_raises_the_legs_over_it_and_the_plan_flies(api: Api) -> None:
     the 120 m height limit's worth over the towers), and leaves the legs on the plain slope straight. The
     missions fly those via points: the crossing sorties clear the crest by 20 m, the mission check
     passes, and the plan flies to done on the mock."""
-    from tests.app.test_dispatches import _wait
     from tests.app.test_plans import post_plan, wait_for
 
     land = Terrain()
@@ -450,7 +449,7 @@ def test_a_ridge_raises_the_legs_over_it_and_the_plan_flies(api: Api) -> None:
         body = {"name": "v", "connection_url": f"udpout://127.0.0.1:{mock.address[1]}"}
         vehicle = api.post("/vehicles", "dispatcher", json=body | {"uav_profile_id": made["uav_profile_id"]})
         body = {"plan_id": plan["id"], "vehicle_id": vehicle.json()["id"]}
-        dispatch = _wait(
+        dispatch = wait_dispatch(
             api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"}
         )
     finally:

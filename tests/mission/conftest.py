@@ -93,10 +93,11 @@ def start_mock(
     faults: Faults | None = None,
     speedup: float = SPEEDUP,
     swap_s: float = 120.0,
+    params: dict[str, float] | None = None,
 ) -> MockAutopilot:
-    """A mock autopilot on a free port, standing at `home`."""
+    """A mock autopilot on a free port, standing at `home`, with PX4 `params` set over its defaults."""
     return MockAutopilot(
-        "udpin://127.0.0.1:0", home, plan.uav, speedup=speedup, swap_s=swap_s, faults=faults
+        "udpin://127.0.0.1:0", home, plan.uav, speedup=speedup, swap_s=swap_s, faults=faults, params=params
     ).start()
 
 
@@ -143,10 +144,7 @@ def dispatch_on_mock(
 ) -> tuple[DispatchState, InMemoryStore, MockAutopilot]:
     """Dispatch `plan` to its end on a mock standing at its start hangar, with `faults` and PX4 `params`."""
     h = plan.sorties[0].from_hangar
-    mock = MockAutopilot(
-        "udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, h.elevation_m), plan.uav, speedup=speedup, swap_s=120.0,
-        faults=faults, params=params,
-    ).start()  # fmt: skip
+    mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), plan, faults, speedup=speedup, params=params)
     store = InMemoryStore()
     d = Dispatcher(plan, url_of(mock), store, SimulatedHangar(0.2), flight_timeout_s=60.0, **dispatcher)
     try:
