@@ -19,6 +19,7 @@ from app.schemas.plan import (
 from app.services import geojson
 from app.services import lines as line_service
 from app.services import plans as service
+from app.services.dispatches import built
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 
@@ -65,8 +66,9 @@ def plan_sorties(session: SessionDep, _key: Viewer, plan_id: IdPath) -> list[Sor
 
 @router.get("/{plan_id}/instance", responses=READ_ERRORS)
 def plan_instance(session: SessionDep, _key: Viewer, plan_id: IdPath) -> dict[str, object]:
-    """The planner input the plan was made from (the instance JSON of DESIGN.md), to reproduce it."""
-    return service.get_plan(session, plan_id).instance
+    """The planner input the plan was made from (the instance JSON of DESIGN.md), to reproduce it; 409
+    while its job has not built it."""
+    return built(service.get_plan(session, plan_id))
 
 
 @router.post("/{plan_id}/cancel", response_model=PlanPublic, responses=WRITE_ERRORS)

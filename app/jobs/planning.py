@@ -18,8 +18,10 @@ from sqlalchemy.exc import DBAPIError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.db import database_unavailable
+from app.errors import DomainError
 from app.models import Plan, PlanSortie
 from app.models.base import utcnow
+from app.services.plans import plan_instance
 from app.services.terrain import survey_instance
 from planner import Instance, Weights, parse_instance
 from planner.solve import Stop, solve
@@ -194,8 +196,15 @@ def run_plan(
 
     outcome: Outcome
     try:
+        try:
+            plan = _built(sessions, plan_id)
+        except DomainError as exc:
+            reason = f"the line cannot be planned so: {exc.detail}"
+            return store_outcome(
+                sessions, plan_id, partial(_finish, plan_id=plan_id, status="failed", status_reason=reason)
+            )
+        assert plan.instance is not None
         with sessions() as session:
-            plan = session.get_one(Plan, plan_id)
             # over the line's DEM the legs are surveyed first; the plan keeps the instance it was made of
             instance = survey_instance(session, plan.line_id, plan.instance)
         weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
@@ -221,6 +230,18 @@ def run_plan(
         else:
             outcome = partial(_store_result, plan=plan, result=result, instance=instance)
     return store_outcome(sessions, plan_id, outcome)
+
+
+def _built(sessions: sessionmaker[Session], plan_id: int) -> Plan:
+    """The plan (detached), its planner instance built from the line now and stored with the count of
+    unassessed towers, unless it has one (a plan queued again); `DomainError` says why it cannot be."""
+    with sessions() as session:
+        plan = session.get_one(Plan, plan_id)
+        if plan.instance is None:
+            plan.instance, unassessed = plan_instance(session, plan)
+            plan.metrics = {**(plan.metrics or {}), "unassessed_towers": unassessed}
+            session.commit()
+        return plan
 
 
 def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance: dict[str, Any]) -> str:

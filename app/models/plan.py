@@ -28,7 +28,10 @@ class Plan(Base):
     time_limit_s: Mapped[float] = mapped_column(Float)
     max_iterations: Mapped[int | None] = mapped_column(Integer)
     seed: Mapped[int] = mapped_column(Integer)
-    instance: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # what the job builds the planner instance of (hangar ids, the towers left by a dispatch, the wind,
+    # the vehicle), then the instance it built and planned (null until its job starts)
+    request: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    instance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     status: Mapped[str] = mapped_column(String(20), default="queued", index=True)
     status_reason: Mapped[str | None] = mapped_column(Text)
     progress: Mapped[float] = mapped_column(Float, default=0.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from sqlalchemy import select, update
 from sqlalchemy.exc import IntegrityError
@@ -36,6 +36,13 @@ class DispatchRunner(Protocol):
     def shutdown(self) -> None: ...
 
 
+def built(plan: Plan) -> dict[str, Any]:
+    """The planner instance a plan's job built; 409 while its job has not started."""
+    if plan.instance is None:
+        raise Conflict(f"plan {plan.id} is {plan.status}: its instance is built when its job starts")
+    return plan.instance
+
+
 def mission_plan(session: Session, plan: Plan) -> MissionPlan:
     """The flyable plan of a done plan: its sorties over the stored instance's positions, with each
     tower's height and ground elevation and each hangar's pad elevation from the database."""
@@ -45,13 +52,14 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         )
     if not plan.result.get("feasible"):
         raise InvalidInput(f"plan_id: plan {plan.id} is not feasible", "plan_id")
+    instance = built(plan)
     towers_db = {
         str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == plan.line_id))
     }
-    names = [h["id"] for h in plan.instance["hangars"]]
+    names = [h["id"] for h in instance["hangars"]]
     hangars_db = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(names)))}
     towers, hangars = {}, {}
-    for t in plan.instance["towers"]:
+    for t in instance["towers"]:
         row = towers_db.get(t["id"])
         if row is None:
             raise InvalidInput(
@@ -60,7 +68,7 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         towers[t["id"]] = GeoTower(
             t["id"], t["lat"], t["lon"], row.ground_elevation_m, row.height_m, t["inspect_s"]
         )
-    for h in plan.instance["hangars"]:
+    for h in instance["hangars"]:
         pad = hangars_db.get(h["id"])
         hangars[h["id"]] = GeoHangar(
             h["id"],
@@ -74,11 +82,11 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
         for s in plan.result["sorties"]
     )
     # the UAV, flight model and wind the planner priced it with, from its stored (validated) instance
-    u, w = plan.instance["uav"], plan.instance.get("wind") or {"speed_mps": 0.0, "from_deg": 0.0}
+    u, w = instance["uav"], instance.get("wind") or {"speed_mps": 0.0, "from_deg": 0.0}
     uav = MissionUav(u["cruise_speed_mps"], u["endurance_s"], u["reserve_fraction"])
     wind = wind_vector(w["speed_mps"], w["from_deg"])
-    flight = Flight(**plan.instance["flight"]) if "flight" in plan.instance else Flight()
-    surveyed = plan.instance.get("terrain")
+    flight = Flight(**instance["flight"]) if "flight" in instance else Flight()
+    surveyed = instance.get("terrain")
     legs = None if surveyed is None else terrain_by_ids(surveyed["legs"])
     return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind, legs)
 
@@ -169,7 +177,8 @@ def left_by(session: Session, dispatch_id: int, line_id: int, need_hangar: bool)
             field,
         )
     inspected = set((dispatch.state or {}).get("inspected", []))
-    towers = [t["id"] for t in plan.instance["towers"] if t["id"] not in inspected]
+    instance = built(plan)
+    towers = [t["id"] for t in instance["towers"] if t["id"] not in inspected]
     if not towers:
         raise InvalidInput(f"{field}: dispatch {dispatch_id} inspected every tower of its plan", field)
     t = dispatch.telemetry
@@ -177,7 +186,7 @@ def left_by(session: Session, dispatch_id: int, line_id: int, need_hangar: bool)
     if t is not None:
         d, nearest = min(
             (distance_m(t["latitude_deg"], t["longitude_deg"], h["lat"], h["lon"]), h["id"])
-            for h in plan.instance["hangars"]
+            for h in instance["hangars"]
         )
         hangar = nearest if d <= AT_HANGAR_M and t["landed_state"] == "ON_GROUND" else None
         where = (

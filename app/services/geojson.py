@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 
 from app.models import Hangar, Line, Plan, RiskAssessment, Tower
 from app.services import lines as line_service
+from app.services.dispatches import built
 
 
 def _point(lon: float, lat: float, props: dict[str, Any]) -> dict[str, Any]:
@@ -102,7 +103,8 @@ def line_geojson(session: Session, line_id: int) -> dict[str, Any]:
 
 def plan_geojson(session: Session, plan: Plan, line: Line) -> dict[str, Any]:
     """A plan's sorties as LineStrings (hangar, towers in order, hangar) over the nodes it was built from."""
-    nodes = {n["id"]: n for n in plan.instance["towers"] + plan.instance["hangars"]}
+    instance = built(plan)
+    nodes = {n["id"]: n for n in instance["towers"] + instance["hangars"]}
     features: list[dict[str, Any]] = []
     for k, sortie in enumerate((plan.result or {}).get("sorties", []), start=1):
         ids = [sortie["from"], *sortie["towers"], sortie["to"]]
@@ -125,7 +127,7 @@ def plan_geojson(session: Session, plan: Plan, line: Line) -> dict[str, Any]:
         )
     order = {t: k for k, t in enumerate((plan.result or {}).get("route", []))}
     for node_id, node in nodes.items():
-        kind = "hangar" if node in plan.instance["hangars"] else "tower"
+        kind = "hangar" if node in instance["hangars"] else "tower"
         props = {"kind": kind, "id": node_id, "route_index": order.get(node_id)}
         if kind == "tower":
             props["risk"] = node["risk"]

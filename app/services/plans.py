@@ -151,17 +151,15 @@ def nearest_to_first_tower(session: Session, line_id: int, hangars: Sequence[Han
     return min(hangars, key=lambda h: (h.lat - first.lat) ** 2 + ((h.lon - first.lon) * scale) ** 2)
 
 
-def line_instance(
+def plan_start(
     session: Session,
     line_id: int,
     uav_profile_id: int,
     hangar_ids: Sequence[int] | None,
     start: int | str | None,
-    only: Collection[str] | None = None,
-) -> tuple[dict[str, Any], Hangar, int]:
-    """The planner instance of a line with one UAV profile (of its towers numbered in `only`, if
-    given); `start` is a hangar id or name (default: the hangar nearest the line's first tower).
-    Returns the instance, the start hangar and the number of unassessed towers."""
+) -> tuple[Line, UavProfile, Sequence[Hangar], Hangar]:
+    """The line, the UAV profile, the hangars of a plan and its start (`start` a hangar id or name;
+    default: the hangar nearest the line's first tower), each checked to exist."""
     line = session.get(Line, line_id)
     if line is None:
         raise InvalidInput(f"line_id: line {line_id} does not exist", "line_id")
@@ -176,6 +174,21 @@ def line_instance(
             field = "start_hangar_id" if isinstance(start, int) else "route"
             raise InvalidInput(f"{field}: hangar {start} is not one of the plan's hangars", field)
         chosen = matches[0]
+    return line, profile, hangars, chosen
+
+
+def line_instance(
+    session: Session,
+    line_id: int,
+    uav_profile_id: int,
+    hangar_ids: Sequence[int] | None,
+    start: int | str | None,
+    only: Collection[str] | None = None,
+) -> tuple[dict[str, Any], Hangar, int]:
+    """The planner instance of a line with one UAV profile (of its towers numbered in `only`, if
+    given), from `plan_start`. Returns the instance, the start hangar and the number of unassessed
+    towers."""
+    line, profile, hangars, chosen = plan_start(session, line_id, uav_profile_id, hangar_ids, start)
     instance, unassessed = build_instance(session, line, profile, hangars, chosen, only)
     return instance, chosen, unassessed
 
@@ -205,8 +218,9 @@ def price_for_vehicle(instance: dict[str, Any], flight_params: dict[str, Any]) -
     uav["cruise_speed_mps"] = params.speed_mps(uav["cruise_speed_mps"])
 
 
-def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str) -> Plan:
-    """Validate the request against the database, store the plan with its instance, queue its job."""
+def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: str) -> Plan:
+    """Check the request against the database, store the plan, queue its job. The job builds the
+    planner instance (`plan_instance`): hundreds of towers are no work for a request."""
     check_solver(data.solver)
     vehicle = None if data.vehicle_id is None else vehicle_for(session, data.vehicle_id, data.uav_profile_id)
     start_id: int | str | None = data.start_hangar_id
@@ -216,18 +230,7 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str
     if data.after_dispatch_id is not None:
         left = left_by(session, data.after_dispatch_id, data.line_id, data.start_hangar_id is None)
         start_id = left.hangar if data.start_hangar_id is None else start_id
-    instance, start, unassessed = line_instance(
-        session,
-        data.line_id,
-        data.uav_profile_id,
-        data.hangar_ids,
-        start_id,
-        None if left is None else left.towers,
-    )
-    if data.wind is not None and data.wind.speed_mps > 0:
-        instance["wind"] = data.wind.model_dump()
-    if vehicle is not None and vehicle.flight_params:
-        price_for_vehicle(instance, vehicle.flight_params)
+    _, _, hangars, start = plan_start(session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id)
     plan = Plan(
         line_id=data.line_id,
         uav_profile_id=data.uav_profile_id,
@@ -239,18 +242,38 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, runner: str
         time_limit_s=data.time_limit_s,
         max_iterations=data.max_iterations,
         seed=data.seed,
-        instance=instance,
-        status="queued",
-        runner=runner,
-        metrics={
-            "unassessed_towers": unassessed,
-            **({} if left is None else {"after_dispatch_id": data.after_dispatch_id}),
+        request={
+            "hangar_ids": [h.id for h in hangars],
+            "towers": None if left is None else list(left.towers),
+            "wind": None if data.wind is None else data.wind.model_dump(),
+            "vehicle_id": data.vehicle_id,
         },
+        status="queued",
+        runner=replica,
+        metrics={} if left is None else {"after_dispatch_id": data.after_dispatch_id},
     )
     session.add(plan)
     session.commit()
     queue.submit(plan.id)
     return plan
+
+
+def plan_instance(session: Session, plan: Plan) -> tuple[dict[str, Any], int]:
+    """The planner instance of a stored plan, from the line as it is now (the plan's job builds it when
+    it starts), and the number of its towers without a risk assessment; `InvalidInput` says why the
+    line cannot be planned so (a hangar deleted since, no towers, a tower no hangar can serve)."""
+    request = plan.request or {}
+    line, profile, hangars, start = plan_start(
+        session, plan.line_id, plan.uav_profile_id, request.get("hangar_ids"), plan.start_hangar_id
+    )
+    instance, unassessed = build_instance(session, line, profile, hangars, start, request.get("towers"))
+    wind = request.get("wind")
+    if wind is not None and wind["speed_mps"] > 0:
+        instance["wind"] = wind
+    vehicle = None if request.get("vehicle_id") is None else session.get(Vehicle, request["vehicle_id"])
+    if vehicle is not None and vehicle.flight_params:
+        price_for_vehicle(instance, vehicle.flight_params)
+    return instance, unassessed
 
 
 def list_plans(

@@ -89,6 +89,7 @@ def test_instance_snapshot_uses_latest_assessment_and_overrides(api: Api, db_url
         towers[2].inspect_s = 90.0
         session.commit()
     plan_id = post_plan(api, made).json()["id"]
+    wait_for(api, plan_id, {"done", "failed"})
     instance = api.get(f"/plans/{plan_id}/instance").json()
     assert instance["crs"] == "wgs84"
     assert [t["risk"] for t in instance["towers"]] == [0.7, 0.4, 1.0]
@@ -313,3 +314,24 @@ def test_any_route_is_scored_against_the_line(api: Api) -> None:
     assert unknown.status_code == 422 and unknown.json()["errors"][0]["field"] == "route"
     not_a_hangar = api.post(url, "planner", json=body | {"route": ["0", "1", "2"]})
     assert not_a_hangar.status_code == 422 and not_a_hangar.json()["errors"][0]["field"] == "route"
+
+
+def test_the_job_builds_the_instance_and_a_line_that_cannot_be_planned_fails_it(
+    blocking_api: tuple[Api, Blocking],
+) -> None:
+    """POST /plans stores the request, not the instance: while the plan waits its instance is 409; a
+    hangar deleted before its job starts fails the plan, naming the hangar."""
+    api, solver = blocking_api
+    made = small_line(api, towers=2)
+    first = post_plan(api, made).json()["id"]
+    assert solver.started.wait(10)
+    second = post_plan(api, made, hangar_ids=made["hangar_ids"]).json()["id"]
+    waiting = api.get(f"/plans/{second}/instance")
+    assert waiting.status_code == 409 and "built when its job starts" in waiting.json()["detail"]
+    gone = made["hangar_ids"][1]
+    assert api.delete(f"/hangars/{gone}", "dispatcher").status_code == 204
+    solver.release.set()
+    assert wait_for(api, first, {"done"})["status"] == "done"
+    failed = wait_for(api, second, {"done", "failed"})
+    assert failed["status"] == "failed", failed
+    assert failed["status_reason"] == f"the line cannot be planned so: hangar_ids: no hangar {gone}"

@@ -67,9 +67,9 @@ def test_train_assess_and_plan_with_the_scores(api: Api) -> None:
     expected = {s.tower_id: s.p_high for s in score(RiskModel.from_dict(model["parameters"]), rows)}
     assert p_by_number == expected
     plan_id = post_plan(api, made).json()["id"]
+    assert wait_for(api, plan_id, {"done"})["metrics"]["unassessed_towers"] == 0
     instance = api.get(f"/plans/{plan_id}/instance").json()
     assert {t["id"]: t["risk"] for t in instance["towers"]} == expected
-    assert wait_for(api, plan_id, {"done"})["metrics"]["unassessed_towers"] == 0
 
 
 def test_training_and_assessing_need_data(api: Api) -> None:

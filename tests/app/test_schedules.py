@@ -16,6 +16,7 @@ from app.jobs.scheduler import Scheduler, latest_slot, run_due
 from app.models import Plan, ScheduleRun
 from tests.app.conftest import BOTH, Api, small_line
 from tests.app.solvers import sortie_per_tower
+from tests.app.test_plans import wait_for
 
 
 def _schedule(api: Api, made: dict[str, Any], cron: str = "0 2 * * *") -> dict[str, Any]:
@@ -170,13 +171,13 @@ def test_a_run_refreshes_risk_before_planning(api: Api, db_url: str) -> None:
     sessions = db.session_factory(db.make_engine(db_url))
     queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower)
     (run_id,) = run_due(sessions, queue, _tomorrow_at(created, 2, 1), "replica-a")
-    queue.shutdown()
     assessed = api.get("/risk-assessments", params={"line_id": made["line_id"]}).json()
     assert assessed["count"] == 4
     with sessions() as session:
         run = session.get(ScheduleRun, run_id)
         assert run is not None and run.error is None and run.plan_id is not None
-        plan = session.get(Plan, run.plan_id)
-        assert plan is not None
-        risks = sorted(t["risk"] for t in plan.instance["towers"])
+    plan = wait_for(api, run.plan_id, {"done", "failed"})  # its job builds the instance
+    queue.shutdown()
+    instance = api.get(f"/plans/{plan['id']}/instance").json()
+    risks = sorted(t["risk"] for t in instance["towers"])
     assert risks == sorted(a["p_high"] for a in assessed["data"])
