@@ -45,9 +45,10 @@ Id = Annotated[int, Field(ge=1, le=2**31 - 1), NotBool]
 
 
 class Input(BaseModel):
-    """Request bodies: unknown fields and non-finite numbers are rejected."""
+    """Request bodies: unknown fields and non-finite numbers are rejected; an enum field holds its plain
+    value (the string the database stores), not the member."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, use_enum_values=True)
 
 
 class Patch(Input):

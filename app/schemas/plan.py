@@ -3,22 +3,34 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from enum import StrEnum
+from typing import TYPE_CHECKING, Annotated, Any, Literal, get_args
 
 from pydantic import Field, model_validator
 
 from app.schemas.common import Id, Input, NotBool, Output, Page, Storable
+from planner import objective
+from planner.solve import SOLVERS
+
+if TYPE_CHECKING:
+    # mypy cannot enumerate members made at run time; the fields hold the plain values (`Input` has
+    # `use_enum_values`), so statically a solver is a str and a risk term the planner's Literal
+    Solver = str
+    RiskTerm = objective.RiskTerm
+else:
+    # the allowed values, defined once: the planner's solver registry and its `RiskTerm` Literal; as
+    # enums, OpenAPI lists them (components `Solver` and `RiskTerm`) and a 422 names them
+    Solver = StrEnum("Solver", {name: name for name in SOLVERS})
+    RiskTerm = StrEnum("RiskTerm", {term: term for term in get_args(objective.RiskTerm)})
 
 Weight = Annotated[float, Field(ge=0, le=1000), NotBool]
-RiskTerm = Literal["ratio", "latency"]
-SolverName = Annotated[str, Field(min_length=1, max_length=50), Storable]
 HangarIds = Annotated[list[Id], Field(min_length=1, max_length=1000)]
 NodeId = Annotated[str, Field(min_length=1, max_length=1_000_000), Storable]
 PlanStatus = Literal["queued", "running", "done", "failed", "cancelled"]
 
 
 class SolverSettings(Input):
-    solver: SolverName = "hgs"
+    solver: Solver = "hgs"
     time_limit_s: Annotated[float, Field(gt=0, le=3600), NotBool] = 10.0
     max_iterations: Annotated[int, Field(ge=1, le=10_000_000), NotBool] | None = None
     seed: Annotated[int, Field(ge=0, le=2**31 - 1), NotBool] = 0

@@ -9,7 +9,7 @@ from croniter import croniter
 from pydantic import AfterValidator, Field
 
 from app.schemas.common import Id, Input, NotBool, Output, Page, Patch, Storable
-from app.schemas.plan import RiskTerm, SolverName, Weight
+from app.schemas.plan import RiskTerm, Solver, Weight
 
 
 def _valid_cron(expr: str) -> str:
@@ -30,7 +30,7 @@ class ScheduleCreate(Input):
     alpha: Weight = 0.5
     beta: Weight = 0.5
     risk_term: RiskTerm = "ratio"
-    solver: SolverName = "hgs"
+    solver: Solver = "hgs"
     time_limit_s: TimeLimit = 60.0
     enabled: bool = True
 
@@ -44,7 +44,7 @@ class ScheduleUpdate(Patch):
     alpha: Weight | None = None
     beta: Weight | None = None
     risk_term: RiskTerm | None = None
-    solver: SolverName | None = None
+    solver: Solver | None = None
     time_limit_s: TimeLimit | None = None
     enabled: bool | None = None
 

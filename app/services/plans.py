@@ -26,7 +26,6 @@ from app.services.dispatches import left_by
 from mission.flight import VehicleParams
 from planner import InstanceError, RouteError, Weights, evaluate, parse_instance, parse_route
 from planner.flight import Flight
-from planner.solve import SOLVERS
 
 UNASSESSED_RISK = 1.0
 MIN_RISK = 1e-6
@@ -134,13 +133,6 @@ def build_instance(
     return instance, unassessed
 
 
-def check_solver(name: str) -> None:
-    if name not in SOLVERS:
-        raise InvalidInput(
-            f"solver: unknown solver '{name}'; choose one of {', '.join(sorted(SOLVERS))}", "solver"
-        )
-
-
 def nearest_to_first_tower(session: Session, line_id: int, hangars: Sequence[Hangar]) -> Hangar:
     """The default start: the hangar nearest the line's first tower, where an inspection along the line
     begins (by the equirectangular approximation, plenty to pick the nearest)."""
@@ -221,7 +213,6 @@ def price_for_vehicle(instance: dict[str, Any], flight_params: dict[str, Any]) -
 def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: str) -> Plan:
     """Check the request against the database, store the plan, queue its job. The job builds the
     planner instance (`plan_instance`): hundreds of towers are no work for a request."""
-    check_solver(data.solver)
     vehicle = None if data.vehicle_id is None else vehicle_for(session, data.vehicle_id, data.uav_profile_id)
     start_id: int | str | None = data.start_hangar_id
     if start_id is None and vehicle is not None and vehicle.home_hangar_id is not None:

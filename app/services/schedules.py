@@ -10,7 +10,6 @@ from sqlalchemy.orm import Session
 from app.models import Hangar, Line, Schedule, ScheduleRun, UavProfile
 from app.schemas.schedule import ScheduleCreate, ScheduleUpdate
 from app.services import crud
-from app.services.plans import check_solver
 
 
 def _check_refs(session: Session, fields: dict[str, object]) -> None:
@@ -24,7 +23,6 @@ def _check_refs(session: Session, fields: dict[str, object]) -> None:
 
 
 def create_schedule(session: Session, data: ScheduleCreate) -> Schedule:
-    check_solver(data.solver)
     fields = data.model_dump()
     _check_refs(session, fields)
     schedule = Schedule(**fields)
@@ -49,8 +47,6 @@ def get_schedule(session: Session, schedule_id: int) -> Schedule:
 def update_schedule(session: Session, schedule_id: int, data: ScheduleUpdate) -> Schedule:
     schedule = get_schedule(session, schedule_id)
     changes = data.changes()
-    if "solver" in changes:
-        check_solver(changes["solver"])
     _check_refs(session, changes)
     crud.apply(schedule, changes)
     crud.commit(session, "the schedule could not be stored")

@@ -11,10 +11,13 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy import text
 
 from app import db
 from app.main import create_app
 from app.models import Plan, RiskAssessment, Tower
+from app.schemas.plan import PlanCreate
+from planner.solve import SOLVERS
 from tests.app.conftest import BOTH, Api, make_keys, service_settings, small_line
 from tests.app.solvers import Blocking, InProcess, failing
 
@@ -291,9 +294,53 @@ def test_the_real_planner_plans_a_line_and_the_route_maps(db_url: str) -> None:
 
 
 def test_unknown_solver_is_422(api: Api) -> None:
-    """A solver name the planner does not have is refused, naming the field."""
-    response = post_plan(api, small_line(api, towers=2), solver="magic")
-    assert response.status_code == 422 and response.json()["errors"][0]["field"] == "solver"
+    """A solver name the planner does not have, or an unknown risk term, is refused naming the field and
+    the allowed values."""
+    made = small_line(api, towers=2)
+    response = post_plan(api, made, solver="magic")
+    assert response.status_code == 422 and response.headers["content-type"] == "application/problem+json"
+    [error] = response.json()["errors"]
+    assert error["field"] == "body.solver" and all(f"'{name}'" in error["message"] for name in SOLVERS)
+    assert response.json()["detail"].startswith("body.solver: Input should be 'hgs', 'exact'")
+    risk = post_plan(api, made, risk_term="worst")
+    assert risk.status_code == 422
+    assert risk.json()["errors"] == [
+        {"field": "body.risk_term", "message": "Input should be 'ratio' or 'latency'"}
+    ]
+
+
+def test_openapi_lists_the_solvers_and_risk_terms(api: Api) -> None:
+    """`PlanCreate.solver` and `.risk_term` are enums in OpenAPI: the planner's registry and risk terms."""
+    spec = api.client.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+
+    def resolved(model: str, field: str) -> dict[str, Any]:
+        prop = schemas[model]["properties"][field]
+        return dict(schemas[prop["$ref"].removeprefix("#/components/schemas/")])
+
+    for model in ("PlanCreate", "ScheduleCreate", "ScheduleUpdate", "RouteEvaluate"):
+        assert resolved(model, "risk_term")["enum"] == ["ratio", "latency"]
+    for model in ("PlanCreate", "ScheduleCreate", "ScheduleUpdate"):
+        assert resolved(model, "solver")["enum"] == list(SOLVERS)
+    assert "hgs" in SOLVERS and "aco+split" in SOLVERS
+    assert schemas["PlanCreate"]["properties"]["solver"]["default"] == "hgs"
+
+
+def test_solver_and_risk_term_are_stored_as_their_names(api: Api, db_url: str) -> None:
+    """The columns hold the plain names ("ga+split", not "Solver.ga+split"), and the plan shows them."""
+    accepted = post_plan(api, small_line(api, towers=2), solver="ga+split", risk_term="latency")
+    assert accepted.status_code == 202, accepted.text
+    plan = wait_for(api, accepted.json()["id"], {"done", "failed"})
+    assert (plan["solver"], plan["risk_term"]) == ("ga+split", "latency")
+    engine = db.make_engine(db_url)
+    with engine.connect() as conn:
+        row = conn.execute(text("SELECT solver, risk_term FROM plans WHERE id = :id"), {"id": plan["id"]})
+        assert tuple(row.one()) == ("ga+split", "latency")
+    engine.dispose()
+    request = PlanCreate(line_id=1, uav_profile_id=1, solver="pso", risk_term="latency")
+    assert type(request.solver) is str and type(request.risk_term) is str
+    assert request.model_dump()["solver"] == "pso"
+    assert type(PlanCreate(line_id=1, uav_profile_id=1).solver) is str  # the default too
 
 
 def test_any_route_is_scored_against_the_line(api: Api) -> None:

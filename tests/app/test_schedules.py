@@ -154,7 +154,16 @@ def test_schedule_validation(api: Api) -> None:
     missing = api.post("/schedules", "planner", json=base | {"line_id": 999})
     assert missing.json()["errors"][0]["field"] == "line_id"
     solver = api.post("/schedules", "planner", json=base | {"solver": "magic"})
-    assert solver.status_code == 422 and solver.json()["errors"][0]["field"] == "solver"
+    assert solver.status_code == 422 and solver.json()["errors"][0]["field"] == "body.solver"
+    assert "'hgs', 'exact'" in solver.json()["errors"][0]["message"]
+    made_one = api.post("/schedules", "planner", json=base | {"solver": "aco+split", "risk_term": "latency"})
+    assert made_one.status_code == 201, made_one.text
+    schedule_url = f"/schedules/{made_one.json()['id']}"
+    bad_patch = api.patch(schedule_url, "planner", json={"risk_term": "worst"})
+    assert bad_patch.status_code == 422 and bad_patch.json()["errors"][0]["field"] == "body.risk_term"
+    assert "'ratio' or 'latency'" in bad_patch.json()["errors"][0]["message"]
+    patched = api.patch(schedule_url, "planner", json={"solver": "pso"}).json()
+    assert (patched["solver"], patched["risk_term"]) == ("pso", "latency")
 
 
 @BOTH
