@@ -49,6 +49,7 @@ class _NoQueue:
     """Plans are run synchronously by the seeding code, so the queue only records."""
 
     def submit(self, plan_id: int) -> None: ...
+    def site(self, siting_id: int) -> None: ...
     def cancel(self, plan_id: int) -> None: ...
     def recover_on_start(self) -> list[int]:
         return []
@@ -102,6 +103,8 @@ def start_service(url: str) -> tuple[subprocess.Popen[bytes], str]:
         "PYTHONPATH": str(REPO),
         "TOWERPATROL_DATABASE_URL": url,
         "TOWERPATROL_SCHEDULER_ENABLED": "false",
+        # the per-key rate limit (1200 a minute) would answer most of the load 429
+        "TOWERPATROL_RATE_LIMIT_PER_MINUTE": "0",
     }
     cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
