@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import threading
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -43,7 +44,7 @@ def _pool(workers: int, database_url: str) -> ProcessPoolExecutor:
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["app.jobs.plan_process"])
     return ProcessPoolExecutor(
-        workers, mp_context=context, initializer=plan_process.start, initargs=(database_url,)
+        workers, mp_context=context, initializer=plan_process.start, initargs=(database_url, os.getpid())
     )
 
 

@@ -6,6 +6,7 @@ queue that started the process stops a job at shutdown by ending the process."""
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -19,11 +20,23 @@ from app.jobs.warmup import WarmUp
 _sessions: sessionmaker[Session] | None = None
 
 
-def start(database_url: str) -> None:
+def start(database_url: str, owner_pid: int) -> None:
     """The process's initializer: an engine that keeps no idle connection (a job writes progress about
-    twice a second, and an outage must leave no stale connection behind)."""
+    twice a second, and an outage must leave no stale connection behind), and a watch that ends this
+    process once the process that made the pool (`owner_pid`) is gone, killed or not, so that no plan
+    is planned on for a service that no longer exists."""
     global _sessions
     _sessions = session_factory(make_engine(database_url, pooled=False))
+    threading.Thread(target=_end_with, args=(owner_pid,), name="owner-watch", daemon=True).start()
+
+
+def _end_with(owner_pid: int, every_s: float = 1.0) -> None:
+    while True:
+        time.sleep(every_s)
+        try:
+            os.kill(owner_pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
 
 
 def warm(warm_up: WarmUp) -> float:

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -91,6 +92,30 @@ def snapshot(db_url: str) -> dict[str, list[tuple[Any, ...]]]:
     return rows
 
 
+def descendants(pid: int) -> set[int]:
+    """The processes under `pid` (children, their children, ...), from /proc."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 PLAN_INPUT = (
     "line_id",
     "uav_profile_id",
@@ -131,7 +156,14 @@ def test_sigkill_during_a_job_marks_the_plan_and_changes_nothing_else(service: S
     assert plan["status"] == "running", plan
     before = snapshot(db_url)
     instance = client.get(f"/plans/{plan_id}/instance", headers=viewer).json()
+    assert service.proc is not None
+    planning = descendants(service.proc.pid)
+    assert planning, "the plan runs in a process of the service's"
     service.kill()
+    deadline = time.monotonic() + 15  # the planning processes end with the service, not 600 s later
+    while any(Path(f"/proc/{pid}").exists() for pid in planning) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in planning if _running(pid)], "a planning process outlived its service"
 
     service.start()
     after_restart = client.get(f"/plans/{plan_id}", headers=viewer).json()
