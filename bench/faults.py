@@ -489,7 +489,7 @@ def through_outage(away: SqliteAway | PostgresAway, outage_s: float, speedup: fl
     began = time.monotonic()
     try:
         with sessions() as session:
-            row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="pending", runner="bench")
+            row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="pending", replica="bench")
             session.add(row)
             session.commit()
             dispatch_id = row.id

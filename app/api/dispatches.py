@@ -8,13 +8,13 @@ from fastapi import APIRouter, Depends, Request, Response, status
 
 from app.api.deps import Dispatcher, IdFilter, IdPath, PageDep, SessionDep, SettingsDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
+from app.models.status import DispatchStatus
 from app.schemas.dispatch import (
     DispatchCreate,
     DispatchesPublic,
     DispatchEventPublic,
     DispatchEventsPublic,
     DispatchPublic,
-    DispatchStatus,
 )
 from app.services import dispatches as service
 

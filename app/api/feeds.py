@@ -13,9 +13,10 @@ from typing import Any
 
 from anyio import to_thread
 
+from app.models.status import DISPATCH_FINAL
+
 Read = Callable[[int, int], tuple[dict[str, Any], list[dict[str, Any]]]]
 """(dispatch id, after event id) -> the dispatch as the API shows it, its events after that id."""
-FINISHED = ("done", "failed", "aborted")
 
 
 @dataclass
@@ -40,7 +41,7 @@ class Feed:
 
     @property
     def ended(self) -> bool:
-        finished = self.dispatch is not None and self.dispatch["status"] in FINISHED
+        finished = self.dispatch is not None and self.dispatch["status"] in DISPATCH_FINAL
         return finished or self.error is not None
 
 

@@ -6,13 +6,13 @@ from fastapi import APIRouter, Request, Response, status
 
 from app.api.deps import IdFilter, IdPath, PageDep, Planner, QueueDep, SessionDep, SettingsDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
+from app.models.status import PlanStatus
 from app.schemas.common import GeoJSON
 from app.schemas.plan import (
     PlanAccepted,
     PlanCreate,
     PlanPublic,
     PlansPublic,
-    PlanStatus,
     PlanSummary,
     SortiePublic,
 )
@@ -38,7 +38,7 @@ def create_plan(
     plan = service.create_plan(session, body, queue, settings.replica_name)
     url = str(request.url_for("get_plan", plan_id=plan.id))
     response.headers["Location"] = url
-    return PlanAccepted(id=plan.id, status="queued", url=url)
+    return PlanAccepted(id=plan.id, status=PlanStatus.QUEUED, url=url)
 
 
 @router.get("", response_model=PlansPublic, responses=READ_ERRORS)

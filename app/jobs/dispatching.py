@@ -27,7 +27,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.db import database_unavailable
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
-from app.models.dispatch import ACTIVE
+from app.models.status import DISPATCH_ACTIVE
 from app.services.dispatch_store import RETRY_FIRST_S, RETRY_MAX_S, DbDispatchStore, backoff
 from app.services.dispatches import mission_plan
 from app.services.terrain import line_dem
@@ -208,7 +208,7 @@ class InProcessDispatchRunner:
             session.execute(
                 update(Dispatch)
                 .where(Dispatch.id == dispatch_id)
-                .values(status="failed", error=error, updated_at=utcnow())
+                .values(status=Status.FAILED, error=error, updated_at=utcnow())
             )
             session.commit()
 
@@ -331,7 +331,7 @@ class InProcessDispatchRunner:
             self._loop.call_soon_threadsafe(dispatcher.request_abort)
             return
         with self.sessions() as session:
-            owner = session.scalar(select(Dispatch.runner).where(Dispatch.id == dispatch_id))
+            owner = session.scalar(select(Dispatch.replica).where(Dispatch.id == dispatch_id))
         if owner == self.replica:
             asyncio.run_coroutine_threadsafe(self._run(dispatch_id, True), self._loop)
 
@@ -340,7 +340,9 @@ class InProcessDispatchRunner:
         with self.sessions() as session:
             ids = list(
                 session.scalars(
-                    select(Dispatch.id).where(Dispatch.runner == self.replica, Dispatch.status.in_(ACTIVE))
+                    select(Dispatch.id).where(
+                        Dispatch.replica == self.replica, Dispatch.status.in_(DISPATCH_ACTIVE)
+                    )
                 )
             )
         for dispatch_id in ids:

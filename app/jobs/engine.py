@@ -47,7 +47,7 @@ from app.jobs.scheduler import run_due
 from app.jobs.siting import run_siting
 from app.models import Dispatch, Plan, SitingRun
 from app.models.base import utcnow
-from app.models.dispatch import ACTIVE
+from app.models.status import DISPATCH_ACTIVE, PlanStatus, SitingStatus
 from app.services.dispatch_store import backoff
 
 log = logging.getLogger(__name__)
@@ -160,7 +160,7 @@ def worker_app(database_url: str, work: Work, tick_cron: str = "* * * * *") -> A
     async def fly(dispatch_id: int) -> str:
         """Fly (or abort, or resume) one dispatch to its end; returns its status."""
         assert work.flights is not None, "a worker on the dispatch queue flies with `Work.flights`"
-        if await asyncio.to_thread(_status, work.sessions, dispatch_id) in ACTIVE:
+        if await asyncio.to_thread(_status, work.sessions, dispatch_id) in DISPATCH_ACTIVE:
             await asyncio.wrap_future(work.flights.fly(dispatch_id))
         return await asyncio.to_thread(_status, work.sessions, dispatch_id)
 
@@ -207,25 +207,27 @@ async def _retry_stalled(app: App, work: Work) -> None:
 
 
 # the rows of the jobs that plan: a stalled one is queued again, or failed
-RUNS: dict[str, tuple[type[Plan] | type[SitingRun], str]] = {
-    "plan": (Plan, "plan_id"),
-    "site": (SitingRun, "siting_id"),
+RUNS: dict[str, tuple[type[Plan] | type[SitingRun], str, type[PlanStatus] | type[SitingStatus]]] = {
+    "plan": (Plan, "plan_id", PlanStatus),
+    "site": (SitingRun, "siting_id", SitingStatus),
 }
 
 
 def _settle_stalled(work: Work, job: Job, again: bool) -> None:
-    model, key = RUNS[job.task_name]
+    model, key, statuses = RUNS[job.task_name]
     row_id = int(job.task_kwargs[key])  # type: ignore[arg-type]
     now = utcnow().isoformat(timespec="seconds")
     stopped = f"the worker planning it stopped (no heartbeat for {work.stalled_after_s:g} s)"
     if again:
-        values: dict[str, object] = {"status": "queued", "started_at": None}
+        values: dict[str, object] = {"status": statuses.QUEUED, "started_at": None}
         values["status_reason"] = f"queued again at {now}: {stopped}"
     else:
-        values = {"status": "failed", "finished_at": utcnow()}
+        values = {"status": statuses.FAILED, "finished_at": utcnow()}
         values["status_reason"] = f"interrupted: {stopped}, {job.attempts + 1} times. Post it again."
     with work.sessions() as session:
-        session.execute(update(model).where(model.id == row_id, model.status == "running").values(**values))
+        session.execute(
+            update(model).where(model.id == row_id, model.status == statuses.RUNNING).values(**values)
+        )
         session.commit()
 
 
@@ -235,7 +237,9 @@ def _defer_undeferred(work: Work) -> None:
     before = utcnow() - timedelta(seconds=UNDEFERRED_AFTER_S)
     with work.sessions() as session:
         queued = session.scalars(
-            select(Plan.id).where(Plan.status == "queued", Plan.created_at < before).order_by(Plan.id)
+            select(Plan.id)
+            .where(Plan.status == PlanStatus.QUEUED, Plan.created_at < before)
+            .order_by(Plan.id)
         ).all()
     for plan_id in queued:
         work.queue.submit(plan_id)

@@ -28,6 +28,7 @@ from app.jobs.planning import (
 from app.jobs.siting import fail_running as fail_siting
 from app.jobs.siting import recover_siting
 from app.jobs.warmup import WarmUp
+from app.models.status import PlanStatus
 
 log = logging.getLogger(__name__)
 
@@ -116,7 +117,7 @@ class LocalJobQueue:
             if job.cancelled():
                 return
             status = job.result()
-            if status == "queued":
+            if status == PlanStatus.QUEUED:
                 log.warning("plan %s left queued, the database is unavailable; the sweep runs it", plan_id)
         except OutcomeNotStored as lost:
             log.warning("%s; it is stored when the database is back", lost)

@@ -21,6 +21,7 @@ from app.db import database_unavailable
 from app.errors import DomainError
 from app.models import Plan, PlanSortie
 from app.models.base import utcnow
+from app.models.status import PlanStatus
 from app.services.plans import plan_instance
 from app.services.terrain import survey_instance
 from planner import Instance, Weights, parse_instance
@@ -83,7 +84,7 @@ def _finish(session: Session, plan_id: int, **values: Any) -> str:
     """Move a running plan to a final state; returns that state, or "gone" if it was not running any more."""
     done = session.execute(
         update(Plan)
-        .where(Plan.id == plan_id, Plan.status == "running")
+        .where(Plan.id == plan_id, Plan.status == PlanStatus.RUNNING)
         .values(finished_at=utcnow(), **values)
     )
     return str(values["status"]) if done.rowcount else "gone"  # type: ignore[attr-defined]
@@ -91,17 +92,17 @@ def _finish(session: Session, plan_id: int, **values: Any) -> str:
 
 def fail_running(session: Session, plan_id: int, reason: str) -> str:
     """Fail a plan that is still running (its job was lost), saying why."""
-    return _finish(session, plan_id, status="failed", status_reason=reason)
+    return _finish(session, plan_id, status=PlanStatus.FAILED, status_reason=reason)
 
 
 def _requeue(session: Session, plan_id: int) -> str:
     """Put back a plan whose job could not load it (the sweep of `recover_plans` runs it again)."""
     session.execute(
         update(Plan)
-        .where(Plan.id == plan_id, Plan.status == "running")
-        .values(status="queued", started_at=None)
+        .where(Plan.id == plan_id, Plan.status == PlanStatus.RUNNING)
+        .values(status=PlanStatus.QUEUED, started_at=None)
     )
-    return "queued"
+    return PlanStatus.QUEUED
 
 
 def _commit(sessions: sessionmaker[Session], write: Outcome) -> str:
@@ -122,7 +123,10 @@ def store_outcome(sessions: sessionmaker[Session], plan_id: int, write: Outcome)
         log.exception("plan %s: the database refused its outcome", plan_id)
         why = str(exc.orig) if isinstance(exc, DBAPIError) else type(exc).__name__
     refused = partial(
-        _finish, plan_id=plan_id, status="failed", status_reason=f"the outcome could not be stored: {why}"
+        _finish,
+        plan_id=plan_id,
+        status=PlanStatus.FAILED,
+        status_reason=f"the outcome could not be stored: {why}",
     )
     try:
         return _commit(sessions, refused)
@@ -137,12 +141,12 @@ def _claim(sessions: sessionmaker[Session], plan_id: int) -> str:
     with sessions() as session:
         started = session.execute(
             update(Plan)
-            .where(Plan.id == plan_id, Plan.status == "queued")
-            .values(status="running", started_at=utcnow())
+            .where(Plan.id == plan_id, Plan.status == PlanStatus.QUEUED)
+            .values(status=PlanStatus.RUNNING, started_at=utcnow())
         )
         session.commit()
         if started.rowcount:  # type: ignore[attr-defined]
-            return "running"
+            return PlanStatus.RUNNING
         status = session.scalar(select(Plan.status).where(Plan.id == plan_id))
         return status or "missing"
 
@@ -163,8 +167,8 @@ def run_plan(
         if not database_unavailable(exc):
             raise
         log.warning("plan %s left queued, the database is unavailable: %s", plan_id, exc)
-        return "queued"
-    if status != "running":
+        return PlanStatus.QUEUED
+    if status != PlanStatus.RUNNING:
         return status
     last = 0.0
     cancelled = False
@@ -201,7 +205,9 @@ def run_plan(
         except DomainError as exc:
             reason = f"the line cannot be planned so: {exc.detail}"
             return store_outcome(
-                sessions, plan_id, partial(_finish, plan_id=plan_id, status="failed", status_reason=reason)
+                sessions,
+                plan_id,
+                partial(_finish, plan_id=plan_id, status=PlanStatus.FAILED, status_reason=reason),
             )
         assert plan.instance is not None
         with sessions() as session:
@@ -222,11 +228,11 @@ def run_plan(
             raise OutcomeNotStored(plan_id, partial(_requeue, plan_id=plan_id)) from exc
         log.exception("plan %s failed", plan_id)
         reason = f"the planner failed: {exc}"
-        outcome = partial(_finish, plan_id=plan_id, status="failed", status_reason=reason)
+        outcome = partial(_finish, plan_id=plan_id, status=PlanStatus.FAILED, status_reason=reason)
     else:
         if cancelled or stop.is_set():
             reason = "cancelled on request while running"
-            outcome = partial(_finish, plan_id=plan_id, status="cancelled", status_reason=reason)
+            outcome = partial(_finish, plan_id=plan_id, status=PlanStatus.CANCELLED, status_reason=reason)
         else:
             outcome = partial(_store_result, plan=plan, result=result, instance=instance)
     return store_outcome(sessions, plan_id, outcome)
@@ -273,14 +279,20 @@ def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance
         return _finish(
             session,
             plan.id,
-            status="failed",
+            status=PlanStatus.FAILED,
             status_reason=reason,
             result=result,
             metrics=metrics,
             instance=instance,
         )
     done = _finish(
-        session, plan.id, status="done", result=result, metrics=metrics, progress=1.0, instance=instance
+        session,
+        plan.id,
+        status=PlanStatus.DONE,
+        result=result,
+        metrics=metrics,
+        progress=1.0,
+        instance=instance,
     )
     if done == "gone":
         return done
@@ -302,7 +314,7 @@ def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance
 
 def recover_plans(
     session: Session,
-    runner: str,
+    replica: str,
     alive: Callable[[], Collection[int]] = frozenset,
     at_restart: bool = True,
 ) -> list[int]:
@@ -311,13 +323,15 @@ def recover_plans(
     re-submit. `alive` (the plans that have a job) is asked after the plans are read, so that a job that
     starts meanwhile is never taken for lost. At a restart no job is alive yet."""
     rows = session.execute(
-        select(Plan.id, Plan.status).where(Plan.runner == runner, Plan.status.in_(("running", "queued")))
+        select(Plan.id, Plan.status).where(
+            Plan.replica == replica, Plan.status.in_((PlanStatus.RUNNING, PlanStatus.QUEUED))
+        )
     ).all()
     if not rows:
         return []
     keep = alive()
-    running = [plan_id for plan_id, status in rows if status == "running" and plan_id not in keep]
-    queued = [plan_id for plan_id, status in rows if status == "queued" and plan_id not in keep]
+    running = [plan_id for plan_id, status in rows if status == PlanStatus.RUNNING and plan_id not in keep]
+    queued = [plan_id for plan_id, status in rows if status == PlanStatus.QUEUED and plan_id not in keep]
     now = utcnow().isoformat(timespec="seconds")
     if at_restart:
         lost = f"the service stopped while this job was running; found at restart {now}"
@@ -328,15 +342,17 @@ def recover_plans(
     if running:
         session.execute(
             update(Plan)
-            .where(Plan.id.in_(running), Plan.status == "running")
+            .where(Plan.id.in_(running), Plan.status == PlanStatus.RUNNING)
             .values(
-                status="failed",
+                status=PlanStatus.FAILED,
                 finished_at=utcnow(),
                 status_reason=f"interrupted: {lost}. Post the plan again to re-run it.",
             )
         )
     if queued:
         session.execute(
-            update(Plan).where(Plan.id.in_(queued), Plan.status == "queued").values(status_reason=again)
+            update(Plan)
+            .where(Plan.id.in_(queued), Plan.status == PlanStatus.QUEUED)
+            .values(status_reason=again)
         )
     return queued

@@ -12,6 +12,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.errors import DomainError
 from app.models import SitingRun
 from app.models.base import utcnow
+from app.models.status import SitingStatus
 from app.schemas.siting import SitingRequest
 from app.services.siting import apply_layout, layouts_of
 
@@ -21,7 +22,7 @@ log = logging.getLogger(__name__)
 def _finish(session: Session, run_id: int, **values: Any) -> str:
     done = session.execute(
         update(SitingRun)
-        .where(SitingRun.id == run_id, SitingRun.status == "running")
+        .where(SitingRun.id == run_id, SitingRun.status == SitingStatus.RUNNING)
         .values(finished_at=utcnow(), **values)
     )
     return str(values["status"]) if done.rowcount else "gone"  # type: ignore[attr-defined]
@@ -32,8 +33,8 @@ def run_siting(sessions: sessionmaker[Session], run_id: int) -> str:
     with sessions() as session:
         started = session.execute(
             update(SitingRun)
-            .where(SitingRun.id == run_id, SitingRun.status == "queued")
-            .values(status="running", started_at=utcnow())
+            .where(SitingRun.id == run_id, SitingRun.status == SitingStatus.QUEUED)
+            .values(status=SitingStatus.RUNNING, started_at=utcnow())
         )
         session.commit()
         run = session.get_one(SitingRun, run_id)
@@ -47,21 +48,23 @@ def run_siting(sessions: sessionmaker[Session], run_id: int) -> str:
             created = apply_layout(session, run.line_id, picked, data.battery_sets) if data.apply else []
         except DomainError as exc:
             session.rollback()
-            status = _finish(session, run_id, status="failed", status_reason=exc.detail)
+            status = _finish(session, run_id, status=SitingStatus.FAILED, status_reason=exc.detail)
         except Exception as exc:
             log.exception("siting run %s failed", run_id)
             session.rollback()
-            status = _finish(session, run_id, status="failed", status_reason=f"siting failed: {exc}")
+            status = _finish(
+                session, run_id, status=SitingStatus.FAILED, status_reason=f"siting failed: {exc}"
+            )
         else:
             values = {"layouts": layouts, "chosen": chosen, "created_hangar_ids": created}
-            status = _finish(session, run_id, status="done", **values)
+            status = _finish(session, run_id, status=SitingStatus.DONE, **values)
         session.commit()
     return status
 
 
 def fail_running(session: Session, run_id: int, reason: str) -> str:
     """Fail a run that is still running (its job was lost), saying why."""
-    return _finish(session, run_id, status="failed", status_reason=reason)
+    return _finish(session, run_id, status=SitingStatus.FAILED, status_reason=reason)
 
 
 def recover_siting(session: Session, replica: str) -> list[int]:
@@ -69,11 +72,11 @@ def recover_siting(session: Session, replica: str) -> list[int]:
     queued ones are returned to be run."""
     rows = session.execute(
         select(SitingRun.id, SitingRun.status).where(
-            SitingRun.replica == replica, SitingRun.status.in_(("running", "queued"))
+            SitingRun.replica == replica, SitingRun.status.in_((SitingStatus.RUNNING, SitingStatus.QUEUED))
         )
     ).all()
     now = utcnow().isoformat(timespec="seconds")
     for run_id, status in rows:
-        if status == "running":
+        if status == SitingStatus.RUNNING:
             fail_running(session, run_id, f"interrupted: the service stopped while it ran; found at {now}")
-    return [run_id for run_id, status in rows if status == "queued"]
+    return [run_id for run_id, status in rows if status == SitingStatus.QUEUED]

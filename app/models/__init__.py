@@ -6,14 +6,13 @@ from app.models.dispatch import Dispatch, DispatchEvent
 from app.models.fleet import UavProfile, Vehicle
 from app.models.hangar import Hangar
 from app.models.line import Line, Tower
-from app.models.plan import PLAN_STATUSES, Plan, PlanSortie
+from app.models.plan import Plan, PlanSortie
 from app.models.risk import RiskAssessment, RiskModel, RiskRecord
 from app.models.schedule import Schedule, ScheduleRun
 from app.models.siting import SitingRun
 from app.models.terrain import TerrainRaster
 
 __all__ = [
-    "PLAN_STATUSES",
     "ROLES",
     "ApiKey",
     "AuditEntry",

@@ -15,11 +15,9 @@ from sqlalchemy import JSON, ForeignKey, Index, Integer, String, Text, text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
+from app.models.status import DISPATCH_ACTIVE, DispatchStatus
 
-ACTIVE = ("pending", "running", "held", "link_lost")
-"""The statuses of a dispatch that has its vehicle: held waits for the weather, link_lost for the vehicle
-to be heard again."""
-_ACTIVE_SQL = text("status IN ({})".format(", ".join(f"'{s}'" for s in ACTIVE)))
+_ACTIVE_SQL = text("status IN ({})".format(", ".join(f"'{s}'" for s in DISPATCH_ACTIVE)))
 
 
 class Dispatch(Base):
@@ -38,11 +36,13 @@ class Dispatch(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     plan_id: Mapped[int] = mapped_column(ForeignKey("plans.id", ondelete="RESTRICT"), index=True)
     vehicle_id: Mapped[int] = mapped_column(ForeignKey("vehicles.id", ondelete="RESTRICT"), index=True)
-    status: Mapped[str] = mapped_column(String(20), default="pending", index=True)
+    status: Mapped[str] = mapped_column(String(20), default=DispatchStatus.PENDING, index=True)
     state: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     error: Mapped[str | None] = mapped_column(Text)
     telemetry: Mapped[dict[str, Any] | None] = mapped_column(JSON)
-    runner: Mapped[str] = mapped_column(String(200))
+    replica: Mapped[str] = mapped_column(String(200))
+    """The replica (`TOWERPATROL_REPLICA_NAME`) that flies the dispatch (the one that accepted or resumed
+    it)."""
     continues_id: Mapped[int | None] = mapped_column(
         ForeignKey("dispatches.id", ondelete="RESTRICT"), unique=True, index=True
     )

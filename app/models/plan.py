@@ -10,8 +10,7 @@ from sqlalchemy import JSON, Boolean, Float, ForeignKey, Integer, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
-
-PLAN_STATUSES = ("queued", "running", "done", "failed", "cancelled")
+from app.models.status import PlanStatus
 
 
 class Plan(Base):
@@ -32,12 +31,13 @@ class Plan(Base):
     # the vehicle), then the instance it built and planned (null until its job starts)
     request: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     instance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
-    status: Mapped[str] = mapped_column(String(20), default="queued", index=True)
+    status: Mapped[str] = mapped_column(String(20), default=PlanStatus.QUEUED, index=True)
     status_reason: Mapped[str | None] = mapped_column(Text)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     best_objective: Mapped[float | None] = mapped_column(Float)
     cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
-    runner: Mapped[str] = mapped_column(String(200))
+    replica: Mapped[str] = mapped_column(String(200))
+    """The replica (`TOWERPATROL_REPLICA_NAME`) that accepted the plan and runs its job."""
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     metrics: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import StrictBool, model_validator
 
+from app.models.status import DispatchStatus
 from app.schemas.common import Id, Input, Output, Page
-
-DispatchStatus = Literal["pending", "running", "held", "link_lost", "done", "failed", "aborted"]
-"""`held`: a sortie waits on the ground for the weather (the vehicle stays the dispatch's); `link_lost`:
-no telemetry from the vehicle in flight, which flies on by its failsafe while the service waits for it."""
 
 
 class DispatchCreate(Input):
@@ -64,7 +61,7 @@ class DispatchPublic(Output):
     @model_validator(mode="after")
     def _live(self) -> DispatchPublic:
         if self.telemetry is not None:
-            self.telemetry.live = self.status in ("running", "held")
+            self.telemetry.live = self.status in (DispatchStatus.RUNNING, DispatchStatus.HELD)
         return self
 
 

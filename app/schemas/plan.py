@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from datetime import datetime
 from enum import StrEnum
-from typing import TYPE_CHECKING, Annotated, Any, Literal, get_args
+from typing import TYPE_CHECKING, Annotated, Any, get_args
 
 from pydantic import Field, model_validator
 
+from app.models.status import PlanStatus
 from app.schemas.common import Id, Input, NotBool, Output, Page, Storable
 from planner import objective
 from planner.solve import SOLVERS
@@ -26,7 +27,6 @@ else:
 Weight = Annotated[float, Field(ge=0, le=1000), NotBool]
 HangarIds = Annotated[list[Id], Field(min_length=1, max_length=1000)]
 NodeId = Annotated[str, Field(min_length=1, max_length=1_000_000), Storable]
-PlanStatus = Literal["queued", "running", "done", "failed", "cancelled"]
 
 
 class SolverSettings(Input):

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import Field
 
+from app.models.status import SitingStatus
 from app.schemas.common import Id, Input, NotBool, Output
 
 K = Annotated[int, Field(ge=1, le=200), NotBool]
@@ -27,9 +28,6 @@ class SitingRequest(Input):
     apply: bool = False
     choose_k: K | None = None
     battery_sets: Annotated[int, Field(ge=1, le=1000), NotBool] = 4
-
-
-SitingStatus = Literal["queued", "running", "done", "failed"]
 
 
 class SitingAccepted(Output):

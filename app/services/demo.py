@@ -23,6 +23,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.errors import DomainError
 from app.jobs.local import LocalJobQueue
 from app.models import Hangar, Line, Plan, RiskAssessment, UavProfile, Vehicle
+from app.models.status import PLAN_FINISHED, PlanStatus
 from app.schemas.fleet import UavProfileCreate, VehicleCreate, VehicleUpdate
 from app.schemas.line import LineCreate
 from app.schemas.plan import PlanCreate
@@ -273,18 +274,18 @@ def _paper20_plan(bind: Engine) -> None:
         while time.monotonic() < deadline:
             with sessions() as session:
                 plan = session.get(Plan, plan_id)
-                if plan is not None and plan.status in plans.FINISHED:
+                if plan is not None and plan.status in PLAN_FINISHED:
                     break
             time.sleep(0.1)
     finally:
         queue.shutdown()
-    if plan is None or plan.status != "done":
+    if plan is None or plan.status != PlanStatus.DONE:
         raise DomainError(f"the demo plan of {PAPER20_LINE} did not finish: {plan and plan.status_reason}")
 
 
 def _paper20_plan_exists(session: Session) -> bool:
     start = select(Hangar.id).where(Hangar.name == "I").scalar_subquery()
-    stmt = select(Plan.id).where(Plan.start_hangar_id == start, Plan.status == "done")
+    stmt = select(Plan.id).where(Plan.start_hangar_id == start, Plan.status == PlanStatus.DONE)
     return session.scalar(stmt.limit(1)) is not None
 
 

@@ -14,12 +14,13 @@ from sqlalchemy.orm import Session
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.models.base import utcnow
-from app.models.dispatch import ACTIVE
+from app.models.status import DISPATCH_ACTIVE, DISPATCH_STOPPED, DispatchStatus, PlanStatus
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
 from mission.geodesy import distance_m
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
+from mission.store import Step
 from planner.flight import Flight, wind_vector
 
 
@@ -46,7 +47,7 @@ def built(plan: Plan) -> dict[str, Any]:
 def mission_plan(session: Session, plan: Plan) -> MissionPlan:
     """The flyable plan of a done plan: its sorties over the stored instance's positions, with each
     tower's height and ground elevation and each hangar's pad elevation from the database."""
-    if plan.status != "done" or not plan.result:
+    if plan.status != PlanStatus.DONE or not plan.result:
         raise InvalidInput(
             f"plan_id: plan {plan.id} is {plan.status}; only a done plan can be flown", "plan_id"
         )
@@ -98,10 +99,10 @@ def _continued(session: Session, plan: Plan, from_start: bool) -> int | None:
     latest = session.scalar(select(Dispatch).where(Dispatch.plan_id == plan.id).order_by(Dispatch.id.desc()))
     if latest is None:
         return None
-    if latest.status in ACTIVE:
+    if latest.status in DISPATCH_ACTIVE:
         raise Conflict(f"plan {plan.id} is being flown by dispatch {latest.id} (vehicle {latest.vehicle_id})")
-    done = latest.state is not None and "done" in latest.state.get("steps", [])
-    if from_start or latest.status not in ("failed", "aborted") or not done:
+    done = latest.state is not None and Step.DONE in latest.state.get("steps", [])
+    if from_start or latest.status not in DISPATCH_STOPPED or not done:
         return None
     return latest.id
 
@@ -115,7 +116,7 @@ def _commit_active(session: Session, vehicle_id: int, otherwise: str) -> None:
     except IntegrityError:
         session.rollback()
         busy = session.scalar(
-            select(Dispatch.id).where(Dispatch.vehicle_id == vehicle_id, Dispatch.status.in_(ACTIVE))
+            select(Dispatch.id).where(Dispatch.vehicle_id == vehicle_id, Dispatch.status.in_(DISPATCH_ACTIVE))
         )
         raise Conflict(f"vehicle {vehicle_id} is flying dispatch {busy}" if busy else otherwise) from None
 
@@ -134,7 +135,11 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
         raise InvalidInput(f"plan_id: plan {plan.id} cannot be flown: {exc}", "plan_id") from None
     continues = _continued(session, plan, data.from_start)
     dispatch = Dispatch(
-        plan_id=plan.id, vehicle_id=data.vehicle_id, status="pending", runner=replica, continues_id=continues
+        plan_id=plan.id,
+        vehicle_id=data.vehicle_id,
+        status=DispatchStatus.PENDING,
+        replica=replica,
+        continues_id=continues,
     )
     session.add(dispatch)
     _commit_active(
@@ -170,7 +175,7 @@ def left_by(session: Session, dispatch_id: int, line_id: int, need_hangar: bool)
         raise InvalidInput(
             f"{field}: dispatch {dispatch_id} flew line {plan.line_id}, not line {line_id}", field
         )
-    if dispatch.status not in ("failed", "aborted"):
+    if dispatch.status not in DISPATCH_STOPPED:
         raise InvalidInput(
             f"{field}: dispatch {dispatch_id} is {dispatch.status}; only what a failed or aborted dispatch "
             "left can be planned",
@@ -229,7 +234,7 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
     """Fly the sorties a failed dispatch left: it resumes from its stored steps (a finished sortie is
     never flown again), on this replica. The plan must still be flyable and the vehicle free."""
     dispatch = get_dispatch(session, dispatch_id)
-    if dispatch.status != "failed":
+    if dispatch.status != DispatchStatus.FAILED:
         raise Conflict(f"dispatch {dispatch_id} is {dispatch.status}; only a failed dispatch can be resumed")
     newer = session.scalar(
         select(Dispatch.id).where(Dispatch.plan_id == dispatch.plan_id, Dispatch.id > dispatch_id).limit(1)
@@ -245,7 +250,7 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
         mission_plan(session, plan)
     except (InvalidInput, ValueError) as exc:
         raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
-    dispatch.status, dispatch.error, dispatch.runner = "pending", None, replica
+    dispatch.status, dispatch.error, dispatch.replica = DispatchStatus.PENDING, None, replica
     dispatch.abort_requested_at = None  # an abort asked before it failed is no abort of the resumed one
     _commit_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
     runner.start(dispatch.id)
@@ -256,7 +261,7 @@ def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -
     """Ask the dispatch to abort, through the database (`abort_requested_at`): whichever replica flies
     it sees that and lands the vehicle; this replica's runner is told at once too."""
     dispatch = get_dispatch(session, dispatch_id)
-    if dispatch.status not in ACTIVE:
+    if dispatch.status not in DISPATCH_ACTIVE:
         raise Conflict(f"dispatch {dispatch_id} is already {dispatch.status}")
     session.execute(
         update(Dispatch)

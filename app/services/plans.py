@@ -19,6 +19,7 @@ from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, Plan, PlanSortie, Tower, UavProfile, Vehicle
 from app.models.base import utcnow
+from app.models.status import PLAN_FINISHED, PlanStatus
 from app.schemas.plan import PlanCreate, RouteEvaluate
 from app.services import crud
 from app.services import lines as line_service
@@ -29,7 +30,6 @@ from planner.flight import Flight
 
 UNASSESSED_RISK = 1.0
 MIN_RISK = 1e-6
-FINISHED = ("done", "failed", "cancelled")
 
 
 def plan_hangars(session: Session, line_id: int, hangar_ids: Sequence[int] | None) -> list[Hangar]:
@@ -239,8 +239,8 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: st
             "wind": None if data.wind is None else data.wind.model_dump(),
             "vehicle_id": data.vehicle_id,
         },
-        status="queued",
-        runner=replica,
+        status=PlanStatus.QUEUED,
+        replica=replica,
         metrics={} if left is None else {"after_dispatch_id": data.after_dispatch_id},
     )
     session.add(plan)
@@ -285,12 +285,14 @@ def get_plan(session: Session, plan_id: int) -> Plan:
 def cancel_plan(session: Session, plan_id: int, queue: JobQueue) -> Plan:
     """A queued plan is cancelled at once; a running one is asked to stop at its next progress report."""
     plan = get_plan(session, plan_id)
-    if plan.status in FINISHED:
+    if plan.status in PLAN_FINISHED:
         raise Conflict(f"plan {plan_id} is already {plan.status}")
     stopped = session.execute(
         update(Plan)
-        .where(Plan.id == plan_id, Plan.status == "queued")
-        .values(status="cancelled", status_reason="cancelled before it started", finished_at=utcnow())
+        .where(Plan.id == plan_id, Plan.status == PlanStatus.QUEUED)
+        .values(
+            status=PlanStatus.CANCELLED, status_reason="cancelled before it started", finished_at=utcnow()
+        )
     )
     if stopped.rowcount == 0:  # type: ignore[attr-defined]
         session.execute(update(Plan).where(Plan.id == plan_id).values(cancel_requested=True))
@@ -302,7 +304,7 @@ def cancel_plan(session: Session, plan_id: int, queue: JobQueue) -> Plan:
 
 def delete_plan(session: Session, plan_id: int) -> None:
     plan = get_plan(session, plan_id)
-    if plan.status not in FINISHED:
+    if plan.status not in PLAN_FINISHED:
         raise Conflict(f"plan {plan_id} is {plan.status}: cancel it first")
     crud.delete(session, plan, f"plan {plan_id}")
 

@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, SitingRun, UavProfile
+from app.models.status import SitingStatus
 from app.schemas.siting import SitingRequest
 from app.services import crud
 from app.services.plans import tower_nodes, uav_of
@@ -128,7 +129,7 @@ def create_siting(
         line_id=line_id,
         request=data.model_dump(mode="json"),
         spec=siting_spec(session, line_id, data),
-        status="queued",
+        status=SitingStatus.QUEUED,
         replica=replica,
     )
     session.add(run)

@@ -152,7 +152,7 @@ def test_the_store_keeps_what_an_outage_cannot_take_and_writes_it_once_back(
     engine = db.make_engine(outage.url)
     sessions = db.session_factory(engine)
     with sessions() as session:
-        row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="pending", runner="test")
+        row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="pending", replica="test")
         session.add(row)
         session.commit()
         dispatch_id = row.id

@@ -138,7 +138,7 @@ def test_one_active_dispatch_per_vehicle_is_enforced_by_the_database(api: Api, d
 
     sessions = db.session_factory(db.make_engine(db_url))
     with sessions() as session, pytest.raises(IntegrityError):  # another replica, past any check
-        session.add(Dispatch(plan_id=plans[1], vehicle_id=vehicle_id, status="running", runner="other"))
+        session.add(Dispatch(plan_id=plans[1], vehicle_id=vehicle_id, status="running", replica="other"))
         session.commit()
     assert wait_dispatch(api, won, {"failed", "done", "aborted"})["status"] == "failed"  # no vehicle answered
     again = api.post("/dispatches", "dispatcher", json={"plan_id": plans[1], "vehicle_id": vehicle_id})
@@ -396,7 +396,7 @@ def test_telemetry_is_written_on_changes_and_at_most_once_an_interval_otherwise(
     engine = db.make_engine(db_url)
     sessions = db.session_factory(engine)
     with sessions() as session:
-        row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="done", runner="test")
+        row = Dispatch(plan_id=plan_id, vehicle_id=vehicle_id, status="done", replica="test")
         session.add(row)
         session.commit()
         dispatch_id = row.id

@@ -194,7 +194,7 @@ def test_the_sweep_settles_plans_whose_job_was_lost(outage: Outage) -> None:
             columns = ("line_id", "uav_profile_id", "start_hangar_id", "alpha", "beta", "risk_term")
             columns += ("solver", "time_limit_s", "seed", "instance")
             base = {c: getattr(source, c) for c in columns}
-            lost = [Plan(**base, status=s, runner="test") for s in ("running", "queued")]
+            lost = [Plan(**base, status=s, replica="test") for s in ("running", "queued")]
             session.add_all(lost)
             session.commit()
         failed = wait_for(api, lost[0].id, {"failed", "done"})

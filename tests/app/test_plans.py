@@ -249,12 +249,12 @@ def test_restart_recovery_settles_this_replicas_plans(db_url: str) -> None:
         instance = api.get(f"/plans/{instance_of}/instance").json()
     with sessions() as session:
         ids = {}
-        for name, status, runner in (
+        for name, status, replica in (
             ("running", "running", "test"),
             ("queued", "queued", "test"),
             ("other", "running", "other-replica"),
         ):
-            plan = Plan(**base, instance=instance, status=status, runner=runner)
+            plan = Plan(**base, instance=instance, status=status, replica=replica)
             session.add(plan)
             session.flush()
             ids[name] = plan.id

@@ -75,7 +75,7 @@ def test_a_hundred_open_streams_hold_no_connection(served: tuple[FastAPI, str, d
     with app.state.sessions() as session:  # a dispatch that stays running: nobody flies it
         dispatch_id = session.execute(
             insert(Dispatch)
-            .values(plan_id=plan_id, vehicle_id=vehicle_id, status="running", runner="elsewhere")
+            .values(plan_id=plan_id, vehicle_id=vehicle_id, status="running", replica="elsewhere")
             .returning(Dispatch.id)
         ).scalar_one()
         session.commit()

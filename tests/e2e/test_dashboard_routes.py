@@ -99,7 +99,7 @@ def test_the_stream_replays_a_finished_dispatch_and_ends(api: Api, db_url: str) 
         vehicle = Vehicle(name="quad", connection_url=url, uav_profile_id=plan["uav_profile_id"])
         session.add(vehicle)
         session.flush()
-        dispatch = Dispatch(plan_id=plan["id"], vehicle_id=vehicle.id, status="pending", runner="test")
+        dispatch = Dispatch(plan_id=plan["id"], vehicle_id=vehicle.id, status="pending", replica="test")
         session.add(dispatch)
         session.commit()
         dispatch_id = dispatch.id
