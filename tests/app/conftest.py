@@ -23,6 +23,7 @@ from app.models import ROLES
 from app.services import access
 from app.settings import Settings
 from mission.mock.autopilot import MockAutopilot
+from mission.plan import UavProfile
 from tests.app.solvers import sortie_per_tower
 
 POSTGRES_ENV = "TOWERPATROL_TEST_POSTGRES_URL"
@@ -168,6 +169,17 @@ def small_line(api: Api, towers: int = 6, name: str = "test line") -> dict[str, 
 
 
 HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
+
+
+@contextmanager
+def mock_vehicle(speedup: float) -> Iterator[MockAutopilot]:
+    """A mock quadrotor `speedup` times faster than life, standing in hangar 1 of the small test line."""
+    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=speedup, swap_s=30)
+    mock.start()
+    try:
+        yield mock
+    finally:
+        mock.stop()
 
 
 def fly_setup(api: Api, mock: MockAutopilot, towers: int) -> tuple[dict[str, Any], int, int]:

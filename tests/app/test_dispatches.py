@@ -25,6 +25,7 @@ from tests.app.conftest import (
     Api,
     dispatch_until,
     fly_setup,
+    mock_vehicle,
     service_settings,
     small_line,
     wait_dispatch,
@@ -37,11 +38,9 @@ pytestmark = BOTH
 
 @pytest.fixture
 def vehicle() -> Iterator[MockAutopilot]:
-    """A mock quadrotor, 500x faster than life, standing in hangar 1."""
-    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=500, swap_s=30)
-    mock.start()
-    yield mock
-    mock.stop()
+    """The mock at 500x, in hangar 1."""
+    with mock_vehicle(500) as mock:
+        yield mock
 
 
 def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: MockAutopilot) -> None:
@@ -148,10 +147,8 @@ def test_one_active_dispatch_per_vehicle_is_enforced_by_the_database(api: Api, d
 @pytest.fixture
 def slow_vehicle() -> Iterator[MockAutopilot]:
     """The mock at 50x: a sortie lasts seconds, longer than an abort takes through the database."""
-    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=50, swap_s=30)
-    mock.start()
-    yield mock
-    mock.stop()
+    with mock_vehicle(50) as mock:
+        yield mock
 
 
 def test_an_abort_asked_of_another_replica_reaches_the_one_flying(

@@ -24,13 +24,19 @@ from app.jobs.engine import conninfo
 from app.main import create_app
 from app.models import Plan, Schedule, ScheduleRun
 from mission.mock.autopilot import MockAutopilot
-from mission.plan import UavProfile
-from tests.app.conftest import REPO, Api, fresh_postgres_database, make_keys, service_settings, small_line
+from tests.app.conftest import (
+    REPO,
+    Api,
+    fresh_postgres_database,
+    make_keys,
+    mock_vehicle,
+    service_settings,
+    small_line,
+)
 from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
 from tests.app.test_risk_and_siting import sited
 
-HOME = (-17.4, -66.149, 0.0)  # hangar 1 of the small test line
 FINAL = {"done", "failed", "aborted"}
 ENGINE = {
     "TOWERPATROL_JOB_ENGINE": "procrastinate",
@@ -191,11 +197,9 @@ def test_every_schedule_slot_runs_once_across_two_workers(pg_url: str, tmp_path:
 
 @pytest.fixture
 def vehicle() -> Iterator[MockAutopilot]:
-    """A mock quadrotor, 300x faster than life, standing in hangar 1 of the small test line."""
-    mock = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=300, swap_s=30)
-    mock.start()
-    yield mock
-    mock.stop()
+    """The mock at 300x, in hangar 1."""
+    with mock_vehicle(300) as mock:
+        yield mock
 
 
 def _flight(url: str, mock: MockAutopilot) -> tuple[int, int]:
