@@ -66,13 +66,19 @@ def conninfo(database_url: str) -> str:
     return make_url(database_url).set(drivername="postgresql").render_as_string(hide_password=False)
 
 
+def _deferrer(database_url: str) -> App:
+    """An open app that only defers jobs, from synchronous code (the API's routes, a worker's threads)."""
+    app = App(connector=SyncPsycopgConnector(conninfo=conninfo(database_url), max_size=4))
+    app.open()
+    return app
+
+
 class EngineJobQueue:
     """`JobQueue` that defers plan jobs to the planning workers; a plan has at most one job waiting
     (`queueing_lock` plan:<id>)."""
 
     def __init__(self, database_url: str):
-        self.app = App(connector=SyncPsycopgConnector(conninfo=conninfo(database_url), max_size=4))
-        self.app.open()
+        self.app = _deferrer(database_url)
 
     def submit(self, plan_id: int) -> None:
         task = self.app.configure_task("plan", queue=PLANNING, queueing_lock=f"plan:{plan_id}")
@@ -100,8 +106,7 @@ class EngineDispatchRunner:
 
     def __init__(self, database_url: str, sessions: sessionmaker[Session]):
         self.sessions = sessions
-        self.app = App(connector=SyncPsycopgConnector(conninfo=conninfo(database_url), max_size=4))
-        self.app.open()
+        self.app = _deferrer(database_url)
 
     def start(self, dispatch_id: int) -> None:
         with self.sessions() as session:

@@ -8,9 +8,11 @@ import logging
 import multiprocessing
 import os
 import threading
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
+from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -80,11 +82,7 @@ class LocalJobQueue:
         with self._lock:
             if plan_id in self._jobs or self._closing.is_set():
                 return
-            try:
-                job = self._pool.submit(plan_process.plan, plan_id, self.solve, self.progress_interval_s)
-            except BrokenProcessPool:
-                self._pool = _pool(self.workers, self.database_url)
-                job = self._pool.submit(plan_process.plan, plan_id, self.solve, self.progress_interval_s)
+            job = self._in_pool(plan_process.plan, plan_id, self.solve, self.progress_interval_s)
             self._jobs[plan_id] = job
         job.add_done_callback(partial(self._ended, plan_id))
 
@@ -93,12 +91,16 @@ class LocalJobQueue:
         with self._lock:
             if self._closing.is_set():
                 return
-            try:
-                job = self._pool.submit(plan_process.site, siting_id)
-            except BrokenProcessPool:
-                self._pool = _pool(self.workers, self.database_url)
-                job = self._pool.submit(plan_process.site, siting_id)
+            job = self._in_pool(plan_process.site, siting_id)
         job.add_done_callback(partial(self._sited, siting_id))
+
+    def _in_pool(self, job: Callable[..., str], *args: Any) -> Future[str]:
+        """Submit `job(*args)` to the pool (the caller holds the lock), made again if a process died."""
+        try:
+            return self._pool.submit(job, *args)
+        except BrokenProcessPool:
+            self._pool = _pool(self.workers, self.database_url)
+            return self._pool.submit(job, *args)
 
     def _sited(self, siting_id: int, job: Future[str]) -> None:
         if job.cancelled():
