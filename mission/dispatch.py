@@ -42,7 +42,7 @@ from mission.items import same_mission, to_raw
 from mission.plan import GeoHangar, MissionPlan
 from mission.store import DispatchEvent, DispatchState, DispatchStore, Status, Step
 from mission.terrain import Point, path_over
-from mission.vehicle import LinkLost, Snapshot, Vehicle, VehicleError, VehicleText
+from mission.vehicle import LinkLost, Snapshot, StartRefused, Vehicle, VehicleError, VehicleText
 from mission.weather import Conditions, WeatherLimits, WeatherSource, WeatherUnavailable, hold_reason
 
 log = logging.getLogger(__name__)
@@ -120,6 +120,8 @@ class Dispatcher:
         arrival_tolerance_m: float = 10.0,
         home_tolerance_m: float = 15.0,
         takeoff_timeout_s: float = 60.0,
+        start_attempts: int = 3,
+        start_retry_s: float = 2.0,
         on_event: Callable[[DispatchEvent], None] | None = None,
         on_telemetry: Callable[[int, Snapshot], None] | None = None,
         on_params: Callable[[VehicleParams], None] | None = None,
@@ -146,6 +148,12 @@ class Dispatcher:
         self.arrival_tolerance_m = arrival_tolerance_m
         self.home_tolerance_m = home_tolerance_m
         self.takeoff_timeout_s = takeoff_timeout_s
+        if start_attempts < 1 or start_retry_s < 0:
+            raise ValueError(
+                f"start_attempts must be >= 1 and start_retry_s >= 0, got {start_attempts}, {start_retry_s}"
+            )
+        self.start_attempts = start_attempts
+        self.start_retry_s = start_retry_s
         if not link_timeout_s > 0 or not link_wait_s >= 0:
             raise ValueError(
                 f"link_timeout_s must be > 0 and link_wait_s >= 0, got {link_timeout_s}, {link_wait_s}"
@@ -428,11 +436,29 @@ class Dispatcher:
             await vehicle.arm_and_start()
             self._set(state, k, Step.STARTED)
         if state.steps[k] in (Step.STARTED, Step.AIRBORNE):
-            await self._follow(vehicle, state, k, mission)
+            await self._follow_started(vehicle, state, k, mission)
         if state.steps[k] == Step.LANDED and not self._abort.is_set():
             if k + 1 < len(self.missions):
                 await self.hangar.swap_battery(mission.sortie.to_hangar.id)
             self._set(state, k, Step.DONE, hangar=mission.sortie.to_hangar.id)
+
+    async def _follow_started(
+        self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission
+    ) -> None:
+        """Follow the sortie; a start the vehicle refused on the ground is tried again after
+        `start_retry_s`, `start_attempts` in all, each refusal an event with what the vehicle said; after
+        the last the vehicle is disarmed, ready for the next dispatch."""
+        for attempt in range(1, self.start_attempts + 1):
+            try:
+                await self._follow(vehicle, state, k, mission)
+                return
+            except StartRefused as exc:
+                if attempt == self.start_attempts or self._abort.is_set():
+                    await vehicle.disarm()
+                    raise
+                self._event("start refused", k, attempt=attempt, said=exc.detail)
+                await asyncio.sleep(self.start_retry_s)
+                await vehicle.start_again()
 
     async def _conditions(self, hangar: GeoHangar) -> tuple[Conditions | None, str | None]:
         """The weather at `hangar` and why it holds a sortie (None: fly); unknown weather holds too."""

@@ -99,6 +99,12 @@ class VehicleError(RuntimeError):
         self.result = result
 
 
+class StartRefused(VehicleError):
+    """The vehicle refused to start the mission and stands on the ground; what it said is in `detail`.
+    PX4 refuses for passing reasons too (the mission not yet validated after its upload, a link or input
+    check not yet updated), so a start may be tried again."""
+
+
 class LinkLost(VehicleError):
     """The vehicle went quiet in flight: it flies on by its own failsafe, and may come back."""
 
@@ -411,6 +417,19 @@ class Vehicle:
                 "start mission", "the vehicle did not start the mission", exc.result.name
             ) from None
 
+    async def start_again(self) -> None:
+        """Arm and start the uploaded mission once more after a refusal; only what the vehicle says from
+        now on counts for the take-off check."""
+        self.mission_sent_at = time.monotonic()
+        await self.arm_and_start()
+
+    async def disarm(self) -> None:
+        """Disarm on the ground (a refused start leaves PX4 armed until its own timeout)."""
+        try:
+            await self._native(self.action.disarm())
+        except ActionError as exc:
+            raise VehicleError("disarm", "the vehicle did not disarm", exc.result.name) from None
+
     async def restart_mission(self) -> None:
         """Make the uploaded mission current from item 0 and fly it (used to divert in flight)."""
         try:
@@ -433,9 +452,9 @@ class Vehicle:
             why = f"the vehicle did not take off within {time.monotonic() - since:.0f} s"
         if why is not None:
             heard = refusals or [t.text for t in said if t.is_warning]
-            raise VehicleError(
-                "take-off", why + (": it said " + "; ".join(f"'{t}'" for t in heard) if heard else "")
-            )
+            error = StartRefused if refusals and s.on_ground else VehicleError
+            said_what = ": it said " + "; ".join(f"'{t}'" for t in heard) if heard else ""
+            raise error("take-off", why + said_what)
 
     async def _settled_at(
         self, where: tuple[float, float], tolerance_m: float, settle_s: float = 3.0

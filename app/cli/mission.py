@@ -156,6 +156,9 @@ def mock_cmd(
     refuse_item: Annotated[
         int | None, typer.Option("--refuse-item", help="mission seq answered DENIED")
     ] = None,
+    refuse_starts: Annotated[
+        int, typer.Option("--refuse-starts", help="the first N mission starts on the ground are refused")
+    ] = 0,
     drop_link_at_item: Annotated[
         int | None, typer.Option("--drop-link-at-item", help="first upload: link dies after this seq")
     ] = None,
@@ -185,6 +188,7 @@ def mock_cmd(
             loss_out=loss_out,
             delay_s=delay_s,
             refuse_item=refuse_item,
+            refuse_starts=refuse_starts,
             drop_link_at_item=drop_link_at_item,
             drop_link_s=drop_link_s,
             cut_link_after_s=cut_link_after_s,

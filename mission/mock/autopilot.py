@@ -44,6 +44,9 @@ from mission.mock.params import Params
 from mission.mock.store import MissionStore
 from mission.plan import UavProfile
 
+MISSION_NOT_POSSIBLE = "Switching to mode 'Mission' is currently not possible"
+"""What PX4 says when it refuses to start a mission (its reasons follow in the same text)."""
+
 log = logging.getLogger(__name__)
 DLL_MODES = {1: "hold", 2: "rtl", 3: "land"}
 """PX4's NAV_DLL_ACT: the flight mode each value switches to on a lost data link."""
@@ -148,6 +151,7 @@ class MockAutopilot:
         self._heard_at = time.monotonic()  # the last message from the ground station (wall clock)
         self._link_failsafe = False
         self._text_id = 0
+        self._starts_refused = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
@@ -359,12 +363,12 @@ class MockAutopilot:
             self._set_interval(int(p[0]), p[1])
             return ok, None
         if c == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
-            done = f.arm() if p[0] == 1 else f.disarm(force=round(p[1]) == FORCE_DISARM_MAGIC)
+            done = f.arm() if p[0] == 1 else f.disarm(force=p[1] == FORCE_DISARM_MAGIC)  # p2 may be NaN
             return (ok if done else denied), None
         if c == mavlink.MAV_CMD_DO_SET_MODE:
             return (ok if self._set_mode(int(p[0]), int(p[1]) << 16 | int(p[2]) << 24) else denied), None
         if c == mavlink.MAV_CMD_MISSION_START:
-            return (ok if f.set_mode("mission") else denied), None
+            return (ok if self._to_mode("mission") else denied), None
         if c == mavlink.MAV_CMD_NAV_TAKEOFF:
             return (ok if f.takeoff(None if math.isnan(p[6]) else p[6]) else denied), None
         if c == mavlink.MAV_CMD_NAV_LAND:
@@ -411,7 +415,16 @@ class MockAutopilot:
         if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return False
         name = mode_named((custom >> 16) & 0xFF, (custom >> 24) & 0xFF)
-        return name is not None and self.flight.set_mode(name)
+        return name is not None and self._to_mode(name)
+
+    def _to_mode(self, name: str) -> bool:
+        """Switch the flight's mode; a start of the mission on the ground may be refused (fault)."""
+        f = self.flight
+        if name == "mission" and f.on_ground and self._starts_refused < self.faults.refuse_starts:
+            self._starts_refused += 1
+            self._on_status(mavlink.MAV_SEVERITY_ERROR, MISSION_NOT_POSSIBLE)
+            return True  # acknowledged, as PX4 was seen to (MAVSDK's start_mission succeeds)
+        return f.set_mode(name)
 
     def _set_interval(self, msg_id: int, interval_us: float) -> None:
         if msg_id not in _STREAMS:

@@ -20,6 +20,10 @@ class Faults:
     """Added to every message to the ground station (wall-clock seconds)."""
     refuse_item: int | None = None
     """Mission item seq the vehicle answers with MAV_MISSION_DENIED (every upload)."""
+    refuse_starts: int = 0
+    """The first this many starts of a mission on the ground are refused as PX4 refuses one for a passing
+    reason (its checks not yet updated after an upload or a new link): the command is acknowledged, the
+    mode stays, and a STATUSTEXT error says "Switching to mode 'Mission' is currently not possible"."""
     drop_link_at_item: int | None = None
     """In the first upload, the link goes dead after this item seq arrives ..."""
     drop_link_s: float = 10.0
@@ -57,6 +61,8 @@ class Faults:
             value = getattr(self, name)
             if value is not None and not value >= 0:
                 raise ValueError(f"fault {name} must be >= 0, got {value}")
+        if self.refuse_starts < 0:
+            raise ValueError(f"fault refuse_starts must be >= 0, got {self.refuse_starts}")
         for name in ("cut_link_flight", "gps_loss_flight"):
             if getattr(self, name) < 1:
                 raise ValueError(f"fault {name} must be >= 1, got {getattr(self, name)}")

@@ -23,6 +23,7 @@ import pytest
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.geodesy import distance_m
 from mission.items import Land, Takeoff, Waypoint, to_raw
+from mission.mock.faults import Faults
 from mission.plan import MissionPlan, from_evaluation, place_instance
 from mission.store import DispatchEvent, DispatchState, InMemoryStore, JsonFileStore, Status, Step
 from mission.vehicle import Vehicle, VehicleError
@@ -69,7 +70,7 @@ class Site:
     """The vehicle the test flies (the mock unless TOWERPATROL_TEST_VEHICLE_URL names one) and the
     short line laid where it stands."""
 
-    def __init__(self, speedup: float = 1000.0):
+    def __init__(self, speedup: float = 1000.0, faults: Faults | None = None):
         self.mock = None
         if EXTERNAL_URL:
             self.url = EXTERNAL_URL
@@ -77,7 +78,7 @@ class Site:
         else:
             lat, lon, alt = (*LINARES_B1, GROUND_M)
             probe = short_plan((lat, lon), alt)
-            self.mock = start_mock((lat, lon, alt), probe, speedup=speedup, swap_s=1.0)
+            self.mock = start_mock((lat, lon, alt), probe, faults, speedup=speedup, swap_s=1.0)
             self.url = url_of(self.mock)
         self.at, self.ground_m = (lat, lon), alt
         self.plan = short_plan(self.at, alt)
