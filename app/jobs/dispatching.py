@@ -28,7 +28,14 @@ from app.db import database_unavailable
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
 from app.models.status import DISPATCH_ACTIVE
-from app.services.dispatch_store import RETRY_FIRST_S, RETRY_MAX_S, DbDispatchStore, backoff
+from app.services.dispatch_store import (
+    RETRY_FIRST_S,
+    RETRY_MAX_S,
+    DbDispatchStore,
+    backoff,
+    set_status,
+    stored_state,
+)
 from app.services.dispatches import mission_plan
 from app.services.terrain import line_dem
 from app.settings import Settings
@@ -37,7 +44,7 @@ from mission.checks import Limits
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.flight import VehicleParams
 from mission.store import DispatchEvent as MissionEvent
-from mission.store import DispatchState, Status
+from mission.store import Status
 from mission.vehicle import Snapshot
 from mission.weather import WeatherLimits
 
@@ -151,9 +158,7 @@ class InProcessDispatchRunner:
             flyable = mission_plan(session, plan)
             url, vehicle_id = vehicle.connection_url, vehicle.id
             earlier = None if dispatch.continues_id is None else session.get(Dispatch, dispatch.continues_id)
-            continues = (
-                None if earlier is None or earlier.state is None else DispatchState.from_dict(earlier.state)
-            )
+            continues = None if earlier is None else stored_state(earlier)
             dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
         return Dispatcher(
             flyable,
@@ -205,11 +210,7 @@ class InProcessDispatchRunner:
 
     def _set_failed(self, dispatch_id: int, error: str) -> None:
         with self.sessions() as session:
-            session.execute(
-                update(Dispatch)
-                .where(Dispatch.id == dispatch_id)
-                .values(status=Status.FAILED, error=error, updated_at=utcnow())
-            )
+            set_status(session, dispatch_id, Status.FAILED, error)
             session.commit()
 
     async def _fail(self, dispatch_id: int, store: DbDispatchStore, error: str) -> None:

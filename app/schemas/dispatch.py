@@ -51,6 +51,8 @@ class DispatchPublic(Output):
     continues_id: int | None
     """The earlier dispatch of the plan this one continues (it flies the sorties that one left)."""
     state: dict[str, Any] | None
+    """What the dispatch has flown: each sortie's step and the towers inspected (its status and error
+    are the fields beside it)."""
     error: str | None
     telemetry: DispatchTelemetry | None
     abort_requested_at: datetime | None

@@ -1,5 +1,8 @@
 """A dispatch's state and events in the database: mission's `DispatchStore` over the dispatches and
-dispatch_events tables, kept through a database outage."""
+dispatch_events tables, kept through a database outage; and the one writer of a dispatch's status.
+
+A dispatch's status and error are stored once, in their columns; its `state` JSON holds the rest of
+`mission.store.DispatchState` (the steps, what was inspected), and `stored_state` puts the two together."""
 
 from __future__ import annotations
 
@@ -8,8 +11,9 @@ import math
 import time
 from collections.abc import Iterator
 from datetime import datetime
+from typing import Any
 
-from sqlalchemy import select, update
+from sqlalchemy import update
 from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -17,7 +21,7 @@ from app.db import database_unavailable
 from app.models import Dispatch, DispatchEvent
 from app.models.base import utcnow
 from mission.store import DispatchEvent as MissionEvent
-from mission.store import DispatchState
+from mission.store import DispatchState, Status
 
 log = logging.getLogger(__name__)
 RETRY_FIRST_S, RETRY_MAX_S = 0.5, 10.0
@@ -31,6 +35,29 @@ def backoff() -> Iterator[float]:
     while True:
         yield wait
         wait = min(2 * wait, RETRY_MAX_S)
+
+
+def stored_state(dispatch: Dispatch) -> DispatchState | None:
+    """What `dispatch` has flown: its steps from `state`, its status and error from their columns."""
+    if dispatch.state is None:
+        return None
+    return DispatchState.from_dict({**dispatch.state, "status": dispatch.status, "error": dispatch.error})
+
+
+def _without_status(state: DispatchState) -> dict[str, Any]:
+    data = state.to_dict()
+    del data["status"], data["error"]
+    return data
+
+
+def set_status(session: Session, dispatch_id: int, status: Status, error: str | None, **columns: Any) -> None:
+    """Write a dispatch's status and error (flushed; the caller commits), with other `columns` of the
+    same change. Every change of a dispatch's status after its creation goes through here."""
+    session.execute(
+        update(Dispatch)
+        .where(Dispatch.id == dispatch_id)
+        .values(status=status, error=error, updated_at=utcnow(), **columns)
+    )
 
 
 def _first_line(exc: BaseException) -> str:
@@ -72,8 +99,8 @@ class DbDispatchStore:
         if self._state is not None:
             return DispatchState.from_dict(self._state.to_dict())
         with self.sessions() as session:
-            state = session.scalar(select(Dispatch.state).where(Dispatch.id == self.dispatch_id))
-        return None if state is None else DispatchState.from_dict(state)
+            dispatch = session.get(Dispatch, self.dispatch_id)
+            return None if dispatch is None else stored_state(dispatch)
 
     def save(self, state: DispatchState) -> None:
         self._state = DispatchState.from_dict(state.to_dict())  # a copy: the dispatcher changes its own
@@ -108,15 +135,8 @@ class DbDispatchStore:
                     )
                     session.flush()  # one INSERT at a time: their ids keep the events' order
                 if state is not None:
-                    session.execute(
-                        update(Dispatch)
-                        .where(Dispatch.id == self.dispatch_id)
-                        .values(
-                            state=state.to_dict(),
-                            status=str(state.status),
-                            error=state.error,
-                            updated_at=utcnow(),
-                        )
+                    set_status(
+                        session, self.dispatch_id, state.status, state.error, state=_without_status(state)
                     )
                 session.commit()
         except SQLAlchemyError as exc:

@@ -17,6 +17,7 @@ from app.models.base import utcnow
 from app.models.status import DISPATCH_ACTIVE, DISPATCH_STOPPED, DispatchStatus, PlanStatus
 from app.schemas.dispatch import DispatchCreate
 from app.services import crud
+from app.services.dispatch_store import set_status
 from mission.geodesy import distance_m
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
@@ -250,8 +251,8 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
         mission_plan(session, plan)
     except (InvalidInput, ValueError) as exc:
         raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
-    dispatch.status, dispatch.error, dispatch.replica = DispatchStatus.PENDING, None, replica
-    dispatch.abort_requested_at = None  # an abort asked before it failed is no abort of the resumed one
+    # an abort asked before it failed is no abort of the resumed one
+    set_status(session, dispatch.id, DispatchStatus.PENDING, None, replica=replica, abort_requested_at=None)
     _commit_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
     runner.start(dispatch.id)
     return dispatch

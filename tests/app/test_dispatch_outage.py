@@ -18,7 +18,7 @@ from sqlalchemy import select
 from app import db
 from app.main import create_app
 from app.models import Dispatch, DispatchEvent
-from app.services.dispatch_store import DbDispatchStore
+from app.services.dispatch_store import DbDispatchStore, stored_state
 from mission.mock.autopilot import MockAutopilot
 from mission.plan import UavProfile
 from mission.store import DispatchEvent as MissionEvent
@@ -159,13 +159,14 @@ def test_the_store_keeps_what_an_outage_cannot_take_and_writes_it_once_back(
 
     def stored() -> tuple[dict[str, Any] | None, list[tuple[str, int | None]]]:
         with sessions() as session:
-            state = session.scalar(select(Dispatch.state).where(Dispatch.id == dispatch_id))
+            dispatch = session.get(Dispatch, dispatch_id)
+            state = None if dispatch is None else stored_state(dispatch)
             events = session.execute(
                 select(DispatchEvent.kind, DispatchEvent.sortie)
                 .where(DispatchEvent.dispatch_id == dispatch_id)
                 .order_by(DispatchEvent.id)
             )
-            return state, [(kind, sortie) for kind, sortie in events]
+            return None if state is None else state.to_dict(), [(kind, sortie) for kind, sortie in events]
 
     store = DbDispatchStore(sessions, dispatch_id)
     state = DispatchState("p", "f", [Step.PENDING, Step.PENDING])

@@ -53,6 +53,7 @@ def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: Moc
     dispatch = wait_dispatch(api, started.json()["id"], {"done", "failed", "aborted"})
     assert dispatch["status"] == "done", dispatch["error"]
     assert dispatch["state"]["steps"] == ["done", "done"]
+    assert "status" not in dispatch["state"] and "error" not in dispatch["state"]  # stored once, beside it
     events = api.get(f"/dispatches/{dispatch['id']}/events", params={"limit": 1000}).json()["data"]
     assert sorted(e["detail"]["tower"] for e in events if e["kind"] == "tower inspected") == ["0", "1"]
     assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2]
