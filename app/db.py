@@ -2,10 +2,15 @@
 
 SQLite (the default, a file under ./var) gets foreign keys, WAL and a busy timeout so that the API and
 planning jobs can share it; PostgreSQL gets a connect timeout, so that a server that went away is told
-in seconds. The app never calls `metadata.create_all`."""
+in seconds. The app never calls `metadata.create_all`.
+
+Transactions are made at the edge: services only flush, and the request (`app.api.deps.get_session`), the
+job or the command commits. Work a service hands on (a job to queue, a flight to start) waits for that
+commit: `after_commit`."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +81,26 @@ def database_unavailable(exc: BaseException) -> bool:
 def ours(_object: Any, name: str | None, type_: str, _reflected: bool, _compare_to: Any) -> bool:
     """Alembic's `include_object`: the job engine's tables (migration 0010) are not our models'."""
     return not (type_ == "table" and (name or "").startswith(ENGINE_TABLE_PREFIX))
+
+
+_AFTER_COMMIT = "towerpatrol.after_commit"
+
+
+def after_commit(session: Session, action: Callable[[], None]) -> None:
+    """Run `action` once `session`'s transaction commits, never if it rolls back: a job is queued only
+    when what it reads is stored."""
+    session.info.setdefault(_AFTER_COMMIT, []).append(action)
+
+
+@event.listens_for(Session, "after_commit")
+def _committed(session: Session) -> None:
+    for action in session.info.pop(_AFTER_COMMIT, []):
+        action()
+
+
+@event.listens_for(Session, "after_rollback")
+def _rolled_back(session: Session) -> None:
+    session.info.pop(_AFTER_COMMIT, None)
 
 
 def session_factory(engine: Engine) -> sessionmaker[Session]:

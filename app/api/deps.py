@@ -15,8 +15,10 @@ from fastapi.security import APIKeyHeader
 from limits import RateLimitItemPerMinute
 from limits.storage import MemoryStorage
 from limits.strategies import MovingWindowRateLimiter
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.errors import Conflict
 from app.jobs.queue import JobQueue
 from app.models import ApiKey
 from app.services import access
@@ -26,8 +28,15 @@ MAX_ID = 2**31 - 1
 
 
 def get_session(request: Request) -> Iterator[Session]:
+    """The request's transaction: the services flush, and it is committed once the route has returned
+    and its answer is made, before that answer is sent (`scope="function"`); an error rolls all of it
+    back. Work handed on in it (`app.db.after_commit`) starts after the commit."""
     with request.app.state.sessions() as session:
         yield session
+        try:
+            session.commit()
+        except IntegrityError as exc:
+            raise Conflict("the change conflicts with another made at the same time; try again") from exc
 
 
 def get_queue(request: Request) -> JobQueue:
@@ -40,7 +49,7 @@ def get_settings(request: Request) -> Settings:
     return settings
 
 
-SessionDep = Annotated[Session, Depends(get_session)]
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 QueueDep = Annotated[JobQueue, Depends(get_queue)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]

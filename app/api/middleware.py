@@ -106,14 +106,14 @@ class AuditLog:
 
     def _write(self, actor: tuple[int, str], method: str, path: str, status: int) -> None:
         try:
-            with self.sessions() as session:
+            with self.sessions.begin() as session:
                 access.record(session, actor, method, path, status)
         except Exception:
             log.exception("could not write the audit log for %s %s", method, path)
 
     def _refused(self, client: str, reason: str, method: str, path: str, status: int) -> None:
         try:
-            with self.sessions() as session:
+            with self.sessions.begin() as session:
                 access.record_refusal(session, client, reason, status, method, path)
         except Exception:
             log.exception("could not count the refusal of %s %s", method, path)

@@ -29,7 +29,7 @@ def create(
     if role not in ROLES:
         typer.echo(f"error: --role must be one of {', '.join(ROLES)}, got '{role}'", err=True)
         raise typer.Exit(2)
-    with _sessions()() as session:
+    with _sessions().begin() as session:
         key, secret = access.create_key(session, name, role)
         typer.echo(f"created key {key.id} ({key.role}, '{key.name}'):", err=True)
     typer.echo(secret)
@@ -48,7 +48,7 @@ def list_keys() -> None:
 @group.command("revoke")
 def revoke(key_id: Annotated[int, typer.Argument(help="the key's id (see list)")]) -> None:
     """Revoke a key; requests with it are refused from now on."""
-    with _sessions()() as session:
+    with _sessions().begin() as session:
         try:
             access.revoke_key(session, key_id)
         except DomainError as exc:

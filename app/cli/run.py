@@ -89,7 +89,7 @@ def _prepare(url: str, vehicle_url: str) -> tuple[SimVehicle, str]:
         typer.echo(f"loaded demo data: {name}", err=True)
     engine = db.make_engine(url)
     try:
-        with db.session_factory(engine)() as session:
+        with db.session_factory(engine).begin() as session:
             sim = point_vehicle(session, vehicle_url)
             _, secret = access.create_key(session, KEY_NAME, "dispatcher")
     finally:

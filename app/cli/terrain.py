@@ -51,7 +51,7 @@ def import_cmd(
 
     engine = migrated_engine(Settings().database_url)
     try:
-        with session_factory(engine)() as session:
+        with session_factory(engine).begin() as session:
             line_id = _line_id(session, line)
             uploads = [(path.name, path.read_bytes()) for path in files]
             try:

@@ -55,11 +55,12 @@ def claim(session: Session, schedule_id: int, slot: datetime, replica: str) -> S
 def run_schedule(
     session: Session, schedule: Schedule, run: ScheduleRun, queue: JobQueue, replica: str
 ) -> None:
-    """Refresh the line's risk (assess it with the newest model, if any), plan it for the claimed slot,
-    and link the plan to the run; what failed is recorded on the run."""
+    """Refresh the line's risk (assess it with the newest model, if any; committed), plan it for the
+    claimed slot, and link the plan to the run; what failed is recorded on the run."""
     notes = []
     try:
         risk_service.refresh_line(session, schedule.line_id)
+        session.commit()
     except DomainError as exc:
         session.rollback()
         notes.append(f"risk not refreshed: {exc.detail}")

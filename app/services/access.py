@@ -31,7 +31,7 @@ def create_key(session: Session, name: str, role: str) -> tuple[ApiKey, str]:
     secret = KEY_PREFIX + secrets.token_urlsafe(32)
     key = ApiKey(name=name, role=role, prefix=secret[:10], key_hash=hash_key(secret))
     session.add(key)
-    crud.commit(session, "key collision, try again")
+    crud.flush(session, "key collision, try again")
     return key, secret
 
 
@@ -59,7 +59,7 @@ def revoke_key(session: Session, key_id: int) -> ApiKey:
     if key.revoked_at is not None:
         raise Conflict(f"API key {key_id} is already revoked")
     key.revoked_at = utcnow()
-    session.commit()
+    session.flush()
     return key
 
 
@@ -70,7 +70,7 @@ def record(session: Session, actor: tuple[int, str], method: str, path: str, sta
             api_key_id=actor[0], actor=actor[1], method=method, path=path[:500], status_code=status_code
         )
     )
-    session.commit()
+    session.flush()
 
 
 def record_refusal(
@@ -87,7 +87,6 @@ def record_refusal(
             index_elements=["client", "reason"], set_={"count": AuditRefusal.count + 1, **last}
         )
     )
-    session.commit()
 
 
 def list_audit(

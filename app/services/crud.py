@@ -1,5 +1,5 @@
-"""Helpers every resource service uses: fetch-or-404, one page of a filtered query, commit with
-constraint violations turned into domain errors."""
+"""Helpers every resource service uses: fetch-or-404, one page of a filtered query, a flush with
+constraint violations turned into domain errors (the request or job commits: `app.db`)."""
 
 from __future__ import annotations
 
@@ -41,10 +41,11 @@ def apply(obj: Base, changes: dict[str, Any]) -> None:
         setattr(obj, key, value)
 
 
-def commit(session: Session, conflict: str) -> None:
-    """Commit; a unique or foreign-key violation becomes `Conflict(conflict)` and nothing is written."""
+def flush(session: Session, conflict: str) -> None:
+    """Flush; a unique or foreign-key violation becomes `Conflict(conflict)` and the transaction is rolled
+    back, so nothing of it is written."""
     try:
-        session.commit()
+        session.flush()
     except IntegrityError as exc:
         session.rollback()
         raise Conflict(conflict) from exc
@@ -52,4 +53,4 @@ def commit(session: Session, conflict: str) -> None:
 
 def delete(session: Session, obj: Base, what: str) -> None:
     session.delete(obj)
-    commit(session, f"{what} is still referenced by other records")
+    flush(session, f"{what} is still referenced by other records")

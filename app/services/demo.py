@@ -2,8 +2,8 @@
 Santivañez–Palca line with its towers' ground elevations, sited hangars and SYNTHETIC risk, the paper's UAV
 and one simulated vehicle.
 
-Each dataset is written in one transaction through the ordinary service functions (`OneTransaction` turns
-their commits into flushes) and is skipped when it exists already, so loading twice changes nothing."""
+Each dataset is written in one transaction through the ordinary service functions (they flush; the load
+commits each dataset) and is skipped when it exists already, so loading twice changes nothing."""
 
 from __future__ import annotations
 
@@ -69,17 +69,6 @@ def shared_dir() -> Path:
         f"demo data not found: expected data/lines/santivanez_palca_230kv.csv and linares_stations.csv "
         f"under {where}"
     )
-
-
-class OneTransaction(Session):
-    """A session whose `commit` only flushes, so that service functions (each of which commits) compose
-    into one transaction; `finish` commits it and any error rolls all of it back."""
-
-    def commit(self) -> None:
-        self.flush()
-
-    def finish(self) -> None:
-        super().commit()
 
 
 @dataclass
@@ -262,7 +251,7 @@ def _paper20_plan(bind: Engine) -> None:
     database_url = bind.url.render_as_string(hide_password=False)
     queue = LocalJobQueue(sessions, database_url, "demo load", progress_interval_s=1.0)
     try:
-        with sessions() as session:
+        with sessions.begin() as session:
             line_id = session.scalars(select(Line.id).where(Line.name == PAPER20_LINE)).one()
             profile_id = session.scalars(select(UavProfile.id).where(UavProfile.name == UAV_NAME)).one()
             start_id = session.scalars(select(Hangar.id).where(Hangar.name == "I")).one()
@@ -304,14 +293,15 @@ def load_demo(bind: Engine, shared: Path | None = None, vehicle_url: str = DEFAU
         (VEHICLE_NAME, named(Vehicle, VEHICLE_NAME), lambda s: _vehicle(s, vehicle_url)),
         (PAPER20_PLAN, _paper20_plan_exists, lambda _s: _paper20_plan(bind)),
     ]
+    sessions = sessionmaker(bind, expire_on_commit=False)
     for name, exists, make in steps:
-        with OneTransaction(bind, expire_on_commit=False) as session:
+        with sessions() as session:
             if exists(session):
                 report.skipped.append(name)
                 continue
             try:
                 make(session)
-                session.finish()
+                session.commit()
             except DomainError as exc:
                 session.rollback()
                 raise DomainError(f"demo data '{name}' could not be loaded: {exc.detail}") from exc

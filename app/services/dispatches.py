@@ -11,6 +11,7 @@ from sqlalchemy import select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.models.base import utcnow
@@ -108,12 +109,12 @@ def _continued(session: Session, plan: Plan, from_start: bool) -> int | None:
     return latest.id
 
 
-def _commit_active(session: Session, vehicle_id: int, otherwise: str) -> None:
-    """Commit a dispatch made active; the database refuses a second active dispatch of the vehicle
+def _flush_active(session: Session, vehicle_id: int, otherwise: str) -> None:
+    """Flush a dispatch made active; the database refuses a second active dispatch of the vehicle
     (`uq_dispatches_active_vehicle`, whichever replica inserts it): 409 naming the one that flies, or
     `otherwise` for the other constraint that can refuse it."""
     try:
-        session.commit()
+        session.flush()
     except IntegrityError:
         session.rollback()
         busy = session.scalar(
@@ -124,7 +125,8 @@ def _commit_active(session: Session, vehicle_id: int, otherwise: str) -> None:
 
 def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:
     """Check the plan can be flown and the vehicle is free, store the dispatch, and start it; it
-    continues the plan's latest dispatch if that one stopped part-way (`_continued`)."""
+    continues the plan's latest dispatch if that one stopped part-way (`_continued`). It starts once it
+    is committed."""
     plan = session.get(Plan, data.plan_id)
     if plan is None:
         raise InvalidInput(f"plan_id: plan {data.plan_id} does not exist", "plan_id")
@@ -143,10 +145,11 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
         continues_id=continues,
     )
     session.add(dispatch)
-    _commit_active(
+    _flush_active(
         session, data.vehicle_id, f"dispatch {continues} of plan {plan.id} was continued by another"
     )
-    runner.start(dispatch.id)
+    dispatch_id = dispatch.id
+    after_commit(session, lambda: runner.start(dispatch_id))
     return dispatch
 
 
@@ -253,14 +256,14 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
         raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
     # an abort asked before it failed is no abort of the resumed one
     set_status(session, dispatch.id, DispatchStatus.PENDING, None, replica=replica, abort_requested_at=None)
-    _commit_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
-    runner.start(dispatch.id)
+    _flush_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
+    after_commit(session, lambda: runner.start(dispatch_id))
     return dispatch
 
 
 def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -> Dispatch:
     """Ask the dispatch to abort, through the database (`abort_requested_at`): whichever replica flies
-    it sees that and lands the vehicle; this replica's runner is told at once too."""
+    it sees that and lands the vehicle; this replica's runner is told too, once that is committed."""
     dispatch = get_dispatch(session, dispatch_id)
     if dispatch.status not in DISPATCH_ACTIVE:
         raise Conflict(f"dispatch {dispatch_id} is already {dispatch.status}")
@@ -269,7 +272,5 @@ def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -
         .where(Dispatch.id == dispatch_id, Dispatch.abort_requested_at.is_(None))
         .values(abort_requested_at=utcnow())
     )
-    session.commit()
-    runner.abort(dispatch_id)
-    session.refresh(dispatch)
+    after_commit(session, lambda: runner.abort(dispatch_id))
     return dispatch

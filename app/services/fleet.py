@@ -15,7 +15,7 @@ from app.services import crud
 def create_profile(session: Session, data: UavProfileCreate) -> UavProfile:
     profile = UavProfile(**data.model_dump())
     session.add(profile)
-    crud.commit(session, f"a UAV profile named '{data.name}' exists")
+    crud.flush(session, f"a UAV profile named '{data.name}' exists")
     return profile
 
 
@@ -35,7 +35,7 @@ def get_profile(session: Session, profile_id: int) -> UavProfile:
 def update_profile(session: Session, profile_id: int, data: UavProfileUpdate) -> UavProfile:
     profile = get_profile(session, profile_id)
     crud.apply(profile, data.changes())
-    crud.commit(session, f"a UAV profile named '{profile.name}' exists")
+    crud.flush(session, f"a UAV profile named '{profile.name}' exists")
     return profile
 
 
@@ -48,7 +48,7 @@ def create_vehicle(session: Session, data: VehicleCreate) -> Vehicle:
     crud.require_ref(session, Hangar, data.home_hangar_id, "home_hangar_id", "hangar")
     vehicle = Vehicle(**data.model_dump())
     session.add(vehicle)
-    crud.commit(session, f"a vehicle named '{data.name}' exists")
+    crud.flush(session, f"a vehicle named '{data.name}' exists")
     return vehicle
 
 
@@ -73,7 +73,7 @@ def update_vehicle(session: Session, vehicle_id: int, data: VehicleUpdate) -> Ve
     crud.require_ref(session, UavProfile, changes.get("uav_profile_id"), "uav_profile_id", "UAV profile")
     crud.require_ref(session, Hangar, changes.get("home_hangar_id"), "home_hangar_id", "hangar")
     crud.apply(vehicle, changes)
-    crud.commit(session, f"a vehicle named '{vehicle.name}' exists")
+    crud.flush(session, f"a vehicle named '{vehicle.name}' exists")
     return vehicle
 
 

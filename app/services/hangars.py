@@ -16,7 +16,7 @@ def create_hangar(session: Session, data: HangarCreate) -> Hangar:
     crud.require_ref(session, Line, data.line_id, "line_id", "line")
     hangar = Hangar(**data.model_dump())
     session.add(hangar)
-    crud.commit(session, f"a hangar named '{data.name}' exists")
+    crud.flush(session, f"a hangar named '{data.name}' exists")
     return hangar
 
 
@@ -40,7 +40,7 @@ def update_hangar(session: Session, hangar_id: int, data: HangarUpdate) -> Hanga
     changes = data.changes()
     crud.require_ref(session, Line, changes.get("line_id"), "line_id", "line")
     crud.apply(hangar, changes)
-    crud.commit(session, f"a hangar named '{hangar.name}' exists")
+    crud.flush(session, f"a hangar named '{hangar.name}' exists")
     return hangar
 
 

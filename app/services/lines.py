@@ -16,7 +16,7 @@ from app.services import crud
 def create_line(session: Session, data: LineCreate) -> Line:
     line = Line(**data.model_dump())
     session.add(line)
-    crud.commit(session, f"a line named '{data.name}' exists")
+    crud.flush(session, f"a line named '{data.name}' exists")
     return line
 
 
@@ -41,7 +41,7 @@ def get_line(session: Session, line_id: int) -> Line:
 def update_line(session: Session, line_id: int, data: LineUpdate) -> Line:
     line = get_line(session, line_id)
     crud.apply(line, data.changes())
-    crud.commit(session, f"a line named '{line.name}' exists")
+    crud.flush(session, f"a line named '{line.name}' exists")
     return line
 
 
@@ -72,7 +72,7 @@ def create_tower(session: Session, data: TowerCreate) -> Tower:
     fields["name"] = data.name or str(data.number)
     tower = Tower(**fields)
     session.add(tower)
-    crud.commit(session, f"line {data.line_id} already has a tower number {data.number}")
+    crud.flush(session, f"line {data.line_id} already has a tower number {data.number}")
     return tower
 
 
@@ -94,7 +94,7 @@ def get_tower(session: Session, tower_id: int) -> Tower:
 def update_tower(session: Session, tower_id: int, data: TowerUpdate) -> Tower:
     tower = get_tower(session, tower_id)
     crud.apply(tower, data.changes())
-    crud.commit(session, f"line {tower.line_id} already has a tower number {tower.number}")
+    crud.flush(session, f"line {tower.line_id} already has a tower number {tower.number}")
     return tower
 
 
@@ -114,5 +114,5 @@ def add_towers(session: Session, line_id: int, towers: Sequence[TowerCreate]) ->
         fields = t.model_dump()
         fields["name"] = t.name or str(t.number)
         session.add(Tower(**fields))
-    crud.commit(session, f"towers could not be added to line {line_id}")
+    crud.flush(session, f"towers could not be added to line {line_id}")
     return len(towers)

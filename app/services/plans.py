@@ -15,6 +15,7 @@ from typing import Any
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session, defer
 
+from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, Plan, PlanSortie, Tower, UavProfile, Vehicle
@@ -211,8 +212,8 @@ def price_for_vehicle(instance: dict[str, Any], flight_params: dict[str, Any]) -
 
 
 def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: str) -> Plan:
-    """Check the request against the database, store the plan, queue its job. The job builds the
-    planner instance (`plan_instance`): hundreds of towers are no work for a request."""
+    """Check the request against the database, store the plan, queue its job once it is committed. The
+    job builds the planner instance (`plan_instance`): hundreds of towers are no work for a request."""
     vehicle = None if data.vehicle_id is None else vehicle_for(session, data.vehicle_id, data.uav_profile_id)
     start_id: int | str | None = data.start_hangar_id
     if start_id is None and vehicle is not None and vehicle.home_hangar_id is not None:
@@ -244,8 +245,9 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: st
         metrics={} if left is None else {"after_dispatch_id": data.after_dispatch_id},
     )
     session.add(plan)
-    session.commit()
-    queue.submit(plan.id)
+    session.flush()
+    plan_id = plan.id
+    after_commit(session, lambda: queue.submit(plan_id))
     return plan
 
 
@@ -283,7 +285,8 @@ def get_plan(session: Session, plan_id: int) -> Plan:
 
 
 def cancel_plan(session: Session, plan_id: int, queue: JobQueue) -> Plan:
-    """A queued plan is cancelled at once; a running one is asked to stop at its next progress report."""
+    """A queued plan is cancelled at once; a running one is asked to stop at its next progress report
+    (its job is told once this is committed)."""
     plan = get_plan(session, plan_id)
     if plan.status in PLAN_FINISHED:
         raise Conflict(f"plan {plan_id} is already {plan.status}")
@@ -296,9 +299,7 @@ def cancel_plan(session: Session, plan_id: int, queue: JobQueue) -> Plan:
     )
     if stopped.rowcount == 0:  # type: ignore[attr-defined]
         session.execute(update(Plan).where(Plan.id == plan_id).values(cancel_requested=True))
-    session.commit()
-    queue.cancel(plan_id)
-    session.refresh(plan)
+    after_commit(session, lambda: queue.cancel(plan_id))
     return plan
 
 

@@ -76,7 +76,7 @@ def train_model(session: Session, data: TrainRequest) -> tuple[RiskModel, bool]:
         return existing, False
     stored = RiskModel(version=model.version, parameters=model.to_dict(), metrics=dict(model.metrics))
     session.add(stored)
-    crud.commit(session, f"risk model {model.version} exists")
+    crud.flush(session, f"risk model {model.version} exists")
     return stored, True
 
 
@@ -125,7 +125,7 @@ def assess_line(session: Session, line_id: int, model_id: int | None) -> Assessm
         for s in scored
         if s.tower_id is not None
     )
-    session.commit()
+    session.flush()
     return Assessment(model.version, len(scored), [t.number for t in towers if t.id not in latest])
 
 

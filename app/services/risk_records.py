@@ -23,7 +23,7 @@ def create_record(session: Session, data: RiskRecordCreate) -> RiskRecord:
     crud.require_ref(session, Tower, data.tower_id, "tower_id", "tower")
     record = RiskRecord(**data.model_dump())
     session.add(record)
-    crud.commit(session, "the risk record could not be stored")
+    crud.flush(session, "the risk record could not be stored")
     return record
 
 
@@ -93,7 +93,7 @@ def import_records(session: Session, line_id: int, raw: bytes) -> int:
     if not records:
         raise InvalidInput("file: no records in it", "file")
     session.add_all([RiskRecord(**r.model_dump()) for r in records])
-    crud.commit(session, "the risk records could not be stored")
+    crud.flush(session, "the risk records could not be stored")
     return len(records)
 
 

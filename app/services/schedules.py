@@ -27,7 +27,7 @@ def create_schedule(session: Session, data: ScheduleCreate) -> Schedule:
     _check_refs(session, fields)
     schedule = Schedule(**fields)
     session.add(schedule)
-    crud.commit(session, "the schedule could not be stored")
+    crud.flush(session, "the schedule could not be stored")
     return schedule
 
 
@@ -49,7 +49,7 @@ def update_schedule(session: Session, schedule_id: int, data: ScheduleUpdate) ->
     changes = data.changes()
     _check_refs(session, changes)
     crud.apply(schedule, changes)
-    crud.commit(session, "the schedule could not be stored")
+    crud.flush(session, "the schedule could not be stored")
     return schedule
 
 

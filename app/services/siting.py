@@ -12,6 +12,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, SitingRun, UavProfile
@@ -124,7 +125,7 @@ def _pick(layouts: list[dict[str, Any]], chosen: int | None) -> dict[str, Any] |
 def create_siting(
     session: Session, line_id: int, data: SitingRequest, queue: JobQueue, replica: str
 ) -> SitingRun:
-    """Check the request, store the run with its planner input, queue its job."""
+    """Check the request, store the run with its planner input, queue its job once it is committed."""
     run = SitingRun(
         line_id=line_id,
         request=data.model_dump(mode="json"),
@@ -133,8 +134,9 @@ def create_siting(
         replica=replica,
     )
     session.add(run)
-    crud.commit(session, "the siting run could not be stored")
-    queue.site(run.id)
+    crud.flush(session, "the siting run could not be stored")
+    run_id = run.id
+    after_commit(session, lambda: queue.site(run_id))
     return run
 
 

@@ -227,7 +227,7 @@ def import_terrain(
         if overwrite or h.elevation_source not in KEPT_SOURCES:
             h.elevation_m, h.elevation_source = z, "dem"
             hangars_updated += 1
-    crud.commit(session, f"the terrain of line {line.id} could not be stored (imported at the same time?)")
+    crud.flush(session, f"the terrain of line {line.id} could not be stored (imported at the same time?)")
     return TerrainImport(
         line_id=line.id,
         rasters=[TerrainRasterPublic.model_validate(r) for r in rows],

@@ -125,7 +125,7 @@ class Api:
 
 def make_keys(url: str) -> dict[str, str]:
     sessions = db.session_factory(db.make_engine(url))
-    with sessions() as session:
+    with sessions.begin() as session:
         return {role: access.create_key(session, f"{role}-key", role)[1] for role in ROLES}
 
 
