@@ -1,16 +1,28 @@
-"""/risk-records, /risk-assessments, /risk-models: the decision table, tower scores and trained models.
-The decision table is recorded line data, kept by dispatchers; planners train models and score towers."""
+"""/risk-records, /risk-assessments, /risk-models, /risk-trainings: the decision table, tower scores,
+trained models and the runs that train them (a job, as a plan is). The decision table is recorded line
+data, kept by dispatchers; planners train models and score towers."""
 
 from __future__ import annotations
 
 from dataclasses import asdict
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, File, Response, UploadFile, status
+from fastapi import APIRouter, File, Request, Response, UploadFile, status
 
-from app.api.deps import Dispatcher, IdFilter, IdPath, PageDep, Planner, SessionDep, Viewer
+from app.api.deps import (
+    Dispatcher,
+    IdFilter,
+    IdPath,
+    PageDep,
+    Planner,
+    QueueDep,
+    SessionDep,
+    SettingsDep,
+    Viewer,
+)
 from app.api.filters import VersionFilter
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
+from app.models.status import TrainingStatus
 from app.schemas.risk import (
     AssessmentRun,
     AssessRequest,
@@ -23,6 +35,8 @@ from app.schemas.risk import (
     RiskRecordCreate,
     RiskRecordPublic,
     RiskRecordsPublic,
+    TrainingAccepted,
+    TrainingPublic,
     TrainRequest,
 )
 from app.services import risk as risk_service
@@ -105,16 +119,37 @@ def get_model(session: SessionDep, _key: Viewer, model_id: IdPath) -> RiskModelP
     return RiskModelPublic.model_validate(service.get_model(session, model_id))
 
 
-@router.post("/risk-models", response_model=RiskModelPublic, status_code=201, responses=WRITE_ERRORS)
+@router.post(
+    "/risk-models",
+    response_model=TrainingAccepted,
+    status_code=status.HTTP_202_ACCEPTED,
+    responses=WRITE_ERRORS,
+)
 def train_model(
-    session: SessionDep, _key: Planner, body: TrainRequest, response: Response
-) -> RiskModelPublic:
-    """Train the naive Bayes model on the decision table (of one line, or all) with cross-validated
-    metrics; the same data and settings give the same version, answered with 200 instead of 201."""
-    model, new = risk_service.train_model(session, body)
-    if not new:
-        response.status_code = 200
-    return RiskModelPublic.model_validate(model)
+    request: Request,
+    response: Response,
+    session: SessionDep,
+    queue: QueueDep,
+    settings: SettingsDep,
+    _key: Planner,
+    body: TrainRequest,
+) -> TrainingAccepted:
+    """Queue the training of the naive Bayes model on the decision table (of one line, or all) with
+    cross-validated metrics: poll the run (`Location`, `/risk-trainings/{id}`) for its `model_id`. An
+    unknown line or bad settings are 422 here; records that cannot train a model (too few, one state only,
+    fewer of a state than `folds`) are found by the job, and the run fails saying why. The same data and
+    settings give the same version: the run is done with the model stored before and `created` false."""
+    run = risk_service.create_training(session, body, queue, settings.replica_name)
+    url = str(request.url_for("get_training", training_id=run.id))
+    response.headers["Location"] = url
+    return TrainingAccepted(id=run.id, status=TrainingStatus.QUEUED, url=url)
+
+
+@router.get("/risk-trainings/{training_id}", response_model=TrainingPublic, responses=READ_ERRORS)
+def get_training(session: SessionDep, _key: Viewer, training_id: IdPath) -> TrainingPublic:
+    """The training run's status; once done, the model (`GET /risk-models/{model_id}`) and whether this
+    run stored it (`created`), or once failed, why (`status_reason`)."""
+    return TrainingPublic.model_validate(risk_service.get_training(session, training_id))
 
 
 @router.post(

@@ -1,13 +1,14 @@
 """The job engine on PostgreSQL: Procrastinate's tasks and queues for the workers (`towerpatrol worker`),
 and the `JobQueue` the API and the scheduler use to defer to them.
 
-Queues: `planning` (the plan and siting jobs, CPU-bound: a worker process runs one job at a time, so several
-planning workers, on any machines, plan several plans at once) and `schedule` (the tick). The tick is a
-periodic task (`tick_cron`, every minute by default; Procrastinate defers each tick once whichever
-workers run). Each tick
-- retries the jobs of workers whose heartbeat stopped (`stalled_after_s`): a plan is queued again and
-  re-run by any planning worker, or failed saying why once it has been tried `plan_attempts` times; a
-  dispatch is resumed by another dispatch worker from its stored state (no finished sortie flies again);
+Queues: `planning` (the plan, siting and training jobs, CPU-bound: a worker process runs one job at a time,
+so several planning workers, on any machines, plan several plans at once) and `schedule` (the tick). The
+tick is a periodic task (`tick_cron`, every minute by default; Procrastinate defers each tick once
+whichever workers run). Each tick
+- retries the jobs of workers whose heartbeat stopped (`stalled_after_s`): a plan (or a siting or training
+  run) is queued again and re-run by any planning worker, or failed saying why once it has been tried
+  `plan_attempts` times; a dispatch is resumed by another dispatch worker from its stored state (no
+  finished sortie flies again);
 - defers a job for each plan still queued without one (a service that stopped between storing a plan
   and deferring it);
 - plans the schedules' due slots (`app.jobs.scheduler.run_due`; the claim in `schedule_runs` runs each
@@ -45,9 +46,10 @@ from app.jobs.planning import (
 )
 from app.jobs.scheduler import run_due
 from app.jobs.siting import run_siting
-from app.models import Dispatch, Plan, SitingRun
+from app.jobs.training import run_training
+from app.models import Dispatch, Plan, SitingRun, TrainingRun
 from app.models.base import utcnow
-from app.models.status import DISPATCH_ACTIVE, PlanStatus, SitingStatus
+from app.models.status import DISPATCH_ACTIVE, PlanStatus, SitingStatus, TrainingStatus
 from app.services.dispatch_store import backoff
 
 log = logging.getLogger(__name__)
@@ -89,6 +91,11 @@ class EngineJobQueue:
         task = self.app.configure_task("site", queue=PLANNING, queueing_lock=f"site:{siting_id}")
         with contextlib.suppress(AlreadyEnqueued):  # its job waits already
             task.defer(siting_id=siting_id)
+
+    def train(self, training_id: int) -> None:
+        task = self.app.configure_task("train", queue=PLANNING, queueing_lock=f"train:{training_id}")
+        with contextlib.suppress(AlreadyEnqueued):  # its job waits already
+            task.defer(training_id=training_id)
 
     def cancel(self, plan_id: int) -> None:
         """Nothing to do here: the job reads the plan's `cancel_requested` at its next progress report."""
@@ -161,6 +168,11 @@ def worker_app(database_url: str, work: Work, tick_cron: str = "* * * * *") -> A
         """Plan the layouts of one siting run."""
         return run_siting(work.sessions, siting_id)
 
+    @app.task(name="train", queue=PLANNING)
+    def train(training_id: int) -> str:
+        """Fit the risk model of one training run."""
+        return run_training(work.sessions, training_id)
+
     @app.task(name="fly", queue=DISPATCH, retry=HAND_ON)
     async def fly(dispatch_id: int) -> str:
         """Fly (or abort, or resume) one dispatch to its end; returns its status."""
@@ -212,9 +224,12 @@ async def _retry_stalled(app: App, work: Work) -> None:
 
 
 # the rows of the jobs that plan: a stalled one is queued again, or failed
-RUNS: dict[str, tuple[type[Plan] | type[SitingRun], str, type[PlanStatus] | type[SitingStatus]]] = {
+RunModel = type[Plan] | type[SitingRun] | type[TrainingRun]
+RunStatuses = type[PlanStatus] | type[SitingStatus] | type[TrainingStatus]
+RUNS: dict[str, tuple[RunModel, str, RunStatuses]] = {
     "plan": (Plan, "plan_id", PlanStatus),
     "site": (SitingRun, "siting_id", SitingStatus),
+    "train": (TrainingRun, "training_id", TrainingStatus),
 }
 
 

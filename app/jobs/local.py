@@ -29,6 +29,8 @@ from app.jobs.planning import (
 )
 from app.jobs.siting import fail_running as fail_siting
 from app.jobs.siting import recover_siting
+from app.jobs.training import fail_running as fail_training
+from app.jobs.training import recover_training
 from app.jobs.warmup import WarmUp
 from app.models.status import PlanStatus
 
@@ -39,6 +41,8 @@ DIED = (
     "interrupted: a planning process of this service ended while this job was running (killed, or out of "
     "memory). Post it again to re-run it."
 )
+# how a siting or training run whose job was lost is failed: (session, run id, reason)
+FailRun = Callable[[Session, int, str], str]
 
 
 def _pool(workers: int, database_url: str) -> ProcessPoolExecutor:
@@ -88,11 +92,19 @@ class LocalJobQueue:
 
     def site(self, siting_id: int) -> None:
         """Run the siting run's job in a planning process; a process that dies fails the run."""
+        self._run(plan_process.site, siting_id, fail_siting)
+
+    def train(self, training_id: int) -> None:
+        """Run the training run's job in a planning process; a process that dies fails the run."""
+        self._run(plan_process.train, training_id, fail_training)
+
+    def _run(self, job: Callable[[int], str], run_id: int, fail: FailRun) -> None:
+        """Run a siting or training run's `job` in the pool; `fail` fails the run if its process dies."""
         with self._lock:
             if self._closing.is_set():
                 return
-            job = self._in_pool(plan_process.site, siting_id)
-        job.add_done_callback(partial(self._sited, siting_id))
+            future = self._in_pool(job, run_id)
+        future.add_done_callback(partial(self._run_ended, job, run_id, fail))
 
     def _in_pool(self, job: Callable[..., str], *args: Any) -> Future[str]:
         """Submit `job(*args)` to the pool (the caller holds the lock), made again if a process died."""
@@ -102,17 +114,17 @@ class LocalJobQueue:
             self._pool = _pool(self.workers, self.database_url)
             return self._pool.submit(job, *args)
 
-    def _sited(self, siting_id: int, job: Future[str]) -> None:
-        if job.cancelled():
+    def _run_ended(self, job: Callable[[int], str], run_id: int, fail: FailRun, future: Future[str]) -> None:
+        if future.cancelled():
             return
         try:
-            job.result()
+            future.result()
         except BrokenProcessPool:
             with self.sessions() as session:
-                fail_siting(session, siting_id, SHUT_DOWN if self._closing.is_set() else DIED)
+                fail(session, run_id, SHUT_DOWN if self._closing.is_set() else DIED)
                 session.commit()
         except Exception:
-            log.exception("the job of siting run %s failed", siting_id)
+            log.exception("the %s job of run %s failed", job.__name__, run_id)
 
     def _ended(self, plan_id: int, job: Future[str]) -> None:
         try:
@@ -157,11 +169,14 @@ class LocalJobQueue:
         with self.sessions() as session:
             queued = recover_plans(session, self.replica)
             sitings = recover_siting(session, self.replica)
+            trainings = recover_training(session, self.replica)
             session.commit()
         for plan_id in queued:
             self.submit(plan_id)
         for siting_id in sitings:
             self.site(siting_id)
+        for training_id in trainings:
+            self.train(training_id)
         if self.sweep_s is not None and self._sweeper is None:
             self._sweeper = threading.Thread(
                 target=self._sweep_every, args=(self.sweep_s,), name="plan-sweep", daemon=True

@@ -1,5 +1,5 @@
-"""What a planning process runs: its own engine (made once, when the process starts) and one planning
-or siting job at a time, so that planning never takes the API process's CPU or GIL.
+"""What a planning process runs: its own engine (made once, when the process starts) and one planning,
+siting or training job at a time, so that planning never takes the API process's CPU or GIL.
 
 A cancel reaches the job through the plan row (`cancel_requested`, read at each progress report); the
 queue that started the process stops a job at shutdown by ending the process."""
@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.db import make_engine, session_factory
 from app.jobs.planning import SolveFn, run_plan
 from app.jobs.siting import run_siting
+from app.jobs.training import run_training
 from app.jobs.warmup import WarmUp
 
 _sessions: sessionmaker[Session] | None = None
@@ -51,6 +52,12 @@ def site(siting_id: int) -> str:
     """Run one siting run's job in this process; returns its status after it."""
     assert _sessions is not None, "the planning process was not started with `start`"
     return run_siting(_sessions, siting_id)
+
+
+def train(training_id: int) -> str:
+    """Run one training run's job in this process; returns its status after it."""
+    assert _sessions is not None, "the planning process was not started with `start`"
+    return run_training(_sessions, training_id)
 
 
 def plan(plan_id: int, solve: SolveFn, progress_interval_s: float) -> str:

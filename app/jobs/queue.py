@@ -1,4 +1,4 @@
-"""The one interface routes and services use to run planning and siting jobs.
+"""The one interface routes and services use to run planning, siting and training jobs.
 
 An implementation runs jobs on this machine (`LocalJobQueue`, in planning processes) or hands them to
 the job engine (Procrastinate, on the same PostgreSQL); the job itself is `app.jobs.planning.run_plan`."""
@@ -14,6 +14,9 @@ class JobQueue(Protocol):
 
     def site(self, siting_id: int) -> None:
         """Run the siting job of a stored, queued siting run."""
+
+    def train(self, training_id: int) -> None:
+        """Run the training job of a stored, queued training run."""
 
     def cancel(self, plan_id: int) -> None:
         """Ask a running job to stop (the plan row's `cancel_requested` flag is the durable request)."""

@@ -7,7 +7,7 @@ from app.models.fleet import UavProfile, Vehicle
 from app.models.hangar import Hangar
 from app.models.line import Line, Tower
 from app.models.plan import Plan, PlanSortie
-from app.models.risk import RiskAssessment, RiskModel, RiskRecord
+from app.models.risk import RiskAssessment, RiskModel, RiskRecord, TrainingRun
 from app.models.schedule import Schedule, ScheduleRun
 from app.models.siting import SitingRun
 from app.models.terrain import TerrainRaster
@@ -31,6 +31,7 @@ __all__ = [
     "SitingRun",
     "TerrainRaster",
     "Tower",
+    "TrainingRun",
     "UavProfile",
     "Vehicle",
 ]

@@ -1,14 +1,16 @@
-"""Historical risk records (the paper's decision table), trained risk models, and tower assessments."""
+"""Historical risk records (the paper's decision table), trained risk models and the runs that train them,
+and tower assessments."""
 
 from __future__ import annotations
 
 from datetime import date, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Date, Float, ForeignKey, String
+from sqlalchemy import JSON, Date, Float, ForeignKey, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
+from app.models.status import TrainingStatus
 
 
 class RiskRecord(Base):
@@ -38,6 +40,26 @@ class RiskModel(Base):
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
     metrics: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class TrainingRun(Base):
+    """A training job: its request (a `TrainRequest`) and status; once done the model, and whether this
+    run stored it (`created`) or found an equal one stored (same data and settings)."""
+
+    __tablename__ = "training_runs"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    request: Mapped[dict[str, Any]] = mapped_column(JSON)
+    status: Mapped[str] = mapped_column(String(20), default=TrainingStatus.QUEUED, index=True)
+    status_reason: Mapped[str | None] = mapped_column(Text)
+    model_id: Mapped[int | None] = mapped_column(
+        ForeignKey("risk_models.id", ondelete="SET NULL"), index=True
+    )
+    created: Mapped[bool | None] = mapped_column()
+    replica: Mapped[str] = mapped_column(String(200))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
 
 
 class RiskAssessment(Base):

@@ -1,4 +1,4 @@
-"""The status words of plans, siting runs and dispatches, each defined once.
+"""The status words of plans, siting runs, training runs and dispatches, each defined once.
 
 The columns are plain strings; these `StrEnum`s compare equal to them and are stored as their values.
 A dispatch's states are the dispatcher's (`mission.store.Status`, with its `ACTIVE` and `FINAL` sets),
@@ -24,6 +24,7 @@ __all__ = [
     "DispatchStatus",
     "PlanStatus",
     "SitingStatus",
+    "TrainingStatus",
 ]
 
 
@@ -43,6 +44,15 @@ PLAN_FINISHED = (PlanStatus.DONE, PlanStatus.FAILED, PlanStatus.CANCELLED)
 
 class SitingStatus(StrEnum):
     """A siting run's job: QUEUED, RUNNING, or ended DONE or FAILED."""
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class TrainingStatus(StrEnum):
+    """A risk model training run's job: QUEUED, RUNNING, or ended DONE or FAILED."""
 
     QUEUED = "queued"
     RUNNING = "running"

@@ -1,4 +1,5 @@
-"""Risk records (the paper's decision table), assessments and models as the API shows and takes them."""
+"""Risk records (the paper's decision table), assessments, models and the runs that train them as the API
+shows and takes them."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, field_validator
 
+from app.models.status import TrainingStatus
 from app.schemas.common import Id, Input, NotBool, Output, Page
 
 HAZARD_LEVELS = {"I": "I", "II": "II", "III": "III", "IV": "IV", "1": "I", "2": "II", "3": "III", "4": "IV"}
@@ -122,6 +124,29 @@ class TrainRequest(Input):
         if unknown:
             raise ValueError(f"{', '.join(unknown)}: not a continuous factor ({', '.join(CONTINUOUS)})")
         return value
+
+
+class TrainingAccepted(Output):
+    """The answer to `POST /risk-models`: the queued training run and where to poll it."""
+
+    id: int
+    status: TrainingStatus
+    url: str
+
+
+class TrainingPublic(Output):
+    """A training run: its request and status; once done the model (`model_id`) and whether this run
+    stored it (`created` false: a model of the same data and settings was stored already)."""
+
+    id: int
+    request: dict[str, Any]
+    status: TrainingStatus
+    status_reason: str | None
+    model_id: int | None
+    created: bool | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
 
 
 class AssessRequest(Input):

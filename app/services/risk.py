@@ -1,8 +1,9 @@
 """Risk: train the naive Bayes model (`planner.risk`) on the stored decision table, and assess a line's
-towers with a stored model (each tower scored from its latest record).
+towers with a stored model (each tower scored from its latest record). A training request is checked and
+stored as a training run (`create_training`); its job (`app.jobs.training`) fits (`train_model`).
 
-planner.risk pulls in scikit-learn (seconds to import), so it is imported when a model is trained or
-used, not when the service starts."""
+planner.risk pulls in scikit-learn (seconds to import), so it is imported when a training request is
+checked or a model trained or used, not when the service starts."""
 
 from __future__ import annotations
 
@@ -12,15 +13,19 @@ from typing import TYPE_CHECKING, Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.db import after_commit
 from app.errors import InvalidInput
-from app.models import RiskAssessment, RiskModel, RiskRecord, Tower
+from app.jobs.queue import JobQueue
+from app.models import Line, RiskAssessment, RiskModel, RiskRecord, Tower, TrainingRun
 from app.models.base import utcnow
+from app.models.status import TrainingStatus
 from app.schemas.risk import TrainRequest
 from app.services import crud
 from app.services import lines as line_service
 
 if TYPE_CHECKING:
     from planner.risk import RiskModel as Model
+    from planner.risk import TrainConfig
 
 FACTOR_COLUMNS = (
     "abnormal_freq_per_year",
@@ -51,26 +56,38 @@ def _model_of(stored: RiskModel) -> Model:
         ) from None
 
 
+def train_config(session: Session, data: TrainRequest) -> TrainConfig:
+    """The fit's settings of a request, checked with its line: an unknown line or bad settings (thresholds
+    not increasing, say) are 422 naming what is wrong. Whether the records can train a model is found by
+    the fit."""
+    from planner.risk import TrainConfig
+
+    crud.require_ref(session, Line, data.line_id, "line_id", "line")
+    try:
+        return TrainConfig(n_bins=data.n_bins, thresholds=data.thresholds, alpha=data.alpha)
+    except ValueError as exc:
+        raise InvalidInput(f"training settings: {exc}", "body") from None
+
+
 def train_model(session: Session, data: TrainRequest) -> tuple[RiskModel, bool]:
     """Fit on the decision-table records (those with a state), of one line or all; cross-validated
-    metrics are attached. Returns the stored model and whether it is new (equal data give the same
-    version, and that model is returned again)."""
-    from planner.risk import RiskInputError, TrainConfig, train
+    metrics are attached (the CPU-bound part: a training run's job, the CLI or the demo load). Returns
+    the stored model (flushed) and whether it is new (equal data give the same version, and that model
+    is returned again). Records that cannot train a model (too few, one state only) are `InvalidInput`
+    saying why: a training run fails with that reason."""
+    from planner.risk import RiskInputError, train
 
+    config = train_config(session, data)
     stmt = select(RiskRecord).where(RiskRecord.state.is_not(None)).order_by(RiskRecord.id)
     if data.line_id is not None:
-        line_service.get_line(session, data.line_id)
         stmt = stmt.join(Tower, Tower.id == RiskRecord.tower_id).where(Tower.line_id == data.line_id)
     rows = [_row(r) for r in session.scalars(stmt)]
+    source = f"{len(rows)} records" + (f" of line {data.line_id}" if data.line_id else "")
     try:
-        config = TrainConfig(n_bins=data.n_bins, thresholds=data.thresholds, alpha=data.alpha)
-        source = f"{len(rows)} records" + (f" of line {data.line_id}" if data.line_id else "")
         model = train(rows, config, folds=data.folds, seed=data.seed, source=source)
     except RiskInputError as exc:
         detail = f"the records cannot train a model: {'; '.join(exc.problems[:5])}"
         raise InvalidInput(detail, "body", exc.problems) from None
-    except ValueError as exc:
-        raise InvalidInput(f"training settings: {exc}", "body") from None
     existing = session.scalar(select(RiskModel).where(RiskModel.version == model.version))
     if existing is not None:
         return existing, False
@@ -78,6 +95,21 @@ def train_model(session: Session, data: TrainRequest) -> tuple[RiskModel, bool]:
     session.add(stored)
     crud.flush(session, f"risk model {model.version} exists")
     return stored, True
+
+
+def create_training(session: Session, data: TrainRequest, queue: JobQueue, replica: str) -> TrainingRun:
+    """Check the request (`train_config`), store the run, queue its job once it is committed."""
+    train_config(session, data)
+    run = TrainingRun(request=data.model_dump(mode="json"), status=TrainingStatus.QUEUED, replica=replica)
+    session.add(run)
+    crud.flush(session, "the training run could not be stored")
+    run_id = run.id
+    after_commit(session, lambda: queue.train(run_id))
+    return run
+
+
+def get_training(session: Session, training_id: int) -> TrainingRun:
+    return crud.get_or_404(session, TrainingRun, training_id, "training run")
 
 
 @dataclass(frozen=True)

@@ -36,14 +36,16 @@ from planner.risk.factors import (
     as_records,
     matrix,
 )
-from planner.risk.quantise import encode, fit_bins, n_categories
+from planner.risk.quantise import check_thresholds, encode, fit_bins, n_categories
 
 MODEL_FORMAT = "towerpatrol-risk-naive-bayes/1"
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """How to train: quantile intervals per continuous factor unless `thresholds` sets them; smoothing."""
+    """How to train: quantile intervals per continuous factor unless `thresholds` sets them; smoothing.
+    Bad settings are refused here (`ValueError`; `RiskInputError` naming each bad threshold), before any
+    record is read."""
 
     n_bins: int = 4
     thresholds: Mapping[str, Sequence[float]] | None = None
@@ -54,6 +56,7 @@ class TrainConfig:
             raise ValueError("n_bins must be >= 1")
         if not self.alpha > 0:
             raise ValueError("alpha (Laplace smoothing) must be > 0")
+        check_thresholds(self.thresholds or {})
 
 
 @dataclass(frozen=True)

@@ -34,27 +34,34 @@ def learn_thresholds(values: np.ndarray, n_bins: int) -> tuple[float, ...]:
     return tuple(float(e) for e in np.unique(edges))
 
 
+def check_thresholds(thresholds: Mapping[str, Sequence[float]]) -> None:
+    """Refuse thresholds a utility sets for a factor that is not continuous, or that are not finite and
+    strictly increasing, naming each factor."""
+    continuous = [f.name for f in FACTORS if not f.ordinal]
+    unknown = sorted(set(thresholds) - set(continuous))
+    problems = [f"thresholds given for unknown or ordinal factor '{name}'" for name in unknown]
+    for name in continuous:
+        t = tuple(float(v) for v in thresholds.get(name, ()))
+        if not all(math.isfinite(v) for v in t) or any(a >= b for a, b in itertools.pairwise(t)):
+            problems.append(f"thresholds of '{name}' must be finite and strictly increasing: {t}")
+    if problems:
+        raise RiskInputError(problems)
+
+
 def fit_bins(
     x: np.ndarray, n_bins: int, thresholds: Mapping[str, Sequence[float]] | None = None
 ) -> tuple[tuple[float, ...], ...]:
     """Thresholds per factor (empty for the ordinal one): the utility's where given, else learned."""
     given = dict(thresholds or {})
-    problems = []
-    unknown = sorted(set(given) - {f.name for f in FACTORS if not f.ordinal})
-    problems += [f"thresholds given for unknown or ordinal factor '{name}'" for name in unknown]
+    check_thresholds(given)
     out: list[tuple[float, ...]] = []
     for i, factor in enumerate(FACTORS):
         if factor.ordinal:
             out.append(())
         elif factor.name in given:
-            t = tuple(float(v) for v in given[factor.name])
-            if not all(math.isfinite(v) for v in t) or any(a >= b for a, b in itertools.pairwise(t)):
-                problems.append(f"thresholds of '{factor.name}' must be finite and strictly increasing: {t}")
-            out.append(t)
+            out.append(tuple(float(v) for v in given[factor.name]))
         else:
             out.append(learn_thresholds(x[:, i], n_bins))
-    if problems:
-        raise RiskInputError(problems)
     return tuple(out)
 
 

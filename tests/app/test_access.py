@@ -13,7 +13,7 @@ from app.models import ApiKey, AuditEntry
 from app.models.access import AuditRefusal
 from app.services.access import hash_key
 from tests.app.conftest import BOTH, Api, small_line
-from tests.app.test_risk_and_siting import decision_table, sited
+from tests.app.test_risk_and_siting import decision_table, finished, trained
 
 pytestmark = BOTH
 MUTATING = {"post", "put", "patch", "delete"}
@@ -121,12 +121,12 @@ def test_hangar_changes_and_uploads_need_a_dispatcher(api: Api) -> None:
     made = small_line(api, towers=6)
     line_id = made["line_id"]
     siting = {"uav_profile_id": made["uav_profile_id"], "k": [1], "fewest": False, "time_limit_s": 0.5}
-    assert sited(api, api.post(f"/lines/{line_id}/siting", "planner", json=siting))["status"] == "done"
+    assert finished(api, api.post(f"/lines/{line_id}/siting", "planner", json=siting))["status"] == "done"
     applied = siting | {"apply": True}
     refused = api.post(f"/lines/{line_id}/siting", "planner", json=applied)
     assert refused.status_code == 403 and "dispatcher role" in refused.json()["detail"]
     assert len(api.get("/hangars", params={"line_id": line_id}).json()["data"]) == 2
-    run = sited(api, api.post(f"/lines/{line_id}/siting", "dispatcher", json=applied))
+    run = finished(api, api.post(f"/lines/{line_id}/siting", "dispatcher", json=applied))
     assert run["status"] == "done" and len(run["created_hangar_ids"]) == 1, run
 
     files = {"file": ("table.csv", decision_table(6), "text/csv")}
@@ -139,7 +139,7 @@ def test_hangar_changes_and_uploads_need_a_dispatcher(api: Api) -> None:
     assert created.status_code == 201
     assert api.delete(f"/risk-records/{created.json()['id']}", "planner").status_code == 403
     assert api.delete(f"/risk-records/{created.json()['id']}", "dispatcher").status_code == 204
-    assert api.post("/risk-models", "planner", json={"line_id": line_id, "folds": 4}).status_code == 201
+    assert trained(api, {"line_id": line_id, "folds": 4})["status"] == "done"
 
 
 def test_cli_creates_lists_and_revokes_keys(db_url: str, api: Api) -> None:

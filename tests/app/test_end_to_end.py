@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 
 from app.main import create_app
 from tests.app.conftest import BOTH, LINE_CSV, Api, make_keys, service_settings
-from tests.app.test_risk_and_siting import decision_table, sited
+from tests.app.test_risk_and_siting import decision_table, finished, trained
 
 pytestmark = BOTH
 OSM = "© OpenStreetMap contributors"
@@ -40,13 +40,13 @@ def test_real_line_from_import_to_plan_geojson(real_api: Api) -> None:
     assert api.post(f"/lines/{line['id']}/risk-records/import", "viewer", files=table).status_code == 403
     assert api.post(f"/lines/{line['id']}/risk-records/import", "planner", files=table).status_code == 403
     assert api.post(f"/lines/{line['id']}/risk-records/import", "dispatcher", files=table).status_code == 201
-    assert api.post("/risk-models", "planner", json={"line_id": line["id"]}).status_code == 201
+    assert trained(api, {"line_id": line["id"]})["status"] == "done"
     assessed = api.post(f"/lines/{line['id']}/risk-assessments", "planner", json={}).json()
     assert assessed["assessed"] == 499 and assessed["unassessed_towers"] == []
 
     # k-means with 10 hangars serves every tower of this line (bench/README.md, "Hangar siting").
     siting = {"uav_profile_id": profile["id"], "k": [10], "fewest": False, "time_limit_s": 1}
-    run = sited(
+    run = finished(
         api,
         api.post(
             f"/lines/{line['id']}/siting", "dispatcher", json=siting | {"apply": True, "battery_sets": 60}

@@ -35,7 +35,7 @@ from tests.app.conftest import (
 )
 from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
-from tests.app.test_risk_and_siting import sited
+from tests.app.test_risk_and_siting import decision_table, finished, trained
 
 FINAL = {"done", "failed", "aborted"}
 ENGINE = {
@@ -113,13 +113,21 @@ def test_the_service_defers_and_a_worker_process_plans(pg_url: str, tmp_path: Pa
     assert _job(pg_url, plan_id)["status"] == "succeeded"
 
 
-def test_siting_is_a_job_of_the_planning_workers(pg_url: str, tmp_path: Path) -> None:
-    """A siting request is queued by the service and its layouts compared by a planning worker."""
+def test_siting_and_training_are_jobs_of_the_planning_workers(pg_url: str, tmp_path: Path) -> None:
+    """A siting request and a training request are queued by the service; a planning worker compares the
+    layouts and trains the model."""
     with engine_api(pg_url) as api, worker(pg_url, tmp_path / "worker.log", queues="planning"):
         made = small_line(api, towers=6)
         body = {"uav_profile_id": made["uav_profile_id"], "k": [1], "time_limit_s": 0.5}
-        run = sited(api, api.post(f"/lines/{made['line_id']}/siting", "planner", json=body))
+        run = finished(api, api.post(f"/lines/{made['line_id']}/siting", "planner", json=body))
+        files = {"file": ("table.csv", decision_table(6), "text/csv")}
+        imported = api.post(f"/lines/{made['line_id']}/risk-records/import", "dispatcher", files=files)
+        assert imported.status_code == 201, imported.text
+        training = trained(api, {"line_id": made["line_id"], "folds": 4})
+        model = api.get(f"/risk-models/{training['model_id']}")
     assert run["status"] == "done" and run["layouts"][0]["k"] == 1, run
+    assert training["status"] == "done" and training["created"] is True, training
+    assert model.status_code == 200 and model.json()["version"].startswith("nb-")
 
 
 def test_a_killed_planning_worker_has_its_plan_retried_by_another(pg_url: str, tmp_path: Path) -> None:

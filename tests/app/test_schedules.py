@@ -169,13 +169,13 @@ def test_schedule_validation(api: Api) -> None:
 @BOTH
 def test_a_run_refreshes_risk_before_planning(api: Api, db_url: str) -> None:
     """With a trained model stored, a scheduled run assesses the line first and plans with the scores."""
-    from tests.app.test_risk_and_siting import decision_table
+    from tests.app.test_risk_and_siting import decision_table, trained
 
     made = small_line(api, towers=4)
     files = {"file": ("t.csv", decision_table(4), "text/csv")}
     imported = api.post(f"/lines/{made['line_id']}/risk-records/import", "dispatcher", files=files)
     assert imported.status_code == 201
-    assert api.post("/risk-models", "planner", json={"folds": 3}).status_code == 201
+    assert trained(api, {"folds": 3})["status"] == "done"
     created = datetime.fromisoformat(_schedule(api, made)["created_at"])
     sessions = db.session_factory(db.make_engine(db_url))
     queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower)

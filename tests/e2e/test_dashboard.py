@@ -89,7 +89,12 @@ def load_demo_data(client: httpx.Client, planner: httpx.Client) -> tuple[int, in
     client.post(f"/lines/{line_id}/towers/import", files=files).raise_for_status()
     table = {"file": ("table.csv", decision_table(TOWERS, n=80, abnormal=30), "text/csv")}
     client.post(f"/lines/{line_id}/risk-records/import", files=table).raise_for_status()  # dispatcher
-    planner.post("/risk-models", json={"line_id": line_id}).raise_for_status()
+    training = planner.post("/risk-models", json={"line_id": line_id}).raise_for_status().json()
+    deadline = time.monotonic() + 60
+    while (run := planner.get(training["url"]).raise_for_status().json())["status"] in ("queued", "running"):
+        assert time.monotonic() < deadline, run
+        time.sleep(0.1)
+    assert run["status"] == "done", run["status_reason"]
     planner.post(f"/lines/{line_id}/risk-assessments", json={}).raise_for_status()
     hangars = []
     for name, row, sets in (("Alpha", rows[0], 6), ("Bravo", rows[-1], 8)):
