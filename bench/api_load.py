@@ -78,6 +78,7 @@ def seed(url: str) -> tuple[str, int, int]:
             line_id=line.id, uav_profile_id=profile.id, time_limit_s=3.0, alpha=1.0, beta=0.0
         )
         plan = plan_service.create_plan(session, request, _NoQueue(), "bench")
+        session.commit()
         run_plan(sessions, plan.id, threading.Event(), planner_solve)
         session.expire_all()
         done = session.get(Plan, plan.id)
@@ -86,6 +87,7 @@ def seed(url: str) -> tuple[str, int, int]:
         session.add_all([Plan(**columns) for _ in range(PLANS - 1)])
         session.commit()
         _, key = access.create_key(session, "bench", "viewer")
+        session.commit()
         line_id = line.id
     return key, line_id, PLANS
 

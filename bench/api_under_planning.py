@@ -1,7 +1,7 @@
 """API latency while plans run, and planning throughput, with planning in planning processes.
 
     .venv/bin/python bench/api_under_planning.py [--workers 2] [--requests 300] [--iterations N]
-        [--plans 8] [--quick]
+        [--plans 8] [--quick] [--latency-only]
 
 A fresh SQLite database (migrated, the demo loaded: the 499-tower Santivañez–Palca line) and the real
 service (`towerpatrol serve`, one uvicorn process, `TOWERPATROL_JOB_WORKERS` planning processes):
@@ -56,7 +56,7 @@ def prepare(tmp: Path) -> tuple[str, str]:
     engine = db.make_engine(url)
     try:
         load_demo(engine, shared_dir())
-        with db.session_factory(engine)() as session:
+        with db.session_factory(engine).begin() as session:
             _, key = access.create_key(session, "bench", "dispatcher")
     finally:
         engine.dispose()
@@ -197,6 +197,7 @@ def main() -> None:
     parser.add_argument("--plans", type=int, default=8, help="plans per throughput run")
     parser.add_argument("--iterations", type=int, default=200, help="max_iterations of a throughput plan")
     parser.add_argument("--quick", action="store_true", help="50 requests, 4 plans, 1/4 the iterations")
+    parser.add_argument("--latency-only", action="store_true", help="skip the throughput runs")
     args = parser.parse_args()
     if args.quick:
         args.requests, args.plans, args.iterations = 50, 4, max(1, args.iterations // 4)
@@ -207,6 +208,8 @@ def main() -> None:
         latency = latency_rows(base, key, args.workers, args.requests)
     print(table(LATENCY_HEADER, latency))
     print()
+    if args.latency_only:
+        return
     throughput: list[list[object]] = []
     for workers in THROUGHPUT_WORKERS:
         with service(url, workers, log) as base:

@@ -446,7 +446,7 @@ def _demo(sessions: sessionmaker[Session]) -> tuple[int, int]:
 def _demo_mock(sessions: sessionmaker[Session], speedup: float) -> MockAutopilot:
     """A mock of sim-1 in hangar I (its speeds and battery, as `towerpatrol run` starts it), sim-1
     pointed at it."""
-    with sessions() as session:
+    with sessions.begin() as session:
         sim = point_vehicle(session, "udpout://127.0.0.1:9")
     speeds = {
         "MPC_XY_CRUISE": sim.cruise_speed_mps,
@@ -460,7 +460,7 @@ def _demo_mock(sessions: sessionmaker[Session], speedup: float) -> MockAutopilot
     mock = MockAutopilot(
         "udpin://127.0.0.1:0", sim.home, uav, speedup=speedup, swap_s=120.0, params=speeds
     ).start()
-    with sessions() as session:
+    with sessions.begin() as session:
         point_vehicle(session, url_of(mock))
     return mock
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -135,6 +135,44 @@ class MissionPlan:
     @property
     def towers(self) -> tuple[GeoTower, ...]:
         return tuple(t for s in self.sorties for t in s.towers)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plan as JSON (`from_dict` reads it back): each tower and hangar once, sorties by id."""
+        towers = {t.id: asdict(t) for t in self.towers}
+        return {
+            "name": self.name,
+            "hangars": [asdict(h) for h in self.hangars],
+            "towers": list(towers.values()),
+            "sorties": [
+                {"from": s.from_hangar.id, "to": s.to_hangar.id, "towers": [t.id for t in s.towers]}
+                for s in self.sorties
+            ],
+            "uav": asdict(self.uav),
+            "flight": asdict(self.flight),
+            "wind": list(self.wind),
+            "terrain": None
+            if self.terrain is None
+            else [[a, b, [list(p) for p in via]] for (a, b), via in self.terrain.items()],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> MissionPlan:
+        hangars = {h["id"]: GeoHangar(**h) for h in data["hangars"]}
+        towers = {t["id"]: GeoTower(**t) for t in data["towers"]}
+        sorties = tuple(
+            GeoSortie(hangars[s["from"]], hangars[s["to"]], tuple(towers[t] for t in s["towers"]))
+            for s in data["sorties"]
+        )
+        terrain = data.get("terrain")
+        return cls(
+            data["name"],
+            sorties,
+            tuple(hangars.values()),
+            UavProfile(**data["uav"]),
+            Flight(**data["flight"]),
+            (float(data["wind"][0]), float(data["wind"][1])),
+            None if terrain is None else terrain_by_ids(terrain),
+        )
 
 
 def place_instance(

@@ -164,7 +164,7 @@ def mission_file(
     """One sortie of a done plan as the mission file a dispatch would upload: QGroundControl `.plan` or
     WPL 110 `.waypoints`."""
     plan = plan_service.get_plan(session, plan_id)
-    flyable = dispatch_service.mission_plan(session, plan)
+    flyable = dispatch_service.flyable(plan)
     missions = build_plan(flyable, MissionOptions())
     if sortie > len(missions):
         raise NotFound(f"plan {plan_id} has {len(missions)} sorties, not {sortie}")

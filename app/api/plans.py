@@ -8,15 +8,8 @@ from app.api.deps import IdFilter, IdPath, PageDep, Planner, QueueDep, SessionDe
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
 from app.models.status import PlanStatus
 from app.schemas.common import GeoJSON
-from app.schemas.plan import (
-    PlanAccepted,
-    PlanCreate,
-    PlanPublic,
-    PlansPublic,
-    PlanSummary,
-    SortiePublic,
-)
-from app.services import geojson
+from app.schemas.plan import PlanAccepted, PlanCreate, PlanPublic, PlansPublic, SortiePublic
+from app.services import geojson, plan_views
 from app.services import lines as line_service
 from app.services import plans as service
 from app.services.dispatches import built
@@ -50,18 +43,18 @@ def list_plans(
     status: PlanStatus | None = None,
 ) -> PlansPublic:
     rows, count = service.list_plans(session, page.offset, page.limit, line_id, status)
-    return PlansPublic(data=[PlanSummary.model_validate(r) for r in rows], count=count)
+    return PlansPublic(data=plan_views.summaries(session, rows), count=count)
 
 
 @router.get("/{plan_id}", response_model=PlanPublic, responses=READ_ERRORS)
 def get_plan(session: SessionDep, _key: Viewer, plan_id: IdPath) -> PlanPublic:
     """Status, progress (0..1), best objective so far, and when done the result."""
-    return PlanPublic.model_validate(service.get_plan(session, plan_id))
+    return plan_views.public(session, service.get_plan(session, plan_id))
 
 
 @router.get("/{plan_id}/sorties", response_model=list[SortiePublic], responses=READ_ERRORS)
 def plan_sorties(session: SessionDep, _key: Viewer, plan_id: IdPath) -> list[SortiePublic]:
-    return [SortiePublic.model_validate(s) for s in service.plan_sorties(session, plan_id)]
+    return plan_views.sorties_of(service.get_plan(session, plan_id))
 
 
 @router.get("/{plan_id}/instance", responses=READ_ERRORS)
@@ -73,7 +66,7 @@ def plan_instance(session: SessionDep, _key: Viewer, plan_id: IdPath) -> dict[st
 
 @router.post("/{plan_id}/cancel", response_model=PlanPublic, responses=WRITE_ERRORS)
 def cancel_plan(session: SessionDep, queue: QueueDep, _key: Planner, plan_id: IdPath) -> PlanPublic:
-    return PlanPublic.model_validate(service.cancel_plan(session, plan_id, queue))
+    return plan_views.public(session, service.cancel_plan(session, plan_id, queue))
 
 
 @router.delete("/{plan_id}", status_code=status.HTTP_204_NO_CONTENT, responses=WRITE_ERRORS)

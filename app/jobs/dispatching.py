@@ -36,7 +36,7 @@ from app.services.dispatch_store import (
     set_status,
     stored_state,
 )
-from app.services.dispatches import mission_plan
+from app.services.dispatches import flyable
 from app.services.terrain import line_dem
 from app.settings import Settings
 from app.weather import ForecastSource, WeatherProvider
@@ -155,13 +155,13 @@ class InProcessDispatchRunner:
             vehicle = session.get(Vehicle, dispatch.vehicle_id)
             if plan is None or vehicle is None:
                 raise ValueError("its plan or vehicle was deleted")
-            flyable = mission_plan(session, plan)
+            mission = flyable(plan)
             url, vehicle_id = vehicle.connection_url, vehicle.id
             earlier = None if dispatch.continues_id is None else session.get(Dispatch, dispatch.continues_id)
             continues = None if earlier is None else stored_state(earlier)
             dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
         return Dispatcher(
-            flyable,
+            mission,
             url,
             store,
             SimulatedHangar(self.swap_s),

@@ -13,15 +13,18 @@ from collections.abc import Callable, Collection
 from functools import partial
 from typing import Any, Protocol
 
+from pydantic import ValidationError
 from sqlalchemy import select, update
 from sqlalchemy.exc import DBAPIError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.db import database_unavailable
-from app.errors import DomainError
-from app.models import Plan, PlanSortie
+from app.errors import DomainError, InvalidInput
+from app.models import Plan
 from app.models.base import utcnow
 from app.models.status import PlanStatus
+from app.schemas.plan import PlanResult
+from app.services.dispatches import build_flyable
 from app.services.plans import plan_instance
 from app.services.terrain import survey_instance
 from planner import Instance, Weights, parse_instance
@@ -214,7 +217,7 @@ def run_plan(
             # over the line's DEM the legs are surveyed first; the plan keeps the instance it was made of
             instance = survey_instance(session, plan.line_id, plan.instance)
         weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
-        result = solve(
+        raw = solve(
             parse_instance(instance),
             weights,
             time_limit_s=plan.time_limit_s,
@@ -234,8 +237,21 @@ def run_plan(
             reason = "cancelled on request while running"
             outcome = partial(_finish, plan_id=plan_id, status=PlanStatus.CANCELLED, status_reason=reason)
         else:
-            outcome = partial(_store_result, plan=plan, result=result, instance=instance)
+            outcome = _result_outcome(plan, raw, instance)
     return store_outcome(sessions, plan_id, outcome)
+
+
+def _result_outcome(plan: Plan, raw: dict[str, Any], instance: dict[str, Any]) -> Outcome:
+    """Store the planner's result, checked against the plan-result JSON (`PlanResult`): a result that
+    does not match fails the plan, saying where."""
+    try:
+        result = PlanResult.model_validate(raw)
+    except ValidationError as exc:
+        log.error("plan %s: the planner's result does not match the plan-result JSON: %s", plan.id, exc)
+        where = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors()[:5])
+        reason = f"the planner's result is malformed: {where}"
+        return partial(_finish, plan_id=plan.id, status=PlanStatus.FAILED, status_reason=reason)
+    return partial(_store_result, plan_id=plan.id, line_id=plan.line_id, result=result, instance=instance)
 
 
 def _built(sessions: sessionmaker[Session], plan_id: int) -> Plan:
@@ -244,72 +260,40 @@ def _built(sessions: sessionmaker[Session], plan_id: int) -> Plan:
     with sessions() as session:
         plan = session.get_one(Plan, plan_id)
         if plan.instance is None:
-            plan.instance, unassessed = plan_instance(session, plan)
-            plan.metrics = {**(plan.metrics or {}), "unassessed_towers": unassessed}
+            plan.instance, plan.unassessed_towers = plan_instance(session, plan)
             session.commit()
         return plan
 
 
-def _store_result(session: Session, plan: Plan, result: dict[str, Any], instance: dict[str, Any]) -> str:
-    """Result, metrics and sorties of a finished job and the instance it planned (`plan` may be detached),
-    written in one transaction. A job that found no route is `failed`, with the planner's reasons (a
-    proof of infeasibility, or the search's failure)."""
-    metrics = {
-        **(plan.metrics or {}),
-        **{
-            k: result.get(k)
-            for k in (
-                "distance_m",
-                "risk_ratio_sum",
-                "risk_latency",
-                "objective",
-                "feasible",
-                "proven_infeasible",
-                "lower_bound_m",
-                "gap",
-                "runtime_s",
-                "search_s",
-            )
-        },
-        "sorties": len(result.get("sorties", [])),
-    }
-    if not result.get("route"):
-        verdict = "infeasible" if result.get("proven_infeasible") else "no plan found"
-        reason = f"{verdict}: " + "; ".join(result.get("violations") or ["the planner found no route"])
+def _store_result(
+    session: Session, plan_id: int, line_id: int, result: PlanResult, instance: dict[str, Any]
+) -> str:
+    """The result of a finished job, the instance it planned and, for a feasible one, the flyable plan
+    built from them, written in one transaction. A job that found no route is `failed`, with the
+    planner's reasons (a proof of infeasibility, or the search's failure)."""
+    stored = result.model_dump(mode="json")
+    if not result.route:
+        verdict = "infeasible" if result.proven_infeasible else "no plan found"
+        reason = f"{verdict}: " + "; ".join(result.violations or ["the planner found no route"])
         return _finish(
-            session,
-            plan.id,
-            status=PlanStatus.FAILED,
-            status_reason=reason,
-            result=result,
-            metrics=metrics,
-            instance=instance,
+            session, plan_id, status=PlanStatus.FAILED, status_reason=reason, result=stored, instance=instance
         )
-    done = _finish(
+    mission = None
+    if result.feasible:
+        try:
+            mission = build_flyable(session, plan_id, line_id, result, instance).to_dict()
+        except InvalidInput as exc:
+            reason = f"the line changed while it was planned: {exc.detail}; plan it again"
+            return _finish(session, plan_id, status=PlanStatus.FAILED, status_reason=reason, result=stored)
+    return _finish(
         session,
-        plan.id,
+        plan_id,
         status=PlanStatus.DONE,
-        result=result,
-        metrics=metrics,
+        result=stored,
+        mission=mission,
         progress=1.0,
         instance=instance,
     )
-    if done == "gone":
-        return done
-    for k, s in enumerate(result.get("sorties", []), start=1):
-        session.add(
-            PlanSortie(
-                plan_id=plan.id,
-                seq=k,
-                from_hangar=s["from"],
-                to_hangar=s["to"],
-                towers=list(s["towers"]),
-                distance_m=s["distance_m"],
-                energy_s=s["energy_s"],
-                reserve_left_s=s["reserve_left_s"],
-            )
-        )
-    return done
 
 
 def recover_plans(

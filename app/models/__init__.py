@@ -6,7 +6,7 @@ from app.models.dispatch import Dispatch, DispatchEvent
 from app.models.fleet import UavProfile, Vehicle
 from app.models.hangar import Hangar
 from app.models.line import Line, Tower
-from app.models.plan import Plan, PlanSortie
+from app.models.plan import Plan
 from app.models.risk import RiskAssessment, RiskModel, RiskRecord, TrainingRun
 from app.models.schedule import Schedule, ScheduleRun
 from app.models.siting import SitingRun
@@ -22,7 +22,6 @@ __all__ = [
     "Hangar",
     "Line",
     "Plan",
-    "PlanSortie",
     "RiskAssessment",
     "RiskModel",
     "RiskRecord",

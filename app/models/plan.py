@@ -1,5 +1,8 @@
-"""Plans (a planning job: its request, the planner input it was built from, status and result) and
-their sorties."""
+"""Plans: a planning job's request, the planner input it was built from, its status, and its result.
+
+The result is stored once, as the plan-result JSON of DESIGN.md (`app.schemas.plan.PlanResult`, checked
+when the job writes it): the sorties and the headline figures are read from it. The flyable plan is
+built from it once, by the same job."""
 
 from __future__ import annotations
 
@@ -27,10 +30,12 @@ class Plan(Base):
     time_limit_s: Mapped[float] = mapped_column(Float)
     max_iterations: Mapped[int | None] = mapped_column(Integer)
     seed: Mapped[int] = mapped_column(Integer)
-    # what the job builds the planner instance of (hangar ids, the towers left by a dispatch, the wind,
-    # the vehicle), then the instance it built and planned (null until its job starts)
+    # what the job builds the planner instance of (hangar ids, the towers left by a dispatch and that
+    # dispatch's id, the wind, the vehicle), then the instance it built and planned (null until its job
+    # starts) and how many of its towers had no risk assessment (their risk taken as 0)
     request: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     instance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    unassessed_towers: Mapped[int | None] = mapped_column(Integer)
     status: Mapped[str] = mapped_column(String(20), default=PlanStatus.QUEUED, index=True)
     status_reason: Mapped[str | None] = mapped_column(Text)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
@@ -39,23 +44,9 @@ class Plan(Base):
     replica: Mapped[str] = mapped_column(String(200))
     """The replica (`TOWERPATROL_REPLICA_NAME`) that accepted the plan and runs its job."""
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
-    metrics: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    mission: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    """The flyable plan (`mission.plan.MissionPlan` as JSON), built once with a feasible result: every
+    dispatch and mission file of the plan flies it."""
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
-
-
-class PlanSortie(Base):
-    """One sortie of a finished plan: take off at `from_hangar`, inspect `towers`, land at `to_hangar`."""
-
-    __tablename__ = "sorties"
-
-    id: Mapped[int] = mapped_column(primary_key=True)
-    plan_id: Mapped[int] = mapped_column(ForeignKey("plans.id", ondelete="CASCADE"), index=True)
-    seq: Mapped[int] = mapped_column(Integer)
-    from_hangar: Mapped[str] = mapped_column(String(200))
-    to_hangar: Mapped[str] = mapped_column(String(200))
-    towers: Mapped[list[str]] = mapped_column(JSON)
-    distance_m: Mapped[float] = mapped_column(Float)
-    energy_s: Mapped[float] = mapped_column(Float)
-    reserve_left_s: Mapped[float] = mapped_column(Float)

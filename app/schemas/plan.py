@@ -1,12 +1,13 @@
-"""Plans: the request that queues a planning job, and the plan as the API shows it."""
+"""Plans: the request that queues a planning job, the plan-result JSON a job stores (typed: checked
+when written and read), and the plan as the API shows it."""
 
 from __future__ import annotations
 
 from datetime import datetime
 from enum import StrEnum
-from typing import TYPE_CHECKING, Annotated, Any, get_args
+from typing import TYPE_CHECKING, Annotated, get_args
 
-from pydantic import Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.models.status import PlanStatus
 from app.schemas.common import Id, Input, NotBool, Output, Page, Storable
@@ -81,14 +82,80 @@ class RouteEvaluate(WeightsIn):
     hangar_ids: HangarIds | None = None
 
 
-class SortiePublic(Output):
-    seq: int
-    from_hangar: str
-    to_hangar: str
+class Stored(BaseModel):
+    """The plan-result JSON as the planner writes it: exactly its fields, checked both ways."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, serialize_by_alias=True)
+
+
+class SortieResult(Stored):
+    """One sortie: take off at `from`, inspect `towers` in order, land at `to`; its length, its energy
+    (seconds of flight) and the reserve left at landing."""
+
+    from_hangar: str = Field(alias="from")
+    to_hangar: str = Field(alias="to")
     towers: list[str]
     distance_m: float
     energy_s: float
     reserve_left_s: float
+
+
+class HistoryPoint(Stored):
+    time_s: float
+    iteration: int
+    objective: float
+
+
+class PlanResult(Stored):
+    """The plan-result JSON of DESIGN.md: the route and its sorties, its scores (null when no route was
+    found; `violations` then says why), and how the search went."""
+
+    route: list[str]
+    sorties: list[SortieResult]
+    distance_m: float | None
+    risk_ratio_sum: float | None
+    risk_latency: float | None
+    objective: float | None
+    alpha: float | None = None
+    beta: float | None = None
+    risk_term: str | None = None
+    feasible: bool
+    violations: list[str]
+    proven_infeasible: bool = False
+    lower_bound_m: float | None = None
+    gap: float | None = None
+    solver: str
+    seed: int
+    runtime_s: float
+    search_s: float | None = None
+    iterations: int | None = None
+    cancelled: bool = False
+    history: list[HistoryPoint] = []
+
+
+class SortiePublic(SortieResult):
+    """A sortie of a plan, numbered from 1."""
+
+    seq: int
+
+
+class PlanMetrics(Output):
+    """A plan's headline figures, read from its stored result (null until it has one), with the count of
+    its towers that had no risk assessment and the dispatch whose leftover towers it plans, if any."""
+
+    distance_m: float | None = None
+    risk_ratio_sum: float | None = None
+    risk_latency: float | None = None
+    objective: float | None = None
+    feasible: bool | None = None
+    proven_infeasible: bool | None = None
+    lower_bound_m: float | None = None
+    gap: float | None = None
+    runtime_s: float | None = None
+    search_s: float | None = None
+    sorties: int | None = None
+    unassessed_towers: int | None = None
+    after_dispatch_id: int | None = None
 
 
 class PlanSummary(Output):
@@ -110,7 +177,7 @@ class PlanSummary(Output):
     progress: float
     best_objective: float | None
     cancel_requested: bool
-    metrics: dict[str, Any] | None
+    metrics: PlanMetrics
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
@@ -119,7 +186,7 @@ class PlanSummary(Output):
 class PlanPublic(PlanSummary):
     """A plan with its result (the plan-result JSON of DESIGN.md) once done."""
 
-    result: dict[str, Any] | None
+    result: PlanResult | None
 
 
 class PlansPublic(Page[PlanSummary]):

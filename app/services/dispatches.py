@@ -17,8 +17,10 @@ from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.models.base import utcnow
 from app.models.status import DISPATCH_ACTIVE, DISPATCH_STOPPED, DispatchStatus, PlanStatus
 from app.schemas.dispatch import DispatchCreate
+from app.schemas.plan import PlanResult
 from app.services import crud
 from app.services.dispatch_store import set_status
+from app.services.plan_views import result_of
 from mission.geodesy import distance_m
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
@@ -46,28 +48,21 @@ def built(plan: Plan) -> dict[str, Any]:
     return plan.instance
 
 
-def mission_plan(session: Session, plan: Plan) -> MissionPlan:
-    """The flyable plan of a done plan: its sorties over the stored instance's positions, with each
-    tower's height and ground elevation and each hangar's pad elevation from the database."""
-    if plan.status != PlanStatus.DONE or not plan.result:
-        raise InvalidInput(
-            f"plan_id: plan {plan.id} is {plan.status}; only a done plan can be flown", "plan_id"
-        )
-    if not plan.result.get("feasible"):
-        raise InvalidInput(f"plan_id: plan {plan.id} is not feasible", "plan_id")
-    instance = built(plan)
-    towers_db = {
-        str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == plan.line_id))
-    }
+def build_flyable(
+    session: Session, plan_id: int, line_id: int, result: PlanResult, instance: dict[str, Any]
+) -> MissionPlan:
+    """The flyable plan of a feasible result: its sorties over the instance's positions, with each
+    tower's height and ground elevation and each hangar's pad elevation from the database, and the UAV,
+    flight model, wind and terrain legs the planner priced it with. Built once, when the planning job
+    stores the result (`plans.mission`); `InvalidInput` names a tower deleted from the line meanwhile."""
+    towers_db = {str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == line_id))}
     names = [h["id"] for h in instance["hangars"]]
     hangars_db = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(names)))}
     towers, hangars = {}, {}
     for t in instance["towers"]:
         row = towers_db.get(t["id"])
         if row is None:
-            raise InvalidInput(
-                f"plan_id: tower {t['id']} of plan {plan.id} was deleted from the line", "plan_id"
-            )
+            raise InvalidInput(f"tower {t['id']} was deleted from the line", "plan_id")
         towers[t["id"]] = GeoTower(
             t["id"], t["lat"], t["lon"], row.ground_elevation_m, row.height_m, t["inspect_s"]
         )
@@ -81,17 +76,53 @@ def mission_plan(session: Session, plan: Plan) -> MissionPlan:
             pad.landing_target if pad else False,
         )
     sorties = tuple(
-        GeoSortie(hangars[s["from"]], hangars[s["to"]], tuple(towers[t] for t in s["towers"]))
-        for s in plan.result["sorties"]
+        GeoSortie(hangars[s.from_hangar], hangars[s.to_hangar], tuple(towers[t] for t in s.towers))
+        for s in result.sorties
     )
-    # the UAV, flight model and wind the planner priced it with, from its stored (validated) instance
     u, w = instance["uav"], instance.get("wind") or {"speed_mps": 0.0, "from_deg": 0.0}
     uav = MissionUav(u["cruise_speed_mps"], u["endurance_s"], u["reserve_fraction"])
     wind = wind_vector(w["speed_mps"], w["from_deg"])
     flight = Flight(**instance["flight"]) if "flight" in instance else Flight()
     surveyed = instance.get("terrain")
     legs = None if surveyed is None else terrain_by_ids(surveyed["legs"])
-    return MissionPlan(f"plan {plan.id}", sorties, tuple(hangars.values()), uav, flight, wind, legs)
+    return MissionPlan(f"plan {plan_id}", sorties, tuple(hangars.values()), uav, flight, wind, legs)
+
+
+def flyable(plan: Plan) -> MissionPlan:
+    """The flyable plan stored with a done plan, as it was built when the plan was made: what the
+    planner priced is what flies. `InvalidInput` (plan_id) when there is none to fly."""
+    if plan.status != PlanStatus.DONE:
+        raise InvalidInput(
+            f"plan_id: plan {plan.id} is {plan.status}; only a done plan can be flown", "plan_id"
+        )
+    if plan.mission is None:
+        result = result_of(plan)
+        why = "is not feasible" if result is None or not result.feasible else "was made before flyable plans"
+        raise InvalidInput(f"plan_id: plan {plan.id} {why}: plan the line again", "plan_id")
+    return MissionPlan.from_dict(plan.mission)
+
+
+def changed_since(session: Session, line_id: int, mission: MissionPlan) -> list[str]:
+    """What changed on the line since its flyable plan was built: towers deleted or with another ground
+    elevation or height, hangars with another pad elevation (each named)."""
+    rows = {str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == line_id))}
+    changes = []
+    for t in mission.towers:
+        row = rows.get(t.id)
+        if row is None:
+            changes.append(f"tower {t.id} deleted")
+        elif (row.ground_elevation_m, row.height_m) != (t.ground_elevation_m, t.height_m):
+            changes.append(
+                f"tower {t.id} ground {t.ground_elevation_m:g} -> {row.ground_elevation_m:g} m, "
+                f"height {t.height_m:g} -> {row.height_m:g} m"
+            )
+    names = [h.id for h in mission.hangars]
+    pads = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(names)))}
+    for h in mission.hangars:
+        pad = pads.get(h.id)
+        if pad is not None and pad.elevation_m != h.elevation_m:
+            changes.append(f"hangar {h.id} pad {h.elevation_m:g} -> {pad.elevation_m:g} m")
+    return changes
 
 
 def _continued(session: Session, plan: Plan, from_start: bool) -> int | None:
@@ -132,10 +163,13 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
         raise InvalidInput(f"plan_id: plan {data.plan_id} does not exist", "plan_id")
     if session.get(Vehicle, data.vehicle_id) is None:
         raise InvalidInput(f"vehicle_id: vehicle {data.vehicle_id} does not exist", "vehicle_id")
-    try:
-        mission_plan(session, plan)
-    except ValueError as exc:
-        raise InvalidInput(f"plan_id: plan {plan.id} cannot be flown: {exc}", "plan_id") from None
+    changes = changed_since(session, plan.line_id, flyable(plan))
+    if changes:
+        raise InvalidInput(
+            f"plan_id: the line changed since plan {plan.id} was made ({'; '.join(changes[:5])}"
+            f"{f'; {len(changes) - 5} more' if len(changes) > 5 else ''}): plan it again",
+            "plan_id",
+        )
     continues = _continued(session, plan, data.from_start)
     dispatch = Dispatch(
         plan_id=plan.id,
@@ -251,9 +285,9 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
     plan = session.get(Plan, dispatch.plan_id)
     assert plan is not None  # plans.id is referenced ON DELETE RESTRICT
     try:
-        mission_plan(session, plan)
-    except (InvalidInput, ValueError) as exc:
-        raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc}") from None
+        flyable(plan)  # the plan it flies, as it was made (a line changed since does not change it)
+    except InvalidInput as exc:
+        raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc.detail}") from None
     # an abort asked before it failed is no abort of the resumed one
     set_status(session, dispatch.id, DispatchStatus.PENDING, None, replica=replica, abort_requested_at=None)
     _flush_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")

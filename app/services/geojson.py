@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 from app.models import Hangar, Line, Plan, RiskAssessment, Tower
 from app.services import lines as line_service
 from app.services.dispatches import built
+from app.services.plan_views import result_of
 
 
 def _point(lon: float, lat: float, props: dict[str, Any]) -> dict[str, Any]:
@@ -106,8 +107,9 @@ def plan_geojson(session: Session, plan: Plan, line: Line) -> dict[str, Any]:
     instance = built(plan)
     nodes = {n["id"]: n for n in instance["towers"] + instance["hangars"]}
     features: list[dict[str, Any]] = []
-    for k, sortie in enumerate((plan.result or {}).get("sorties", []), start=1):
-        ids = [sortie["from"], *sortie["towers"], sortie["to"]]
+    result = result_of(plan)
+    for k, sortie in enumerate([] if result is None else result.sorties, start=1):
+        ids = [sortie.from_hangar, *sortie.towers, sortie.to_hangar]
         features.append(
             {
                 "type": "Feature",
@@ -118,14 +120,14 @@ def plan_geojson(session: Session, plan: Plan, line: Line) -> dict[str, Any]:
                 "properties": {
                     "kind": "sortie",
                     "seq": k,
-                    "from": sortie["from"],
-                    "to": sortie["to"],
-                    "towers": sortie["towers"],
-                    "distance_m": sortie["distance_m"],
+                    "from": sortie.from_hangar,
+                    "to": sortie.to_hangar,
+                    "towers": sortie.towers,
+                    "distance_m": sortie.distance_m,
                 },
             }
         )
-    order = {t: k for k, t in enumerate((plan.result or {}).get("route", []))}
+    order = {t: k for k, t in enumerate([] if result is None else result.route)}
     for node_id, node in nodes.items():
         kind = "hangar" if node in instance["hangars"] else "tower"
         props = {"kind": kind, "id": node_id, "route_index": order.get(node_id)}

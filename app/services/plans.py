@@ -18,7 +18,7 @@ from sqlalchemy.orm import Session, defer
 from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
-from app.models import Hangar, Line, Plan, PlanSortie, Tower, UavProfile, Vehicle
+from app.models import Hangar, Line, Plan, Tower, UavProfile, Vehicle
 from app.models.base import utcnow
 from app.models.status import PLAN_FINISHED, PlanStatus
 from app.schemas.plan import PlanCreate, RouteEvaluate
@@ -239,10 +239,10 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: st
             "towers": None if left is None else list(left.towers),
             "wind": None if data.wind is None else data.wind.model_dump(),
             "vehicle_id": data.vehicle_id,
+            "after_dispatch_id": data.after_dispatch_id,
         },
         status=PlanStatus.QUEUED,
         replica=replica,
-        metrics={} if left is None else {"after_dispatch_id": data.after_dispatch_id},
     )
     session.add(plan)
     session.flush()
@@ -308,13 +308,6 @@ def delete_plan(session: Session, plan_id: int) -> None:
     if plan.status not in PLAN_FINISHED:
         raise Conflict(f"plan {plan_id} is {plan.status}: cancel it first")
     crud.delete(session, plan, f"plan {plan_id}")
-
-
-def plan_sorties(session: Session, plan_id: int) -> Sequence[PlanSortie]:
-    get_plan(session, plan_id)
-    return session.scalars(
-        select(PlanSortie).where(PlanSortie.plan_id == plan_id).order_by(PlanSortie.seq)
-    ).all()
 
 
 def evaluate_route(session: Session, line_id: int, data: RouteEvaluate) -> dict[str, Any]:

@@ -96,6 +96,13 @@ def failing(instance: Instance, weights: Weights, **_: Any) -> dict[str, Any]:
     raise RuntimeError("solver exploded")
 
 
+def malformed(instance: Instance, weights: Weights, **kw: Any) -> dict[str, Any]:
+    """A planner whose result has lost a field and gained an unknown one."""
+    result = sortie_per_tower(instance, weights, **kw)
+    del result["feasible"]
+    return {**result, "score": 1.0}
+
+
 class GatedWarmUp:
     """A kernel warm-up that waits for `gate` (set by the test), then runs `then` (None: returns 0.5)."""
 

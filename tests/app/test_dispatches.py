@@ -194,6 +194,27 @@ def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
     assert api.get("/dispatches").json()["count"] == 0
 
 
+def test_a_plan_flies_as_it_was_made_and_a_line_changed_since_is_refused(api: Api) -> None:
+    """The flyable plan is built once, with the plan: a tower made taller afterwards does not change the
+    plan's mission files, and a dispatch of it is 422 naming the change (plan it again), nothing stored."""
+    made = small_line(api, towers=2)
+    plan_id = post_plan(api, made).json()["id"]
+    assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
+    body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+    before = api.get(f"/plans/{plan_id}/missions/1", params={"format": "wpl"}).text
+    tower = api.get("/towers", params={"line_id": made["line_id"], "limit": 1}).json()["data"][0]
+    taller = api.patch(f"/towers/{tower['id']}", "dispatcher", json={"height_m": tower["height_m"] + 15})
+    assert taller.status_code == 200, taller.text
+    assert api.get(f"/plans/{plan_id}/missions/1", params={"format": "wpl"}).text == before
+    refused = api.post("/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id})
+    assert refused.status_code == 422, refused.text
+    detail = refused.json()["detail"]
+    assert f"the line changed since plan {plan_id} was made" in detail and "plan it again" in detail
+    assert f"tower {tower['number']} ground" in detail and f"-> {tower['height_m'] + 15:g} m" in detail
+    assert api.get("/dispatches").json()["count"] == 0
+
+
 def test_a_dispatch_cut_by_a_restart_resumes_to_done(db_url: str, vehicle: MockAutopilot) -> None:
     """The service stops while a dispatch flies; the next start resumes it from its stored state, and it
     ends done without flying a finished sortie again."""

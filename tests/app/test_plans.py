@@ -11,15 +11,16 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
-from sqlalchemy import text
+from sqlalchemy import JSON, column, select, table, text
 
 from app import db
+from app.jobs.plan_process import NICENESS
 from app.main import create_app
 from app.models import Plan, RiskAssessment, Tower
 from app.schemas.plan import PlanCreate
 from planner.solve import SOLVERS
 from tests.app.conftest import BOTH, Api, make_keys, service_settings, small_line
-from tests.app.solvers import Blocking, InProcess, failing
+from tests.app.solvers import Blocking, InProcess, failing, malformed
 
 pytestmark = BOTH
 
@@ -195,8 +196,8 @@ def test_queued_plan_is_cancelled_before_it_starts(blocking_api: tuple[Api, Bloc
 
 
 def test_a_plan_runs_in_a_planning_process_and_one_killed_fails_its_plan_only(db_url: str) -> None:
-    """The job runs in another process than the API's; a kill -9 of that process fails its plan saying
-    so (never left running), and the next plan is planned by a new process."""
+    """The job runs in another process than the API's, at a lower CPU priority; a kill -9 of that
+    process fails its plan saying so (never left running), and the next plan is planned by a new one."""
     solver = InProcess()
     with TestClient(create_app(service_settings(db_url), solve=solver, warm_up=None)) as client:
         api = Api(client, make_keys(db_url))
@@ -205,6 +206,8 @@ def test_a_plan_runs_in_a_planning_process_and_one_killed_fails_its_plan_only(db
         assert solver.blocking.started.wait(20)
         pid = int(solver.pid_file.read_text())
         assert pid != os.getpid()
+        niceness = os.getpriority(os.PRIO_PROCESS, pid) - os.getpriority(os.PRIO_PROCESS, os.getpid())
+        assert niceness == min(NICENESS, 19 - os.getpriority(os.PRIO_PROCESS, os.getpid()))
         os.kill(pid, signal.SIGKILL)
         failed = wait_for(api, first, {"failed", "done", "cancelled"})
         assert failed["status"] == "failed", failed
@@ -222,6 +225,44 @@ def test_a_failing_solver_fails_the_plan_with_the_reason(db_url: str) -> None:
         plan_id = post_plan(api, small_line(api, towers=2)).json()["id"]
         plan = wait_for(api, plan_id, {"failed", "done"})
     assert plan["status"] == "failed" and "solver exploded" in plan["status_reason"]
+
+
+def test_a_result_that_is_not_the_plan_result_json_fails_the_plan_naming_the_fields(db_url: str) -> None:
+    """The result is checked against the plan-result JSON before it is stored: a missing and an unknown
+    field fail the plan, each named, and nothing of it is stored."""
+    with TestClient(create_app(service_settings(db_url), solve=malformed)) as client:
+        api = Api(client, make_keys(db_url))
+        plan_id = post_plan(api, small_line(api, towers=2)).json()["id"]
+        plan = wait_for(api, plan_id, {"failed", "done"})
+    assert plan["status"] == "failed" and plan["result"] is None
+    assert plan["status_reason"].startswith("the planner's result is malformed"), plan["status_reason"]
+    assert "feasible: Field required" in plan["status_reason"] and "score: Extra" in plan["status_reason"]
+
+
+def test_the_result_survives_a_downgrade_to_the_sorties_table_and_back(api: Api, db_url: str) -> None:
+    """Migration 0015 stores the result once: down to 0014 the sorties table and the metrics are made
+    again from it, and up again the plan reads as before (the towers the plan was made without risk
+    figures and the dispatch it continues kept)."""
+    made = small_line(api, towers=3)
+    plan_id = post_plan(api, made).json()["id"]
+    before = wait_for(api, plan_id, {"done", "failed"})
+    assert before["status"] == "done" and before["metrics"]["sorties"] == 3
+    db.downgrade(db_url, "0014")
+    engine = db.make_engine(db_url)
+    with engine.connect() as conn:
+        sql = "SELECT seq, from_hangar FROM sorties WHERE plan_id = :p ORDER BY seq"
+        rows = conn.execute(text(sql), {"p": plan_id}).all()
+        metrics = conn.execute(
+            select(column("metrics", JSON)).select_from(table("plans")).where(column("id") == plan_id)
+        ).scalar_one()
+    engine.dispose()
+    sorties = before["result"]["sorties"]
+    assert [tuple(r) for r in rows] == [(k, s["from"]) for k, s in enumerate(sorties, start=1)]
+    assert metrics["sorties"] == 3 and metrics["unassessed_towers"] == 3
+    assert metrics["distance_m"] == before["metrics"]["distance_m"]
+    db.upgrade(db_url)
+    after = api.get(f"/plans/{plan_id}").json()
+    assert after == before
 
 
 def test_restart_recovery_settles_this_replicas_plans(db_url: str) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import re
 from dataclasses import replace
 
@@ -242,3 +243,19 @@ def test_a_leg_through_a_ridge_is_refused_naming_it() -> None:
     approach = m.inspections[0].item_index - 2
     assert len(problems) == 1 and problems[0].startswith(f"sortie 1 leg to item {approach} (Waypoint):")
     assert "less than the 20 m terrain clearance" in problems[0]
+
+
+def test_a_plan_reads_back_from_its_json_as_it_was(paper_plan: MissionPlan) -> None:
+    """`to_dict` / `from_dict` keep every sortie, tower, hangar, the UAV, flight model, wind and the
+    terrain legs: the service stores the flyable plan once and flies what it reads back."""
+    first = paper_plan.sorties[0]
+    a, b = sorted((first.from_hangar.id, first.towers[0].id))
+    plan = replace(
+        paper_plan,
+        wind=(3.5, -1.25),
+        flight=Flight(climb_mps=5.0),
+        terrain={(a, b): ((-35.9, -71.6, 612.0), (-35.91, -71.61, 640.5))},
+    )
+    again = MissionPlan.from_dict(json.loads(json.dumps(plan.to_dict())))
+    assert again == plan
+    assert build_plan(again, MissionOptions())[0].raw() == build_plan(plan, MissionOptions())[0].raw()
