@@ -22,7 +22,7 @@ from app.api.deps import (
 )
 from app.api.filters import VersionFilter
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
-from app.models.status import TrainingStatus
+from app.models.status import RunStatus
 from app.schemas.risk import (
     AssessmentRun,
     AssessRequest,
@@ -142,7 +142,7 @@ def train_model(
     run = risk_service.create_training(session, body, queue, settings.replica_name)
     url = str(request.url_for("get_training", training_id=run.id))
     response.headers["Location"] = url
-    return TrainingAccepted(id=run.id, status=TrainingStatus.QUEUED, url=url)
+    return TrainingAccepted(id=run.id, status=RunStatus.QUEUED, url=url)
 
 
 @router.get("/risk-trainings/{training_id}", response_model=TrainingPublic, responses=READ_ERRORS)

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Request, Response, status
 
 from app.api.deps import IdPath, Planner, QueueDep, SessionDep, SettingsDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
-from app.models.status import SitingStatus
+from app.models.status import RunStatus
 from app.schemas.siting import SitingAccepted, SitingPublic, SitingRequest
 from app.services import access
 from app.services import siting as service
@@ -38,7 +38,7 @@ def site_hangars(
     run = service.create_siting(session, line_id, body, queue, settings.replica_name)
     url = str(request.url_for("get_siting", siting_id=run.id))
     response.headers["Location"] = url
-    return SitingAccepted(id=run.id, status=SitingStatus.QUEUED, url=url)
+    return SitingAccepted(id=run.id, status=RunStatus.QUEUED, url=url)
 
 
 @router.get("/siting/{siting_id}", response_model=SitingPublic, responses=READ_ERRORS)

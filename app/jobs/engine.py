@@ -49,7 +49,7 @@ from app.jobs.siting import run_siting
 from app.jobs.training import run_training
 from app.models import Dispatch, Plan, SitingRun, TrainingRun
 from app.models.base import utcnow
-from app.models.status import DISPATCH_ACTIVE, PlanStatus, SitingStatus, TrainingStatus
+from app.models.status import DISPATCH_ACTIVE, PlanStatus, RunStatus
 from app.services.dispatch_store import backoff
 
 log = logging.getLogger(__name__)
@@ -225,11 +225,11 @@ async def _retry_stalled(app: App, work: Work) -> None:
 
 # the rows of the jobs that plan: a stalled one is queued again, or failed
 RunModel = type[Plan] | type[SitingRun] | type[TrainingRun]
-RunStatuses = type[PlanStatus] | type[SitingStatus] | type[TrainingStatus]
+RunStatuses = type[PlanStatus] | type[RunStatus] | type[RunStatus]
 RUNS: dict[str, tuple[RunModel, str, RunStatuses]] = {
     "plan": (Plan, "plan_id", PlanStatus),
-    "site": (SitingRun, "siting_id", SitingStatus),
-    "train": (TrainingRun, "training_id", TrainingStatus),
+    "site": (SitingRun, "siting_id", RunStatus),
+    "train": (TrainingRun, "training_id", RunStatus),
 }
 
 

@@ -17,7 +17,7 @@ from typing import Any
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.db import database_unavailable
-from app.jobs import plan_process
+from app.jobs import plan_process, runs
 from app.jobs.planning import (
     Outcome,
     OutcomeNotStored,
@@ -27,11 +27,8 @@ from app.jobs.planning import (
     recover_plans,
     store_outcome,
 )
-from app.jobs.siting import fail_running as fail_siting
-from app.jobs.siting import recover_siting
-from app.jobs.training import fail_running as fail_training
-from app.jobs.training import recover_training
 from app.jobs.warmup import WarmUp
+from app.models import SitingRun, TrainingRun
 from app.models.status import PlanStatus
 
 log = logging.getLogger(__name__)
@@ -41,8 +38,6 @@ DIED = (
     "interrupted: a planning process of this service ended while this job was running (killed, or out of "
     "memory). Post it again to re-run it."
 )
-# how a siting or training run whose job was lost is failed: (session, run id, reason)
-FailRun = Callable[[Session, int, str], str]
 
 
 def _pool(workers: int, database_url: str) -> ProcessPoolExecutor:
@@ -92,19 +87,19 @@ class LocalJobQueue:
 
     def site(self, siting_id: int) -> None:
         """Run the siting run's job in a planning process; a process that dies fails the run."""
-        self._run(plan_process.site, siting_id, fail_siting)
+        self._run(plan_process.site, SitingRun, siting_id)
 
     def train(self, training_id: int) -> None:
         """Run the training run's job in a planning process; a process that dies fails the run."""
-        self._run(plan_process.train, training_id, fail_training)
+        self._run(plan_process.train, TrainingRun, training_id)
 
-    def _run(self, job: Callable[[int], str], run_id: int, fail: FailRun) -> None:
-        """Run a siting or training run's `job` in the pool; `fail` fails the run if its process dies."""
+    def _run(self, job: Callable[[int], str], model: runs.RunModel, run_id: int) -> None:
+        """Run a siting or training run's `job` in the pool; the run fails if its process dies."""
         with self._lock:
             if self._closing.is_set():
                 return
             future = self._in_pool(job, run_id)
-        future.add_done_callback(partial(self._run_ended, job, run_id, fail))
+        future.add_done_callback(partial(self._run_ended, job, model, run_id))
 
     def _in_pool(self, job: Callable[..., str], *args: Any) -> Future[str]:
         """Submit `job(*args)` to the pool (the caller holds the lock), made again if a process died."""
@@ -114,14 +109,16 @@ class LocalJobQueue:
             self._pool = _pool(self.workers, self.database_url)
             return self._pool.submit(job, *args)
 
-    def _run_ended(self, job: Callable[[int], str], run_id: int, fail: FailRun, future: Future[str]) -> None:
+    def _run_ended(
+        self, job: Callable[[int], str], model: runs.RunModel, run_id: int, future: Future[str]
+    ) -> None:
         if future.cancelled():
             return
         try:
             future.result()
         except BrokenProcessPool:
             with self.sessions() as session:
-                fail(session, run_id, SHUT_DOWN if self._closing.is_set() else DIED)
+                runs.fail_running(session, model, run_id, SHUT_DOWN if self._closing.is_set() else DIED)
                 session.commit()
         except Exception:
             log.exception("the %s job of run %s failed", job.__name__, run_id)
@@ -168,8 +165,8 @@ class LocalJobQueue:
     def recover_on_start(self) -> list[int]:
         with self.sessions() as session:
             queued = recover_plans(session, self.replica)
-            sitings = recover_siting(session, self.replica)
-            trainings = recover_training(session, self.replica)
+            sitings = runs.recover(session, SitingRun, self.replica)
+            trainings = runs.recover(session, TrainingRun, self.replica)
             session.commit()
         for plan_id in queued:
             self.submit(plan_id)

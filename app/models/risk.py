@@ -10,7 +10,7 @@ from sqlalchemy import JSON, Date, Float, ForeignKey, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
-from app.models.status import TrainingStatus
+from app.models.status import RunStatus
 
 
 class RiskRecord(Base):
@@ -50,7 +50,7 @@ class TrainingRun(Base):
 
     id: Mapped[int] = mapped_column(primary_key=True)
     request: Mapped[dict[str, Any]] = mapped_column(JSON)
-    status: Mapped[str] = mapped_column(String(20), default=TrainingStatus.QUEUED, index=True)
+    status: Mapped[str] = mapped_column(String(20), default=RunStatus.QUEUED, index=True)
     status_reason: Mapped[str | None] = mapped_column(Text)
     model_id: Mapped[int | None] = mapped_column(
         ForeignKey("risk_models.id", ondelete="SET NULL"), index=True

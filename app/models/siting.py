@@ -9,7 +9,7 @@ from sqlalchemy import JSON, ForeignKey, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
-from app.models.status import SitingStatus
+from app.models.status import RunStatus
 
 
 class SitingRun(Base):
@@ -19,7 +19,7 @@ class SitingRun(Base):
     line_id: Mapped[int] = mapped_column(ForeignKey("lines.id", ondelete="CASCADE"), index=True)
     request: Mapped[dict[str, Any]] = mapped_column(JSON)
     spec: Mapped[dict[str, Any]] = mapped_column(JSON)
-    status: Mapped[str] = mapped_column(String(20), default=SitingStatus.QUEUED, index=True)
+    status: Mapped[str] = mapped_column(String(20), default=RunStatus.QUEUED, index=True)
     status_reason: Mapped[str | None] = mapped_column(Text)
     replica: Mapped[str] = mapped_column(String(200))
     layouts: Mapped[list[dict[str, Any]] | None] = mapped_column(JSON)

@@ -23,8 +23,7 @@ __all__ = [
     "PLAN_FINISHED",
     "DispatchStatus",
     "PlanStatus",
-    "SitingStatus",
-    "TrainingStatus",
+    "RunStatus",
 ]
 
 
@@ -42,17 +41,8 @@ PLAN_FINISHED = (PlanStatus.DONE, PlanStatus.FAILED, PlanStatus.CANCELLED)
 """The statuses of a plan whose job has ended: it can no longer be cancelled, and may be deleted."""
 
 
-class SitingStatus(StrEnum):
-    """A siting run's job: QUEUED, RUNNING, or ended DONE or FAILED."""
-
-    QUEUED = "queued"
-    RUNNING = "running"
-    DONE = "done"
-    FAILED = "failed"
-
-
-class TrainingStatus(StrEnum):
-    """A risk model training run's job: QUEUED, RUNNING, or ended DONE or FAILED."""
+class RunStatus(StrEnum):
+    """A siting or risk-training run's job: QUEUED, RUNNING, or ended DONE or FAILED."""
 
     QUEUED = "queued"
     RUNNING = "running"

@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, field_validator
 
-from app.models.status import TrainingStatus
+from app.models.status import RunStatus
 from app.schemas.common import Id, Input, NotBool, Output, Page
 
 HAZARD_LEVELS = {"I": "I", "II": "II", "III": "III", "IV": "IV", "1": "I", "2": "II", "3": "III", "4": "IV"}
@@ -130,7 +130,7 @@ class TrainingAccepted(Output):
     """The answer to `POST /risk-models`: the queued training run and where to poll it."""
 
     id: int
-    status: TrainingStatus
+    status: RunStatus
     url: str
 
 
@@ -140,7 +140,7 @@ class TrainingPublic(Output):
 
     id: int
     request: dict[str, Any]
-    status: TrainingStatus
+    status: RunStatus
     status_reason: str | None
     model_id: int | None
     created: bool | None

@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 from pydantic import Field
 
-from app.models.status import SitingStatus
+from app.models.status import RunStatus
 from app.schemas.common import Id, Input, NotBool, Output
 
 K = Annotated[int, Field(ge=1, le=200), NotBool]
@@ -34,7 +34,7 @@ class SitingAccepted(Output):
     """The answer to `POST /lines/{id}/siting`: the queued run and where to poll it."""
 
     id: int
-    status: SitingStatus
+    status: RunStatus
     url: str
 
 
@@ -45,7 +45,7 @@ class SitingPublic(Output):
     id: int
     line_id: int
     request: dict[str, Any]
-    status: SitingStatus
+    status: RunStatus
     status_reason: str | None
     layouts: list[dict[str, Any]] | None
     chosen: int | None

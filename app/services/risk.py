@@ -18,7 +18,7 @@ from app.errors import InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Line, RiskAssessment, RiskModel, RiskRecord, Tower, TrainingRun
 from app.models.base import utcnow
-from app.models.status import TrainingStatus
+from app.models.status import RunStatus
 from app.schemas.risk import TrainRequest
 from app.services import crud
 from app.services import lines as line_service
@@ -100,7 +100,7 @@ def train_model(session: Session, data: TrainRequest) -> tuple[RiskModel, bool]:
 def create_training(session: Session, data: TrainRequest, queue: JobQueue, replica: str) -> TrainingRun:
     """Check the request (`train_config`), store the run, queue its job once it is committed."""
     train_config(session, data)
-    run = TrainingRun(request=data.model_dump(mode="json"), status=TrainingStatus.QUEUED, replica=replica)
+    run = TrainingRun(request=data.model_dump(mode="json"), status=RunStatus.QUEUED, replica=replica)
     session.add(run)
     crud.flush(session, "the training run could not be stored")
     run_id = run.id

@@ -16,7 +16,7 @@ from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, SitingRun, UavProfile
-from app.models.status import SitingStatus
+from app.models.status import RunStatus
 from app.schemas.siting import SitingRequest
 from app.services import crud
 from app.services.plans import tower_nodes, uav_of
@@ -130,7 +130,7 @@ def create_siting(
         line_id=line_id,
         request=data.model_dump(mode="json"),
         spec=siting_spec(session, line_id, data),
-        status=SitingStatus.QUEUED,
+        status=RunStatus.QUEUED,
         replica=replica,
     )
     session.add(run)
