@@ -68,6 +68,7 @@ def create_app(
                 solve,
                 settings.progress_interval_s,
                 settings.job_sweep_s,
+                settings.planning_niceness,
             )
             kernels.start(None if warm_up is None else partial(local.warmed, warm_up))
             jobs = local

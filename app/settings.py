@@ -31,6 +31,7 @@ class Settings(BaseSettings):
     dispatch_flights: int = Field(default=16, ge=1)
     max_body_bytes: int = Field(default=8 * 1024 * 1024, ge=1024)
     job_workers: int = Field(default=1, ge=1)
+    planning_niceness: int = Field(default=10, ge=0, le=19)
     replica_name: str = Field(default_factory=socket.gethostname, min_length=1)
     scheduler_enabled: bool = True
     scheduler_tick_s: float = Field(default=30.0, gt=0)

@@ -1,7 +1,7 @@
 """API latency while plans run, and planning throughput, with planning in planning processes.
 
     .venv/bin/python bench/api_under_planning.py [--workers 2] [--requests 300] [--iterations N]
-        [--plans 8] [--quick] [--latency-only]
+        [--plans 8] [--quick] [--latency-only] [--niceness N]
 
 A fresh SQLite database (migrated, the demo loaded: the 499-tower Santivañez–Palca line) and the real
 service (`towerpatrol serve`, one uvicorn process, `TOWERPATROL_JOB_WORKERS` planning processes):
@@ -64,7 +64,7 @@ def prepare(tmp: Path) -> tuple[str, str]:
 
 
 @contextmanager
-def service(url: str, workers: int, log: Path) -> Iterator[str]:
+def service(url: str, workers: int, log: Path, niceness: int | None = None) -> Iterator[str]:
     """`towerpatrol serve` with `workers` planning processes, until ready (kernels loaded); its base URL."""
     port = free_port()
     env = os.environ | {
@@ -73,6 +73,8 @@ def service(url: str, workers: int, log: Path) -> Iterator[str]:
         "TOWERPATROL_SCHEDULER_ENABLED": "false",
         "TOWERPATROL_RATE_LIMIT_PER_MINUTE": "0",
     }
+    if niceness is not None:
+        env["TOWERPATROL_PLANNING_NICENESS"] = str(niceness)
     cmd = [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
     with log.open("ab") as out:
         proc = subprocess.Popen(cmd, env=env, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
@@ -198,13 +200,14 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=200, help="max_iterations of a throughput plan")
     parser.add_argument("--quick", action="store_true", help="50 requests, 4 plans, 1/4 the iterations")
     parser.add_argument("--latency-only", action="store_true", help="skip the throughput runs")
+    parser.add_argument("--niceness", type=int, help="TOWERPATROL_PLANNING_NICENESS (default: the service's)")
     args = parser.parse_args()
     if args.quick:
         args.requests, args.plans, args.iterations = 50, 4, max(1, args.iterations // 4)
     tmp = Path(tempfile.mkdtemp(prefix="towerpatrol-bench-"))
     log = tmp / "serve.log"
     url, key = prepare(tmp)
-    with service(url, args.workers, log) as base:
+    with service(url, args.workers, log, args.niceness) as base:
         latency = latency_rows(base, key, args.workers, args.requests)
     print(table(LATENCY_HEADER, latency))
     print()
@@ -212,7 +215,7 @@ def main() -> None:
         return
     throughput: list[list[object]] = []
     for workers in THROUGHPUT_WORKERS:
-        with service(url, workers, log) as base:
+        with service(url, workers, log, args.niceness) as base:
             throughput.append(throughput_row(base, key, workers, args.plans, args.iterations))
     print(table(THROUGHPUT_HEADER, throughput))
     print(f"\n(database and service log in {tmp})")

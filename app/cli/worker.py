@@ -108,6 +108,7 @@ def _local_worker(settings: Settings, sessions: sessionmaker[Session]) -> None:
         settings.replica_name,
         settings.job_workers,
         progress_interval_s=settings.progress_interval_s,
+        niceness=settings.planning_niceness,
     )
     stop = threading.Event()
 

@@ -40,13 +40,16 @@ DIED = (
 )
 
 
-def _pool(workers: int, database_url: str) -> ProcessPoolExecutor:
+def _pool(workers: int, database_url: str, niceness: int) -> ProcessPoolExecutor:
     # forkserver: a process is forked from a clean server that has imported the planner once, not from
     # the API process and its threads
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["app.jobs.plan_process"])
     return ProcessPoolExecutor(
-        workers, mp_context=context, initializer=plan_process.start, initargs=(database_url, os.getpid())
+        workers,
+        mp_context=context,
+        initializer=plan_process.start,
+        initargs=(database_url, os.getpid(), niceness),
     )
 
 
@@ -65,11 +68,13 @@ class LocalJobQueue:
         solve: SolveFn = planner_solve,
         progress_interval_s: float = 0.5,
         sweep_s: float | None = 10.0,
+        niceness: int = plan_process.NICENESS,
     ):
         self.sessions, self.database_url, self.replica = sessions, database_url, replica
         self.workers, self.solve = workers, solve
         self.progress_interval_s, self.sweep_s = progress_interval_s, sweep_s
-        self._pool = _pool(workers, database_url)
+        self.niceness = niceness
+        self._pool = _pool(workers, database_url, niceness)
         self._jobs: dict[int, Future[str]] = {}
         self._unstored: dict[int, Outcome] = {}
         self._lock = threading.Lock()
@@ -106,7 +111,7 @@ class LocalJobQueue:
         try:
             return self._pool.submit(job, *args)
         except BrokenProcessPool:
-            self._pool = _pool(self.workers, self.database_url)
+            self._pool = _pool(self.workers, self.database_url, self.niceness)
             return self._pool.submit(job, *args)
 
     def _run_ended(

@@ -14,7 +14,6 @@ from fastapi.testclient import TestClient
 from sqlalchemy import JSON, column, select, table, text
 
 from app import db
-from app.jobs.plan_process import NICENESS
 from app.main import create_app
 from app.models import Plan, RiskAssessment, Tower
 from app.schemas.plan import PlanCreate
@@ -196,10 +195,12 @@ def test_queued_plan_is_cancelled_before_it_starts(blocking_api: tuple[Api, Bloc
 
 
 def test_a_plan_runs_in_a_planning_process_and_one_killed_fails_its_plan_only(db_url: str) -> None:
-    """The job runs in another process than the API's, at a lower CPU priority; a kill -9 of that
-    process fails its plan saying so (never left running), and the next plan is planned by a new one."""
+    """The job runs in another process than the API's, at the lower CPU priority asked for; a kill -9
+    of that process fails its plan saying so (never left running), and the next plan is planned by a new
+    one."""
     solver = InProcess()
-    with TestClient(create_app(service_settings(db_url), solve=solver, warm_up=None)) as client:
+    settings = service_settings(db_url, planning_niceness=5)
+    with TestClient(create_app(settings, solve=solver, warm_up=None)) as client:
         api = Api(client, make_keys(db_url))
         made = small_line(api, towers=2)
         first = post_plan(api, made).json()["id"]
@@ -207,7 +208,7 @@ def test_a_plan_runs_in_a_planning_process_and_one_killed_fails_its_plan_only(db
         pid = int(solver.pid_file.read_text())
         assert pid != os.getpid()
         niceness = os.getpriority(os.PRIO_PROCESS, pid) - os.getpriority(os.PRIO_PROCESS, os.getpid())
-        assert niceness == min(NICENESS, 19 - os.getpriority(os.PRIO_PROCESS, os.getpid()))
+        assert niceness == min(5, 19 - os.getpriority(os.PRIO_PROCESS, os.getpid()))
         os.kill(pid, signal.SIGKILL)
         failed = wait_for(api, first, {"failed", "done", "cancelled"})
         assert failed["status"] == "failed", failed
