@@ -10,6 +10,10 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+PLANNING_NICENESS = 19
+"""How far below the service's CPU priority planning processes run by default: the lowest priority, so
+requests and the flights the service follows are served first while plans take every core."""
+
 
 class Settings(BaseSettings):
     """Where the database is, how big and how frequent requests may be, and how jobs and the scheduler run."""
@@ -31,7 +35,7 @@ class Settings(BaseSettings):
     dispatch_flights: int = Field(default=16, ge=1)
     max_body_bytes: int = Field(default=8 * 1024 * 1024, ge=1024)
     job_workers: int = Field(default=1, ge=1)
-    planning_niceness: int = Field(default=10, ge=0, le=19)
+    planning_niceness: int = Field(default=PLANNING_NICENESS, ge=0, le=19)
     replica_name: str = Field(default_factory=socket.gethostname, min_length=1)
     scheduler_enabled: bool = True
     scheduler_tick_s: float = Field(default=30.0, gt=0)

@@ -30,6 +30,7 @@ from app.jobs.planning import (
 from app.jobs.warmup import WarmUp
 from app.models import SitingRun, TrainingRun
 from app.models.status import PlanStatus
+from app.settings import PLANNING_NICENESS
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +69,7 @@ class LocalJobQueue:
         solve: SolveFn = planner_solve,
         progress_interval_s: float = 0.5,
         sweep_s: float | None = 10.0,
-        niceness: int = plan_process.NICENESS,
+        niceness: int = PLANNING_NICENESS,
     ):
         self.sessions, self.database_url, self.replica = sessions, database_url, replica
         self.workers, self.solve = workers, solve

@@ -19,14 +19,12 @@ from app.jobs.training import run_training
 from app.jobs.warmup import WarmUp
 
 _sessions: sessionmaker[Session] | None = None
-NICENESS = 10
-"""By default a planning process runs this much below the service's CPU priority (`os.nice`;
-`TOWERPATROL_PLANNING_NICENESS`): while plans take every core, a request is still answered at once; with
-nothing else to run, a plan loses nothing."""
 
 
-def start(database_url: str, owner_pid: int, niceness: int = NICENESS) -> None:
-    """The process's initializer: a lower CPU priority (`niceness`), an engine that keeps no idle
+def start(database_url: str, owner_pid: int, niceness: int) -> None:
+    """The process's initializer: a lower CPU priority (`niceness`, `os.nice`: while plans take every
+    core, requests and flights are still served at once; with nothing else to run, a plan loses
+    nothing), an engine that keeps no idle
     connection (a job writes progress about twice a second, and an outage must leave no stale connection
     behind), and a watch that ends this process once the process that made the pool (`owner_pid`) is
     gone, killed or not, so that no plan is planned on for a service that no longer exists."""
