@@ -43,13 +43,13 @@ def list_plans(
     status: PlanStatus | None = None,
 ) -> PlansPublic:
     rows, count = service.list_plans(session, page.offset, page.limit, line_id, status)
-    return PlansPublic(data=plan_views.summaries(session, rows), count=count)
+    return PlansPublic(data=plan_views.summaries(rows), count=count)
 
 
 @router.get("/{plan_id}", response_model=PlanPublic, responses=READ_ERRORS)
 def get_plan(session: SessionDep, _key: Viewer, plan_id: IdPath) -> PlanPublic:
     """Status, progress (0..1), best objective so far, and when done the result."""
-    return plan_views.public(session, service.get_plan(session, plan_id))
+    return plan_views.public(service.get_plan(session, plan_id))
 
 
 @router.get("/{plan_id}/sorties", response_model=list[SortiePublic], responses=READ_ERRORS)
@@ -66,7 +66,7 @@ def plan_instance(session: SessionDep, _key: Viewer, plan_id: IdPath) -> dict[st
 
 @router.post("/{plan_id}/cancel", response_model=PlanPublic, responses=WRITE_ERRORS)
 def cancel_plan(session: SessionDep, queue: QueueDep, _key: Planner, plan_id: IdPath) -> PlanPublic:
-    return plan_views.public(session, service.cancel_plan(session, plan_id, queue))
+    return plan_views.public(service.cancel_plan(session, plan_id, queue))
 
 
 @router.delete("/{plan_id}", status_code=status.HTTP_204_NO_CONTENT, responses=WRITE_ERRORS)

@@ -25,6 +25,7 @@ from app.models.base import utcnow
 from app.models.status import PlanStatus
 from app.schemas.plan import PlanResult
 from app.services.dispatches import build_flyable
+from app.services.plan_views import stored_result
 from app.services.plans import plan_instance
 from app.services.terrain import survey_instance
 from planner import Instance, Weights, parse_instance
@@ -271,12 +272,18 @@ def _store_result(
     """The result of a finished job, the instance it planned and, for a feasible one, the flyable plan
     built from them, written in one transaction. A job that found no route is `failed`, with the
     planner's reasons (a proof of infeasibility, or the search's failure)."""
-    stored = result.model_dump(mode="json")
+    columns, stored = stored_result(result)
     if not result.route:
         verdict = "infeasible" if result.proven_infeasible else "no plan found"
         reason = f"{verdict}: " + "; ".join(result.violations or ["the planner found no route"])
         return _finish(
-            session, plan_id, status=PlanStatus.FAILED, status_reason=reason, result=stored, instance=instance
+            session,
+            plan_id,
+            status=PlanStatus.FAILED,
+            status_reason=reason,
+            result=stored,
+            instance=instance,
+            **columns,
         )
     mission = None
     if result.feasible:
@@ -284,12 +291,15 @@ def _store_result(
             mission = build_flyable(session, plan_id, line_id, result, instance).to_dict()
         except InvalidInput as exc:
             reason = f"the line changed while it was planned: {exc.detail}; plan it again"
-            return _finish(session, plan_id, status=PlanStatus.FAILED, status_reason=reason, result=stored)
+            return _finish(
+                session, plan_id, status=PlanStatus.FAILED, status_reason=reason, result=stored, **columns
+            )
     return _finish(
         session,
         plan_id,
         status=PlanStatus.DONE,
         result=stored,
+        **columns,
         mission=mission,
         progress=1.0,
         instance=instance,

@@ -1,8 +1,10 @@
 """Plans: a planning job's request, the planner input it was built from, its status, and its result.
 
-The result is stored once, as the plan-result JSON of DESIGN.md (`app.schemas.plan.PlanResult`, checked
-when the job writes it): the sorties and the headline figures are read from it. The flyable plan is
-built from it once, by the same job."""
+The result (the plan-result JSON of DESIGN.md, `app.schemas.plan.PlanResult`, checked when the job writes
+it) is stored once, in two parts: its headline figures in their own columns (a list of plans reads them
+without a route), the rest (route, sorties, violations, the search) in `result`;
+`app.services.plan_views.result_of` puts them together. The flyable plan is built from it once, by the
+same job."""
 
 from __future__ import annotations
 
@@ -44,6 +46,17 @@ class Plan(Base):
     replica: Mapped[str] = mapped_column(String(200))
     """The replica (`TOWERPATROL_REPLICA_NAME`) that accepted the plan and runs its job."""
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    distance_m: Mapped[float | None] = mapped_column(Float)
+    risk_ratio_sum: Mapped[float | None] = mapped_column(Float)
+    risk_latency: Mapped[float | None] = mapped_column(Float)
+    objective: Mapped[float | None] = mapped_column(Float)
+    feasible: Mapped[bool | None] = mapped_column(Boolean)
+    proven_infeasible: Mapped[bool | None] = mapped_column(Boolean)
+    lower_bound_m: Mapped[float | None] = mapped_column(Float)
+    gap: Mapped[float | None] = mapped_column(Float)
+    runtime_s: Mapped[float | None] = mapped_column(Float)
+    search_s: Mapped[float | None] = mapped_column(Float)
+    sortie_count: Mapped[int | None] = mapped_column(Integer)
     mission: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     """The flyable plan (`mission.plan.MissionPlan` as JSON), built once with a feasible result: every
     dispatch and mission file of the plan flies it."""

@@ -1,64 +1,64 @@
-"""A plan as the API shows it: its headline figures (`PlanMetrics`) read by the database from the one
-stored result, so a list of plans never loads their routes, and its result and sorties typed."""
+"""A plan as the API shows it: its result put together from its two stored parts (the headline figures
+in columns, the rest in `plans.result`), its headline figures (`PlanMetrics`) and its sorties."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import func, select
-from sqlalchemy.orm import Session
-
 from app.models import Plan
 from app.schemas.plan import PlanMetrics, PlanPublic, PlanResult, PlanSummary, SortiePublic
 
-_FIGURES = ("distance_m", "risk_ratio_sum", "risk_latency", "objective", "lower_bound_m", "gap")
-_TIMES = ("runtime_s", "search_s")
-_FLAGS = ("feasible", "proven_infeasible")
+FIGURES = (
+    "distance_m",
+    "risk_ratio_sum",
+    "risk_latency",
+    "objective",
+    "feasible",
+    "proven_infeasible",
+    "lower_bound_m",
+    "gap",
+    "runtime_s",
+    "search_s",
+)
+"""The fields of `PlanResult` stored in columns of their own (`app.models.plan.Plan`)."""
 
 
-def _metric_columns() -> list[Any]:
-    return [
-        *(Plan.result[k].as_float().label(k) for k in (*_FIGURES, *_TIMES)),
-        *(Plan.result[k].as_boolean().label(k) for k in _FLAGS),
-        func.json_array_length(Plan.result["sorties"].as_json()).label("sorties"),
-        Plan.request["after_dispatch_id"].as_integer().label("after_dispatch_id"),
-        Plan.unassessed_towers.label("unassessed_towers"),
-    ]
+def stored_result(result: PlanResult) -> tuple[dict[str, Any], dict[str, Any]]:
+    """What a result is stored as: the values of its columns (its figures and how many sorties it has)
+    and the JSON of the rest."""
+    data = result.model_dump(mode="json")
+    columns = {name: data.pop(name) for name in FIGURES}
+    columns["sortie_count"] = len(result.sorties)
+    return columns, data
 
 
-def metrics_of(session: Session, plans: Sequence[Plan]) -> dict[int, PlanMetrics]:
-    """Each plan's headline figures, in one query."""
-    if not plans:
-        return {}
-    rows = session.execute(select(Plan.id, *_metric_columns()).where(Plan.id.in_([p.id for p in plans])))
-    out = {}
-    for row in rows:
-        m = dict(row._mapping)
-        if m["feasible"] is None:  # no result yet (SQLite counts the sorties of none as 0)
-            m["sorties"] = None
-        out[m.pop("id")] = PlanMetrics(**m)
-    return out
+def result_of(plan: Plan) -> PlanResult | None:
+    """The plan's stored result, typed (None until its job stored one)."""
+    if plan.result is None:
+        return None
+    return PlanResult.model_validate({**plan.result, **{name: getattr(plan, name) for name in FIGURES}})
+
+
+def metrics_of(plan: Plan) -> PlanMetrics:
+    return PlanMetrics(
+        **{name: getattr(plan, name) for name in FIGURES},
+        sorties=plan.sortie_count,
+        unassessed_towers=plan.unassessed_towers,
+        after_dispatch_id=(plan.request or {}).get("after_dispatch_id"),
+    )
 
 
 def _fields(plan: Plan, model: type[PlanSummary]) -> dict[str, Any]:
     return {name: getattr(plan, name) for name in model.model_fields if name not in ("metrics", "result")}
 
 
-def summaries(session: Session, plans: Sequence[Plan]) -> list[PlanSummary]:
-    metrics = metrics_of(session, plans)
-    return [PlanSummary(**_fields(p, PlanSummary), metrics=metrics[p.id]) for p in plans]
+def summaries(plans: Sequence[Plan]) -> list[PlanSummary]:
+    return [PlanSummary(**_fields(p, PlanSummary), metrics=metrics_of(p)) for p in plans]
 
 
-def result_of(plan: Plan) -> PlanResult | None:
-    """The plan's stored result, typed (None until its job stored one)."""
-    return None if plan.result is None else PlanResult.model_validate(plan.result)
-
-
-def public(session: Session, plan: Plan) -> PlanPublic:
-    return PlanPublic(
-        **_fields(plan, PlanPublic), metrics=metrics_of(session, [plan])[plan.id], result=result_of(plan)
-    )
+def public(plan: Plan) -> PlanPublic:
+    return PlanPublic(**_fields(plan, PlanPublic), metrics=metrics_of(plan), result=result_of(plan))
 
 
 def sorties_of(plan: Plan) -> list[SortiePublic]:

@@ -272,7 +272,9 @@ def plan_instance(session: Session, plan: Plan) -> tuple[dict[str, Any], int]:
 def list_plans(
     session: Session, offset: int, limit: int, line_id: int | None, status: str | None
 ) -> tuple[Sequence[Plan], int]:
-    stmt = select(Plan).options(defer(Plan.instance), defer(Plan.result)).order_by(Plan.id.desc())
+    # a list reads no instance, result or flyable plan (each can be hundreds of kB), only the figures
+    big = (Plan.instance, Plan.result, Plan.mission)
+    stmt = select(Plan).options(*(defer(c) for c in big)).order_by(Plan.id.desc())
     if line_id is not None:
         stmt = stmt.where(Plan.line_id == line_id)
     if status is not None:
