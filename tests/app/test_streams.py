@@ -31,7 +31,11 @@ def served(db_url: str) -> Iterator[tuple[FastAPI, str, dict[str, str]]]:
     keys = make_keys(db_url)
     app = create_app(service_settings(db_url), solve=sortie_per_tower)
     port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    # streams still open at the end are closed after 1 s, not waited for (uvicorn waits forever unless told)
+    config = uvicorn.Config(
+        app, host="127.0.0.1", port=port, log_level="warning", timeout_graceful_shutdown=1
+    )
+    server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     deadline = time.monotonic() + 30
