@@ -54,7 +54,9 @@ def test_a_critical_battery_returns_the_vehicle_by_its_failsafe_and_says_so(pape
     departure hangar of the round trip, which is no flight of the sortie: its towers not passed are not
     counted inspected, the sortie is to be flown again, and the dispatch fails saying why."""
     params = {"BAT_LOW_THR": 0.9, "BAT_CRIT_THR": 0.8, "COM_LOW_BAT_ACT": 3}
-    state, store = _fly(paper_plan, Faults(), params, speedup=200.0)
+    # at 50x the mock's battery report (every 0.5 s of the wall clock) comes every 25 simulated s, several
+    # times during the return; at 200x a loaded CI machine once saw none below the critical level in the air
+    state, store = _fly(paper_plan, Faults(), params, speedup=50.0)
     kinds = [e.kind for e in store.events]
     assert state.status == Status.FAILED and state.error is not None
     assert kinds.index("battery low") < kinds.index("battery critical") < kinds.index("dispatch failed")
