@@ -48,6 +48,15 @@ def built(plan: Plan) -> dict[str, Any]:
     return plan.instance
 
 
+def _line_rows(
+    session: Session, line_id: int, hangar_names: list[str]
+) -> tuple[dict[str, Tower], dict[str, Hangar]]:
+    """The line's towers by number (as the planner names them) and the named hangars by name."""
+    towers = {str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == line_id))}
+    hangars = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(hangar_names)))}
+    return towers, hangars
+
+
 def build_flyable(
     session: Session, plan_id: int, line_id: int, result: PlanResult, instance: dict[str, Any]
 ) -> MissionPlan:
@@ -55,9 +64,7 @@ def build_flyable(
     tower's height and ground elevation and each hangar's pad elevation from the database, and the UAV,
     flight model, wind and terrain legs the planner priced it with. Built once, when the planning job
     stores the result (`plans.mission`); `InvalidInput` names a tower deleted from the line meanwhile."""
-    towers_db = {str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == line_id))}
-    names = [h["id"] for h in instance["hangars"]]
-    hangars_db = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(names)))}
+    towers_db, hangars_db = _line_rows(session, line_id, [h["id"] for h in instance["hangars"]])
     towers, hangars = {}, {}
     for t in instance["towers"]:
         row = towers_db.get(t["id"])
@@ -105,7 +112,7 @@ def flyable(plan: Plan) -> MissionPlan:
 def changed_since(session: Session, line_id: int, mission: MissionPlan) -> list[str]:
     """What changed on the line since its flyable plan was built: towers deleted or with another ground
     elevation or height, hangars with another pad elevation (each named)."""
-    rows = {str(t.number): t for t in session.scalars(select(Tower).where(Tower.line_id == line_id))}
+    rows, pads = _line_rows(session, line_id, [h.id for h in mission.hangars])
     changes = []
     for t in mission.towers:
         row = rows.get(t.id)
@@ -116,8 +123,6 @@ def changed_since(session: Session, line_id: int, mission: MissionPlan) -> list[
                 f"tower {t.id} ground {t.ground_elevation_m:g} -> {row.ground_elevation_m:g} m, "
                 f"height {t.height_m:g} -> {row.height_m:g} m"
             )
-    names = [h.id for h in mission.hangars]
-    pads = {h.name: h for h in session.scalars(select(Hangar).where(Hangar.name.in_(names)))}
     for h in mission.hangars:
         pad = pads.get(h.id)
         if pad is not None and pad.elevation_m != h.elevation_m:
