@@ -1,0 +1,6 @@
+"""Planning for a fleet: several vehicles on one line sharing its hangars' packs and pads."""
+
+from planner.fleet.check import check
+from planner.fleet.model import Fleet, FleetSchedule, TimedSortie
+
+__all__ = ["Fleet", "FleetSchedule", "TimedSortie", "check"]
