@@ -31,7 +31,7 @@ def create_plan(
     plan = service.create_plan(session, body, queue, settings.replica_name)
     url = str(request.url_for("get_plan", plan_id=plan.id))
     response.headers["Location"] = url
-    return PlanAccepted(id=plan.id, status=PlanStatus.QUEUED, url=url)
+    return PlanAccepted(id=plan.id, status=PlanStatus.QUEUED, url=url, warnings=plan_views.warnings_of(plan))
 
 
 @router.get("", response_model=PlansPublic, responses=READ_ERRORS)

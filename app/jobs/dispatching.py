@@ -4,9 +4,11 @@ database outage does not stop a flying dispatch: its store keeps what it cannot 
 (`app.services.dispatch_store.DbDispatchStore`) and the runner writes it once the database is back.
 
 Hangars are simulated (`mission.dispatch.SimulatedHangar`, a battery swap takes `swap_s`): the service
-has no hangar integration yet. With a weather provider (`app.weather`), every dispatch holds a sortie on
-the ground while the forecast at its departure hangar is outside `weather_limits`; the forecasts are
-shared by all dispatches of the runner (`app.weather.ForecastSource`)."""
+has no hangar integration yet. The vehicle's state (where it stands, what it does, its battery) follows
+the dispatch's telemetry and events (`app.services.vehicle_state`). With a weather provider
+(`app.weather`), every dispatch holds a sortie on the ground while the forecast at its departure hangar
+is outside `weather_limits`; the forecasts are shared by all dispatches of the runner
+(`app.weather.ForecastSource`)."""
 
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from app.db import database_unavailable
 from app.models import Dispatch, Plan, Vehicle
 from app.models.base import utcnow
 from app.models.status import DISPATCH_ACTIVE
+from app.services import vehicle_state
 from app.services.dispatch_store import (
     RETRY_FIRST_S,
     RETRY_MAX_S,
@@ -41,7 +44,7 @@ from app.services.terrain import line_dem
 from app.settings import Settings
 from app.weather import ForecastSource, WeatherProvider
 from mission.checks import Limits
-from mission.dispatch import Dispatcher, SimulatedHangar
+from mission.dispatch import Dispatcher, Hangar, SimulatedHangar
 from mission.flight import VehicleParams
 from mission.store import DispatchEvent as MissionEvent
 from mission.store import Status
@@ -57,14 +60,16 @@ def _finite(x: float) -> float | None:
 
 
 class TelemetryRecorder:
-    """Stores a flying dispatch's latest vehicle snapshot in `dispatches.telemetry`: the first one, every
-    change of landed state, arming or sortie, and otherwise one per `interval_s`, so the database sees
-    about one small write a second however fast MAVSDK reports. Snapshots without a position are
-    skipped; an unknown battery is stored as null. While the database is unavailable snapshots are
-    skipped (it is only the latest position), trying again every `RETRY_MAX_S`."""
+    """Stores a flying dispatch's latest vehicle snapshot in `dispatches.telemetry`, and its battery,
+    position and time on the vehicle (`vehicle_state.observe`): the first one, every change of landed
+    state, arming or sortie, and otherwise one per `interval_s`, so the database sees about one small
+    write a second however fast MAVSDK reports. Snapshots without a position are skipped; an unknown
+    battery is stored as null. While the database is unavailable snapshots are skipped (it is only the
+    latest position), trying again every `RETRY_MAX_S`."""
 
-    def __init__(self, sessions: sessionmaker[Session], dispatch_id: int, interval_s: float):
+    def __init__(self, sessions: sessionmaker[Session], dispatch_id: int, vehicle_id: int, interval_s: float):
         self.sessions, self.dispatch_id, self.interval_s = sessions, dispatch_id, interval_s
+        self.vehicle_id = vehicle_id
         self._last_at = -math.inf
         self._last_key: tuple[object, ...] | None = None
         self._retry_at: float | None = None  # while the database is unavailable: when to try again
@@ -72,7 +77,7 @@ class TelemetryRecorder:
     def __call__(self, sortie: int, s: Snapshot) -> None:
         if not (math.isfinite(s.latitude_deg) and math.isfinite(s.longitude_deg)):
             return
-        now, key = time.monotonic(), (sortie, s.landed_state, s.armed)
+        now, key, at = time.monotonic(), (sortie, s.landed_state, s.armed), utcnow()
         if self._retry_at is not None and now < self._retry_at:
             return
         if key == self._last_key and now - self._last_at < self.interval_s:
@@ -80,7 +85,7 @@ class TelemetryRecorder:
         self._last_at, self._last_key = now, key
         telemetry: dict[str, Any] = {
             "sortie": sortie,
-            "time": utcnow().isoformat(),
+            "time": at.isoformat(),
             "latitude_deg": s.latitude_deg,
             "longitude_deg": s.longitude_deg,
             "altitude_amsl_m": _finite(s.altitude_amsl_m),
@@ -95,6 +100,12 @@ class TelemetryRecorder:
                 session.execute(
                     update(Dispatch).where(Dispatch.id == self.dispatch_id).values(telemetry=telemetry)
                 )
+                position = {
+                    "lat_deg": s.latitude_deg,
+                    "lon_deg": s.longitude_deg,
+                    "alt_amsl_m": telemetry["altitude_amsl_m"],
+                }
+                vehicle_state.observe(session, self.vehicle_id, at, telemetry["battery_fraction"], position)
                 session.commit()
         except SQLAlchemyError as exc:
             if not database_unavailable(exc):
@@ -108,6 +119,17 @@ class TelemetryRecorder:
         if self._retry_at is not None:
             log.info("dispatch %s: telemetry stored again", self.dispatch_id)
             self._retry_at = None
+
+
+class ChargingHangar:
+    """The hangars' side, telling `on_swap` (the vehicle charges there) before each battery swap."""
+
+    def __init__(self, hangar: Hangar, on_swap: Callable[[str], None]):
+        self.hangar, self.on_swap = hangar, on_swap
+
+    async def swap_battery(self, hangar_id: str) -> None:
+        self.on_swap(hangar_id)
+        await self.hangar.swap_battery(hangar_id)
 
 
 class InProcessDispatchRunner:
@@ -160,14 +182,20 @@ class InProcessDispatchRunner:
             earlier = None if dispatch.continues_id is None else session.get(Dispatch, dispatch.continues_id)
             continues = None if earlier is None else stored_state(earlier)
             dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
+        hangars = [(h.id, h.lat_deg, h.lon_deg) for h in mission.hangars]
+
+        def track(kind: str, detail: dict[str, Any]) -> None:
+            self._track(dispatch_id, vehicle_id, hangars, kind, detail)
+
         return Dispatcher(
             mission,
             url,
             store,
-            SimulatedHangar(self.swap_s),
+            ChargingHangar(SimulatedHangar(self.swap_s), lambda h: track("battery swap", {"hangar": h})),
             limits=Limits(terrain=dem),
             connect_timeout_s=self.connect_timeout_s,
-            on_telemetry=TelemetryRecorder(self.sessions, dispatch_id, self.telemetry_interval_s),
+            on_event=lambda event: track(event.kind, event.detail),
+            on_telemetry=TelemetryRecorder(self.sessions, dispatch_id, vehicle_id, self.telemetry_interval_s),
             on_params=lambda params: self._store_params(vehicle_id, params),
             weather=self.weather,
             weather_limits=self.weather_limits,
@@ -177,6 +205,30 @@ class InProcessDispatchRunner:
             link_wait_s=self.link_wait_s,
             continues=continues,
         )
+
+    def _track(
+        self,
+        dispatch_id: int,
+        vehicle_id: int,
+        hangars: list[tuple[str, float, float]],
+        kind: str,
+        detail: dict[str, Any],
+    ) -> None:
+        """Keep the vehicle's state with the dispatch's event `kind` (`vehicle_state.after_event`); not
+        while the database is unavailable (the next event writes it again)."""
+        try:
+            with self.sessions() as session:
+                telemetry = None
+                if kind == "dispatch failed":
+                    telemetry = session.scalar(select(Dispatch.telemetry).where(Dispatch.id == dispatch_id))
+                vehicle_state.after_event(session, vehicle_id, kind, detail, telemetry, hangars)
+                session.commit()
+        except SQLAlchemyError as exc:
+            if not database_unavailable(exc):
+                raise
+            log.warning(
+                "vehicle %s: its state after '%s' not stored, the database is unavailable", vehicle_id, kind
+            )
 
     def _store_params(self, vehicle_id: int, params: VehicleParams) -> None:
         """Keep the PX4 parameters the vehicle reported, so plans made for it are priced at them (not

@@ -20,7 +20,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.db import database_unavailable
 from app.errors import DomainError, InvalidInput
-from app.models import Plan
+from app.models import Hangar, Plan
 from app.models.base import utcnow
 from app.models.status import PlanStatus
 from app.schemas.plan import PlanResult
@@ -28,7 +28,7 @@ from app.services.dispatches import build_flyable
 from app.services.plan_views import stored_result
 from app.services.plans import plan_instance
 from app.services.terrain import survey_instance
-from planner import Instance, Weights, parse_instance
+from planner import Instance, Weights, evaluate, parse_instance
 from planner.solve import Stop, solve
 
 log = logging.getLogger(__name__)
@@ -217,9 +217,13 @@ def run_plan(
         with sessions() as session:
             # over the line's DEM the legs are surveyed first; the plan keeps the instance it was made of
             instance = survey_instance(session, plan.line_id, plan.instance)
+            # a ferried plan's instance starts where the vehicle stands; the towers are planned from the
+            # start hangar, and the ferry put before them
+            ferry = (plan.request or {}).get("ferry_from") is not None
+            start = session.get_one(Hangar, plan.start_hangar_id).name if ferry else instance["start_hangar"]
         weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
         raw = solve(
-            parse_instance(instance),
+            parse_instance({**instance, "start_hangar": start}),
             weights,
             time_limit_s=plan.time_limit_s,
             max_iterations=plan.max_iterations,
@@ -227,6 +231,8 @@ def run_plan(
             solver=plan.solver,
             on_progress=on_progress,
         )
+        if ferry:
+            raw = ferried(raw, parse_instance(instance), weights)
     except Exception as exc:
         if database_unavailable(exc):
             raise OutcomeNotStored(plan_id, partial(_requeue, plan_id=plan_id)) from exc
@@ -240,6 +246,21 @@ def run_plan(
         else:
             outcome = _result_outcome(plan, raw, instance)
     return store_outcome(sessions, plan_id, outcome)
+
+
+def ferried(raw: dict[str, Any], instance: Instance, weights: Weights) -> dict[str, Any]:
+    """A result planned from the start hangar with the ferry from the instance's start (where the
+    vehicle stands) put first: an empty sortie, the route scored again by the evaluator (the ferry's
+    distance and energy, its departure counted); the lower bound grows by the ferry's distance."""
+    if not raw["route"]:
+        return raw
+    route = [instance.hangar_ids[instance.start], *raw["route"]]
+    scored = evaluate(instance, route, weights).to_dict()
+    out = {**raw, **scored}
+    if raw.get("lower_bound_m") is not None and scored["distance_m"] > 0:
+        out["lower_bound_m"] = raw["lower_bound_m"] + scored["sorties"][0]["distance_m"]
+        out["gap"] = max(0.0, 1.0 - out["lower_bound_m"] / scored["distance_m"])
+    return out
 
 
 def _result_outcome(plan: Plan, raw: dict[str, Any], instance: dict[str, Any]) -> Outcome:

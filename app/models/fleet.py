@@ -1,13 +1,16 @@
-"""UAV profiles (performance figures the planner needs) and the vehicles that fly them."""
+"""UAV profiles (performance figures the planner needs) and the vehicles that fly them, with where each
+stands and what it does (written only by `app.services.vehicle_state`)."""
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import JSON, Float, ForeignKey, Integer, String
 from sqlalchemy.orm import Mapped, mapped_column
 
-from app.models.base import Base
+from app.models.base import Base, UTCDateTime
+from app.models.status import VehicleState
 
 
 class UavProfile(Base):
@@ -42,3 +45,10 @@ class Vehicle(Base):
     flight_params: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     """The PX4 parameters the vehicle last reported (`mission.flight.VehicleParams`, and `read_at`):
     a plan for this vehicle is priced at them."""
+    hangar_id: Mapped[int | None] = mapped_column(ForeignKey("hangars.id", ondelete="SET NULL"), index=True)
+    """The hangar it stands in now (None: in the air, or outside any hangar); a plan for it starts there."""
+    state: Mapped[str] = mapped_column(String(20), default=VehicleState.UNAVAILABLE)
+    battery_pct: Mapped[float | None] = mapped_column(Float)
+    last_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    position: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    """Its latest reported position: `lat_deg`, `lon_deg`, `alt_amsl_m` (null when unknown)."""

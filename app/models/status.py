@@ -1,4 +1,4 @@
-"""The status words of plans, siting runs, training runs and dispatches, each defined once.
+"""The status words of plans, siting runs, training runs, dispatches and vehicles, each defined once.
 
 The columns are plain strings; these `StrEnum`s compare equal to them and are stored as their values.
 A dispatch's states are the dispatcher's (`mission.store.Status`, with its `ACTIVE` and `FINAL` sets),
@@ -24,6 +24,7 @@ __all__ = [
     "DispatchStatus",
     "PlanStatus",
     "RunStatus",
+    "VehicleState",
 ]
 
 
@@ -48,3 +49,14 @@ class RunStatus(StrEnum):
     RUNNING = "running"
     DONE = "done"
     FAILED = "failed"
+
+
+class VehicleState(StrEnum):
+    """What a vehicle is doing: DOCKED in a hangar (ready to fly), FLYING a sortie, CHARGING (its hangar
+    swaps or charges its battery between sorties), or UNAVAILABLE (out of service, its link lost, or
+    stopped outside any hangar). Written only by `app.services.vehicle_state`."""
+
+    DOCKED = "docked"
+    FLYING = "flying"
+    CHARGING = "charging"
+    UNAVAILABLE = "unavailable"

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Annotated, Any
 
 from pydantic import Field
 
+from app.models.status import VehicleState
 from app.schemas.common import Id, Input, Name, NotBool, Output, Page, Patch, Storable
 from planner.flight import Flight
 
@@ -74,12 +76,17 @@ class VehicleCreate(Input):
 
 
 class VehicleUpdate(Patch):
-    nullable = frozenset({"home_hangar_id"})
+    """`hangar_id` and `state` are an operator's word on where the vehicle stands now (carried to another
+    dock; null: in none) and whether it may fly (`unavailable`: out of service, `docked`: back in it)."""
+
+    nullable = frozenset({"home_hangar_id", "hangar_id"})
 
     name: Name | None = None
     connection_url: Url | None = None
     uav_profile_id: Id | None = None
     home_hangar_id: Id | None = None
+    hangar_id: Id | None = None
+    state: VehicleState | None = None
 
 
 class VehiclePublic(Output):
@@ -88,6 +95,13 @@ class VehiclePublic(Output):
     connection_url: str
     uav_profile_id: int
     home_hangar_id: int | None
+    hangar_id: int | None
+    """The hangar it stands in now (null: in the air or outside any hangar): its plans start there."""
+    state: VehicleState
+    battery_pct: float | None
+    last_seen_at: datetime | None
+    position: dict[str, Any] | None
+    """Its latest reported position (`lat_deg`, `lon_deg`, `alt_amsl_m`), while a dispatch flew it."""
     flight_params: dict[str, Any] | None
     """The PX4 parameters the vehicle reported when a dispatch last connected (and `read_at`): plans
     made for it (`POST /plans` with `vehicle_id`) are priced at them."""

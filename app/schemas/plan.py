@@ -67,7 +67,12 @@ class PlanCreate(SolverSettings, WeightsIn):
     wind: WindIn | None = None
     vehicle_id: Id | None = None
     """The vehicle that will fly it: the plan is priced at the PX4 parameters it last reported (its
-    speed cap, climb and descent rates, landing profile) and starts at its home hangar by default."""
+    speed cap, climb and descent rates, landing profile) and starts where it stands by default (another
+    `start_hangar_id` is planned with a warning: a dispatch is refused until it stands there)."""
+    ferry: Annotated[bool, Field(strict=True)] = False
+    """With `vehicle_id` and a `start_hangar_id` other than where it stands: the plan's first sortie
+    flies the vehicle there, inspecting nothing (priced by the same flight model, in the plan's
+    figures and sorties)."""
     after_dispatch_id: Id | None = None
     """Plan what a failed or aborted dispatch of the line left: only the towers it did not inspect,
     from the hangar its vehicle landed in (unless `start_hangar_id` names another)."""
@@ -177,6 +182,9 @@ class PlanSummary(Output):
     progress: float
     best_objective: float | None
     cancel_requested: bool
+    warnings: list[str]
+    """What to know before flying it (a vehicle standing elsewhere than its start); stored in the plan's
+    request."""
     metrics: PlanMetrics
     created_at: datetime
     started_at: datetime | None
@@ -199,3 +207,4 @@ class PlanAccepted(Output):
     id: int
     status: PlanStatus
     url: str
+    warnings: list[str]

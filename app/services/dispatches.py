@@ -15,12 +15,13 @@ from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, DispatchEvent, Hangar, Plan, Tower, Vehicle
 from app.models.base import utcnow
-from app.models.status import DISPATCH_ACTIVE, DISPATCH_STOPPED, DispatchStatus, PlanStatus
+from app.models.status import DISPATCH_ACTIVE, DISPATCH_STOPPED, DispatchStatus, PlanStatus, VehicleState
 from app.schemas.dispatch import DispatchCreate
 from app.schemas.plan import PlanResult
 from app.services import crud
 from app.services.dispatch_store import set_status
 from app.services.plan_views import result_of
+from app.services.vehicle_state import AT_HANGAR_M
 from mission.geodesy import distance_m
 from mission.plan import GeoHangar, GeoSortie, GeoTower, MissionPlan, terrain_by_ids
 from mission.plan import UavProfile as MissionUav
@@ -145,6 +146,41 @@ def _continued(session: Session, plan: Plan, from_start: bool) -> int | None:
     return latest.id
 
 
+def check_departure(session: Session, vehicle: Vehicle, plan: Plan, mission: MissionPlan, first: int) -> None:
+    """A vehicle flies a plan only from where it stands: docked (or charging) in the hangar its first
+    sortie to fly (`first`, 0-based) departs from; otherwise 409 naming where it stands, where the plan
+    starts, and the fixes."""
+    v = vehicle.id
+    if vehicle.state == VehicleState.FLYING:
+        busy = session.scalar(
+            select(Dispatch.id).where(Dispatch.vehicle_id == v, Dispatch.status.in_(DISPATCH_ACTIVE))
+        )
+        raise Conflict(f"vehicle_id: vehicle {v} is flying" + (f" dispatch {busy}" if busy else ""))
+    if vehicle.state == VehicleState.UNAVAILABLE:
+        raise Conflict(
+            f"vehicle_id: vehicle {v} is unavailable (out of service, its link lost, or stopped outside a "
+            f"hangar): once it stands in a hangar, ready, say so (PATCH /vehicles/{v} with state docked and "
+            "its hangar_id)"
+        )
+    departs = mission.sorties[first].from_hangar.id
+    stands = None if vehicle.hangar_id is None else session.get(Hangar, vehicle.hangar_id)
+    if stands is not None and stands.name == departs:
+        return
+    start = session.scalar(select(Hangar.id).where(Hangar.name == departs))
+    sortie = "" if first == 0 else f" (its sortie {first + 1}, where the last dispatch stopped)"
+    where = "in no hangar" if stands is None else f"in hangar {stands.id} ('{stands.name}')"
+    fixes = (
+        f"plan again from there (POST /plans with vehicle_id {v}), or plan with ferry (POST /plans with "
+        f"vehicle_id {v}, start_hangar_id {start} and ferry true) to fly it to hangar {start} first"
+        if stands is not None
+        else f"place it (PATCH /vehicles/{v} with hangar_id)"
+    )
+    raise Conflict(
+        f"vehicle_id: vehicle {v} stands {where}, but plan {plan.id} starts{sortie} from hangar {start} "
+        f"('{departs}'): {fixes}"
+    )
+
+
 def _flush_active(session: Session, vehicle_id: int, otherwise: str) -> None:
     """Flush a dispatch made active; the database refuses a second active dispatch of the vehicle
     (`uq_dispatches_active_vehicle`, whichever replica inserts it): 409 naming the one that flies, or
@@ -160,15 +196,17 @@ def _flush_active(session: Session, vehicle_id: int, otherwise: str) -> None:
 
 
 def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunner, replica: str) -> Dispatch:
-    """Check the plan can be flown and the vehicle is free, store the dispatch, and start it; it
-    continues the plan's latest dispatch if that one stopped part-way (`_continued`). It starts once it
-    is committed."""
+    """Check the plan can be flown and the vehicle is free and stands where the plan starts
+    (`check_departure`), store the dispatch, and start it; it continues the plan's latest dispatch if
+    that one stopped part-way (`_continued`). It starts once it is committed."""
     plan = session.get(Plan, data.plan_id)
     if plan is None:
         raise InvalidInput(f"plan_id: plan {data.plan_id} does not exist", "plan_id")
-    if session.get(Vehicle, data.vehicle_id) is None:
+    vehicle = session.get(Vehicle, data.vehicle_id)
+    if vehicle is None:
         raise InvalidInput(f"vehicle_id: vehicle {data.vehicle_id} does not exist", "vehicle_id")
-    changes = changed_since(session, plan.line_id, flyable(plan))
+    mission = flyable(plan)
+    changes = changed_since(session, plan.line_id, mission)
     if changes:
         raise InvalidInput(
             f"plan_id: the line changed since plan {plan.id} was made ({'; '.join(changes[:5])}"
@@ -176,6 +214,11 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
             "plan_id",
         )
     continues = _continued(session, plan, data.from_start)
+    earlier = None if continues is None else session.get(Dispatch, continues)
+    steps = [] if earlier is None or earlier.state is None else earlier.state["steps"]
+    check_departure(
+        session, vehicle, plan, mission, next((k for k, s in enumerate(steps) if s != Step.DONE), 0)
+    )
     dispatch = Dispatch(
         plan_id=plan.id,
         vehicle_id=data.vehicle_id,
@@ -190,10 +233,6 @@ def create_dispatch(session: Session, data: DispatchCreate, runner: DispatchRunn
     dispatch_id = dispatch.id
     after_commit(session, lambda: runner.start(dispatch_id))
     return dispatch
-
-
-AT_HANGAR_M = 25.0
-"""A landed vehicle this close to a hangar stands in it."""
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from sqlalchemy.orm import Session
 
 from app.models import Hangar, UavProfile, Vehicle
 from app.schemas.fleet import UavProfileCreate, UavProfileUpdate, VehicleCreate, VehicleUpdate
-from app.services import crud
+from app.services import crud, vehicle_state
 
 
 def create_profile(session: Session, data: UavProfileCreate) -> UavProfile:
@@ -47,6 +47,7 @@ def create_vehicle(session: Session, data: VehicleCreate) -> Vehicle:
     crud.require_ref(session, UavProfile, data.uav_profile_id, "uav_profile_id", "UAV profile")
     crud.require_ref(session, Hangar, data.home_hangar_id, "home_hangar_id", "hangar")
     vehicle = Vehicle(**data.model_dump())
+    vehicle_state.initial(vehicle)
     session.add(vehicle)
     crud.flush(session, f"a vehicle named '{data.name}' exists")
     return vehicle
@@ -72,7 +73,9 @@ def update_vehicle(session: Session, vehicle_id: int, data: VehicleUpdate) -> Ve
     changes = data.changes()
     crud.require_ref(session, UavProfile, changes.get("uav_profile_id"), "uav_profile_id", "UAV profile")
     crud.require_ref(session, Hangar, changes.get("home_hangar_id"), "home_hangar_id", "hangar")
-    crud.apply(vehicle, changes)
+    crud.require_ref(session, Hangar, changes.get("hangar_id"), "hangar_id", "hangar")
+    vehicle_state.place(session, vehicle, changes)
+    crud.apply(vehicle, {k: v for k, v in changes.items() if k not in ("hangar_id", "state")})
     crud.flush(session, f"a vehicle named '{vehicle.name}' exists")
     return vehicle
 

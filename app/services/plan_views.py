@@ -49,8 +49,13 @@ def metrics_of(plan: Plan) -> PlanMetrics:
     )
 
 
+def warnings_of(plan: Plan) -> list[str]:
+    return list((plan.request or {}).get("warnings") or [])
+
+
 def _fields(plan: Plan, model: type[PlanSummary]) -> dict[str, Any]:
-    return {name: getattr(plan, name) for name in model.model_fields if name not in ("metrics", "result")}
+    fields = {n: getattr(plan, n) for n in model.model_fields if n not in ("metrics", "result", "warnings")}
+    return {**fields, "warnings": warnings_of(plan)}
 
 
 def summaries(plans: Sequence[Plan]) -> list[PlanSummary]:

@@ -90,6 +90,23 @@ def uav_of(profile: UavProfile) -> dict[str, Any]:
     return uav
 
 
+def hangar_node(h: Hangar) -> dict[str, Any]:
+    """A hangar as a planner instance item (its id is its name)."""
+    return {
+        "id": h.name,
+        "lat": h.lat,
+        "lon": h.lon,
+        "max_departures": h.battery_sets,
+        "elevation_m": h.elevation_m,
+        "landing_target": h.landing_target,
+    }
+
+
+def flight_of(profile: UavProfile) -> dict[str, Any]:
+    """The missions fly in 3-D: priced as they fly (planner.flight), at the profile's vertical rates."""
+    return asdict(Flight(climb_mps=profile.climb_rate_mps, descent_mps=profile.descent_rate_mps))
+
+
 def build_instance(
     session: Session,
     line: Line,
@@ -109,21 +126,10 @@ def build_instance(
         "name": line.name,
         "crs": "wgs84",
         "towers": towers,
-        "hangars": [
-            {
-                "id": h.name,
-                "lat": h.lat,
-                "lon": h.lon,
-                "max_departures": h.battery_sets,
-                "elevation_m": h.elevation_m,
-                "landing_target": h.landing_target,
-            }
-            for h in hangars
-        ],
+        "hangars": [hangar_node(h) for h in hangars],
         "uav": uav_of(profile),
         "start_hangar": start.name,
-        # the missions fly in 3-D: priced as they fly (planner.flight), at the profile's vertical rates
-        "flight": asdict(Flight(climb_mps=profile.climb_rate_mps, descent_mps=profile.descent_rate_mps)),
+        "flight": flight_of(profile),
     }
     try:
         parse_instance(instance)
@@ -211,18 +217,109 @@ def price_for_vehicle(instance: dict[str, Any], flight_params: dict[str, Any]) -
     uav["cruise_speed_mps"] = params.speed_mps(uav["cruise_speed_mps"])
 
 
+def vehicle_start(
+    data: PlanCreate, vehicle: Vehicle, hangars: Sequence[Hangar], start: Hangar, named: bool
+) -> tuple[Hangar, Hangar | None, list[str]]:
+    """Where a plan for `vehicle` starts and the hangar it ferries from (None: no ferry), and warnings:
+    by default where the vehicle stands (422 when that is no hangar of the plan); a start the request
+    `named` elsewhere is planned as asked, said in a warning, unless `ferry` flies the vehicle there
+    first (its hangar then must be one of the plan's)."""
+    stands = next((h for h in hangars if h.id == vehicle.hangar_id), None)
+    where = "in no hangar" if vehicle.hangar_id is None else f"in hangar {vehicle.hangar_id}"
+    if not named:
+        if stands is None:
+            raise InvalidInput(
+                f"vehicle_id: vehicle {vehicle.id} stands {where}, none of the plan's hangars "
+                f"({', '.join(str(h.id) for h in hangars)}): name start_hangar_id, or place the vehicle "
+                f"(PATCH /vehicles/{vehicle.id} with hangar_id)",
+                "vehicle_id",
+            )
+        return stands, None, []
+    if stands is not None and stands.id == start.id:
+        if data.ferry:
+            raise InvalidInput(
+                f"ferry: vehicle {vehicle.id} already stands in the start hangar {start.id}", "ferry"
+            )
+        return start, None, []
+    if data.ferry:
+        if stands is None:
+            raise InvalidInput(
+                f"ferry: vehicle {vehicle.id} stands {where}, none of the plan's hangars: it can be ferried "
+                "only from one of them (add it to hangar_ids)",
+                "ferry",
+            )
+        return start, stands, []
+    return (
+        start,
+        None,
+        [
+            f"vehicle {vehicle.id} stands {where}, not in the start hangar {start.id} ('{start.name}'): a "
+            "dispatch of this plan will be refused until it stands there; plan again without "
+            "start_hangar_id, or with ferry true to fly it there first"
+        ],
+    )
+
+
+def check_ferry(
+    profile: UavProfile, vehicle: Vehicle, wind: dict[str, Any] | None, a: Hangar, b: Hangar
+) -> None:
+    """Refuse a ferry from hangar `a` to `b` that one battery cannot fly: priced by the flight model the
+    plan is priced with (take-off, the leg, landing: `Instance.up_s`, `leg_s`, `down_s`), over the pads
+    alone (the plan's job prices it again with the line, over its terrain if it has a DEM)."""
+    probe = {
+        "id": "ferry",
+        "lat": a.lat,
+        "lon": a.lon,
+        "risk": 1.0,
+        "inspect_s": 0,
+    }  # an instance has a tower
+    instance: dict[str, Any] = {
+        "name": "ferry",
+        "crs": "wgs84",
+        "towers": [probe],
+        "hangars": [hangar_node(a), hangar_node(b)],
+        "uav": uav_of(profile),
+        "start_hangar": a.name,
+        "flight": flight_of(profile),
+    }
+    if wind is not None and wind["speed_mps"] > 0:
+        instance["wind"] = wind
+    if vehicle.flight_params:
+        price_for_vehicle(instance, vehicle.flight_params)
+    inst = parse_instance(instance)
+    p, q = inst.num_towers, inst.num_towers + 1
+    energy = float(inst.up_s[0]) + inst.leg_s(p, q) + float(inst.down_s[1])
+    if energy > inst.uav.usable_s:
+        raise InvalidInput(
+            f"ferry: the ferry from hangar {a.id} to hangar {b.id} is {inst.leg_m(p, q):.0f} m and needs "
+            f"{energy:.0f} s of flight; one battery gives {inst.uav.usable_s:.0f} s above the reserve",
+            "ferry",
+        )
+
+
 def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: str) -> Plan:
     """Check the request against the database, store the plan, queue its job once it is committed. The
-    job builds the planner instance (`plan_instance`): hundreds of towers are no work for a request."""
+    job builds the planner instance (`plan_instance`): hundreds of towers are no work for a request.
+    A plan for a vehicle starts where it stands (`vehicle_start`), or ferries it to the start first."""
     vehicle = None if data.vehicle_id is None else vehicle_for(session, data.vehicle_id, data.uav_profile_id)
+    if data.ferry and (vehicle is None or data.start_hangar_id is None):
+        raise InvalidInput("ferry: needs vehicle_id and start_hangar_id (where to fly the vehicle)", "ferry")
     start_id: int | str | None = data.start_hangar_id
-    if start_id is None and vehicle is not None and vehicle.home_hangar_id is not None:
-        start_id = vehicle.home_hangar_id
     left = None
     if data.after_dispatch_id is not None:
-        left = left_by(session, data.after_dispatch_id, data.line_id, data.start_hangar_id is None)
-        start_id = left.hangar if data.start_hangar_id is None else start_id
-    _, _, hangars, start = plan_start(session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id)
+        need = data.start_hangar_id is None and vehicle is None
+        left = left_by(session, data.after_dispatch_id, data.line_id, need)
+        start_id = left.hangar if data.start_hangar_id is None and vehicle is None else start_id
+    _, profile, hangars, start = plan_start(
+        session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id
+    )
+    ferry_from, warnings = None, list[str]()
+    if vehicle is not None:
+        start, ferry_from, warnings = vehicle_start(data, vehicle, hangars, start, start_id is not None)
+    wind = None if data.wind is None else data.wind.model_dump()
+    if ferry_from is not None:
+        assert vehicle is not None
+        check_ferry(profile, vehicle, wind, ferry_from, start)
     plan = Plan(
         line_id=data.line_id,
         uav_profile_id=data.uav_profile_id,
@@ -237,9 +334,11 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: st
         request={
             "hangar_ids": [h.id for h in hangars],
             "towers": None if left is None else list(left.towers),
-            "wind": None if data.wind is None else data.wind.model_dump(),
+            "wind": wind,
             "vehicle_id": data.vehicle_id,
             "after_dispatch_id": data.after_dispatch_id,
+            "ferry_from": None if ferry_from is None else ferry_from.id,
+            "warnings": warnings,
         },
         status=PlanStatus.QUEUED,
         replica=replica,
@@ -256,9 +355,15 @@ def plan_instance(session: Session, plan: Plan) -> tuple[dict[str, Any], int]:
     it starts), and the number of its towers without a risk assessment; `InvalidInput` says why the
     line cannot be planned so (a hangar deleted since, no towers, a tower no hangar can serve)."""
     request = plan.request or {}
+    # a ferried plan's route starts where the vehicle stands (the job plans the rest from the start)
+    start_id = request.get("ferry_from") or plan.start_hangar_id
     line, profile, hangars, start = plan_start(
-        session, plan.line_id, plan.uav_profile_id, request.get("hangar_ids"), plan.start_hangar_id
+        session, plan.line_id, plan.uav_profile_id, request.get("hangar_ids"), start_id
     )
+    if start_id != plan.start_hangar_id and not any(h.id == plan.start_hangar_id for h in hangars):
+        raise InvalidInput(
+            f"hangar {plan.start_hangar_id}, where the ferry flies, is no more", "start_hangar_id"
+        )
     instance, unassessed = build_instance(session, line, profile, hangars, start, request.get("towers"))
     wind = request.get("wind")
     if wind is not None and wind["speed_mps"] > 0:

@@ -191,6 +191,7 @@ def fly_setup(api: Api, mock: MockAutopilot, towers: int) -> tuple[dict[str, Any
     assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
     url = f"udpout://127.0.0.1:{mock.address[1]}"
     body = {"name": "quad 1", "connection_url": url, "uav_profile_id": made["uav_profile_id"]}
+    body["home_hangar_id"] = made["hangar_ids"][0]  # where the mock stands
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
     return made, plan_id, vehicle_id
 

@@ -158,7 +158,7 @@ def test_the_demo_line_planned_with_defaults_dispatches_without_a_mission_check_
         mock.start()
         try:
             vehicle = {"name": "quad", "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
-                       "uav_profile_id": profile.id}  # fmt: skip
+                       "uav_profile_id": profile.id, "home_hangar_id": start["id"]}  # fmt: skip
             vehicle_id = api.post("/vehicles", "dispatcher", json=vehicle).json()["id"]
             dispatch = {"plan_id": plan_id, "vehicle_id": vehicle_id}
             dispatch_id = api.post("/dispatches", "dispatcher", json=dispatch).json()["id"]

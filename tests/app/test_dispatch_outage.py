@@ -147,6 +147,7 @@ def test_the_store_keeps_what_an_outage_cannot_take_and_writes_it_once_back(
             "name": "v",
             "connection_url": "udpout://127.0.0.1:9",
             "uav_profile_id": made["uav_profile_id"],
+            "home_hangar_id": made["hangar_ids"][0],
         }
         vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
     engine = db.make_engine(outage.url)

@@ -64,7 +64,7 @@ def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: Moc
 def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicle: MockAutopilot) -> None:
     """A dispatch stores the PX4 parameters the vehicle reports; a plan made for that vehicle is priced
     at them (the profile's 15 m/s capped at its MPC_XY_VEL_MAX, its climb and landing speeds) and starts
-    at its home hangar; a vehicle of another profile is a 422 naming vehicle_id."""
+    where it stands, not at its home hangar; a vehicle of another profile is a 422 naming vehicle_id."""
     made, plan_id, vehicle_id = fly_setup(api, vehicle, towers=2)
     body = {"plan_id": plan_id, "vehicle_id": vehicle_id}
     done = wait_dispatch(
@@ -85,7 +85,8 @@ def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicl
     plan = wait_for(api, priced, {"done", "failed"})
     instance = api.get(f"/plans/{priced}/instance").json()
     assert instance["uav"]["cruise_speed_mps"] == 9.0 and instance["flight"]["climb_mps"] == 2.0
-    assert plan["start_hangar_id"] == home
+    stands = api.get(f"/vehicles/{vehicle_id}").json()["hangar_id"]
+    assert plan["start_hangar_id"] == stands != home
     profile = {"name": "other", "cruise_speed_mps": 10, "endurance_s": 900, "reserve_fraction": 0.2}
     other = api.post("/uav-profiles", "dispatcher", json=profile)
     wrong = post_plan(api, {**made, "uav_profile_id": other.json()["id"]}, vehicle_id=vehicle_id)
@@ -121,6 +122,7 @@ def test_one_active_dispatch_per_vehicle_is_enforced_by_the_database(api: Api, d
     for plan_id in plans:
         assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
     body = {"name": "far", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    body["home_hangar_id"] = made["hangar_ids"][0]
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]  # nobody answers there
     barrier = threading.Barrier(2)
 
@@ -179,6 +181,7 @@ def test_plans_that_cannot_be_flown_are_refused(api: Api, db_url: str) -> None:
     """A failed plan, a missing plan or a missing vehicle is 422 naming the field; nothing is stored."""
     made = small_line(api, towers=1)
     body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    body["home_hangar_id"] = made["hangar_ids"][0]
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
     plan_id = post_plan(api, made).json()["id"]
     wait_for(api, plan_id, {"done"})
@@ -201,6 +204,7 @@ def test_a_plan_flies_as_it_was_made_and_a_line_changed_since_is_refused(api: Ap
     plan_id = post_plan(api, made).json()["id"]
     assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
     body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    body["home_hangar_id"] = made["hangar_ids"][0]
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
     before = api.get(f"/plans/{plan_id}/missions/1", params={"format": "wpl"}).text
     tower = api.get("/towers", params={"line_id": made["line_id"], "limit": 1}).json()["data"][0]
@@ -305,6 +309,7 @@ def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
         "name": "quad 2",
         "connection_url": "udpout://127.0.0.1:9",
         "uav_profile_id": made["uav_profile_id"],
+        "home_hangar_id": made["hangar_ids"][0],
     }
     other_id = api.post("/vehicles", "dispatcher", json=other).json()["id"]
     twice = api.post("/dispatches", "dispatcher", json={**body, "vehicle_id": other_id})
@@ -411,6 +416,7 @@ def test_telemetry_is_written_on_changes_and_at_most_once_an_interval_otherwise(
     plan_id = post_plan(api, made).json()["id"]
     wait_for(api, plan_id, {"done"})
     body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    body["home_hangar_id"] = made["hangar_ids"][0]
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
     engine = db.make_engine(db_url)
     sessions = db.session_factory(engine)
@@ -431,7 +437,7 @@ def test_telemetry_is_written_on_changes_and_at_most_once_an_interval_otherwise(
     ) -> Snapshot:
         return Snapshot(lat, -66.15, 2600.0, battery, landed, armed, 3, 9, True)
 
-    record = TelemetryRecorder(sessions, dispatch_id, interval_s=3600)
+    record = TelemetryRecorder(sessions, dispatch_id, vehicle_id, interval_s=3600)
     record(1, snap(lat=float("nan")))
     assert stored() is None
     record(1, snap(battery=float("nan")))

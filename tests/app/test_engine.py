@@ -220,6 +220,7 @@ def _flight(url: str, mock: MockAutopilot) -> tuple[int, int]:
         assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
         link = f"udpout://127.0.0.1:{mock.address[1]}"
         body = {"name": "quad 1", "connection_url": link, "uav_profile_id": made["uav_profile_id"]}
+        body["home_hangar_id"] = made["hangar_ids"][0]
         return plan_id, api.post("/vehicles", "dispatcher", json=body).json()["id"]
 
 

@@ -75,6 +75,7 @@ def test_a_hundred_open_streams_hold_no_connection(served: tuple[FastAPI, str, d
         time.sleep(0.1)
     url_9 = "udpout://127.0.0.1:9"
     vehicle = {"name": "quad", "connection_url": url_9, "uav_profile_id": made["uav_profile_id"]}
+    vehicle["home_hangar_id"] = made["hangar_ids"][0]
     vehicle_id = api.post("/vehicles", "dispatcher", json=vehicle).json()["id"]
     with app.state.sessions() as session:  # a dispatch that stays running: nobody flies it
         dispatch_id = session.execute(

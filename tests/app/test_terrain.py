@@ -447,7 +447,8 @@ def test_a_ridge_raises_the_legs_over_it_and_the_plan_flies(api: Api) -> None:
     mock.start()
     try:
         body = {"name": "v", "connection_url": f"udpout://127.0.0.1:{mock.address[1]}"}
-        vehicle = api.post("/vehicles", "dispatcher", json=body | {"uav_profile_id": made["uav_profile_id"]})
+        body |= {"uav_profile_id": made["uav_profile_id"], "home_hangar_id": made["hangar_ids"][0]}
+        vehicle = api.post("/vehicles", "dispatcher", json=body)
         body = {"plan_id": plan["id"], "vehicle_id": vehicle.json()["id"]}
         dispatch = wait_dispatch(
             api, api.post("/dispatches", "dispatcher", json=body).json()["id"], {"done", "failed"}
@@ -476,6 +477,7 @@ def test_a_tower_too_short_for_the_terrain_clearance_makes_the_plan_infeasible(a
     blocked = [v for v in plan["result"]["violations"] if "not surveyed against the terrain" in v]
     assert blocked and all(" 4 " in v or "→ 4 " in v for v in blocked), blocked
     body = {"name": "v", "connection_url": "udpout://127.0.0.1:9", "uav_profile_id": made["uav_profile_id"]}
+    body["home_hangar_id"] = made["hangar_ids"][0]
     vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
     dispatch = api.post("/dispatches", "dispatcher", json={"plan_id": plan["id"], "vehicle_id": vehicle_id})
     assert dispatch.status_code == 422 and "not feasible" in dispatch.text, dispatch.text

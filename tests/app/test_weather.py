@@ -469,6 +469,7 @@ def test_a_dispatch_is_held_by_a_gusty_forecast_file_and_flies_once_it_eases(
             assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
             url = f"udpout://127.0.0.1:{mock.address[1]}"
             body = {"name": "quad 1", "connection_url": url, "uav_profile_id": made["uav_profile_id"]}
+            body["home_hangar_id"] = made["hangar_ids"][0]
             vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
             flight = {"plan_id": plan_id, "vehicle_id": vehicle_id}
             dispatch_id = api.post("/dispatches", "dispatcher", json=flight).json()["id"]
