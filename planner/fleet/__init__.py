@@ -2,5 +2,6 @@
 
 from planner.fleet.check import check
 from planner.fleet.model import Fleet, FleetSchedule, TimedSortie
+from planner.fleet.schedule import timetable
 
-__all__ = ["Fleet", "FleetSchedule", "TimedSortie", "check"]
+__all__ = ["Fleet", "FleetSchedule", "TimedSortie", "check", "timetable"]
