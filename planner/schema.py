@@ -116,6 +116,9 @@ class InstanceIn(_Strict):
     flight: FlightIn | None = None
     wind: WindIn | None = None
     terrain: TerrainIn | None = None
+    origin: tuple[float, float] | None = None
+    """[lat, lon] of the local plane's origin (crs wgs84; default the points' centroid): a part of a
+    larger instance names the whole one's, so that its legs measure exactly the same."""
 
     @model_validator(mode="after")
     def _coordinates_match_crs(self) -> InstanceIn:
@@ -199,7 +202,7 @@ def parse_instance(data: Any) -> Instance:
     else:
         lat = np.array([p.lat for p in points], dtype=float)
         lon = np.array([p.lon for p in points], dtype=float)
-        origin = centroid(lat, lon)
+        origin = spec.origin or centroid(lat, lon)
         xy = to_local(lat, lon, origin)
     u = spec.uav
     return Instance(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 from collections import Counter, defaultdict
+from collections.abc import Collection
 
 from planner.fleet.model import Fleet, FleetSchedule, TimedSortie
 from planner.model import Instance
@@ -18,10 +19,15 @@ EPS_S = 1e-6
 
 
 def check(
-    instance: Instance, fleet: Fleet, schedule: FleetSchedule, window_s: float | None = None
+    instance: Instance,
+    fleet: Fleet,
+    schedule: FleetSchedule,
+    window_s: float | None = None,
+    towers: Collection[str] | None = None,
 ) -> list[str]:
     """Every violation of `schedule` (empty: it keeps every rule); `window_s`: every sortie must land by
-    then (a day's flight window)."""
+    then (a day's flight window); `towers`: the towers it must inspect (default: every one; a campaign
+    day inspects some)."""
     n = instance.num_towers
     index = instance.node_index()
     problems: list[str] = []
@@ -39,7 +45,11 @@ def check(
         problems += _vehicle(instance, fleet, vehicle, fleet.starts[k], schedule.of(vehicle))
     counts = Counter(t for s in schedule.sorties for t in s.towers)
     problems += [f"tower '{t}' is inspected {c} times" for t, c in sorted(counts.items()) if c > 1]
-    problems += [f"tower '{t}' is never inspected" for t in instance.tower_ids if t not in counts]
+    wanted = instance.tower_ids if towers is None else towers
+    problems += [f"tower '{t}' is never inspected" for t in wanted if t not in counts]
+    if towers is not None:
+        extra = sorted(set(counts) - set(towers))
+        problems += [f"tower '{t}' is inspected but not asked for" for t in extra]
     problems += _departures(instance, schedule)
     problems += _packs(instance, fleet, schedule)
     problems += _pads(instance, fleet, schedule)
