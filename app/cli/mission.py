@@ -15,8 +15,8 @@ from mission.build import build_plan
 from mission.checks import Limits, MissionCheckError, check_missions
 from mission.dispatch import Dispatcher, SimulatedHangar
 from mission.export import FORMATS, Format, write_exports
-from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
+from mission.mock.fleet import Home, MockFleet
 from mission.mock.params import PX4_FLOATS
 from mission.plan import DEFAULT_TOWER_HEIGHT_M, MissionPlan, UavProfile, from_evaluation, place_instance
 from mission.store import JsonFileStore, Status
@@ -123,12 +123,38 @@ def fly_cmd(
     raise typer.Exit(0 if result.status == Status.DONE else 1)
 
 
+def _endpoints(listen: str | None, home: str | None, vehicles: list[str]) -> list[tuple[str, Home]]:
+    """(URL, home) of each vehicle: one from --listen and --home, or one per --vehicle URL,LAT,LON,ALT."""
+    if vehicles:
+        if listen is not None or home is not None:
+            raise fail("give either --listen and --home (one vehicle) or --vehicle (one or more), not both")
+        out = []
+        for text in vehicles:
+            url, _, where = text.partition(",")
+            lat, lon, alt = _floats(where, 3, f"--vehicle {text!r}: after the URL, LAT,LON,ALT")
+            out.append((url, (lat, lon, alt)))
+        return out
+    if listen is None or home is None:
+        raise fail("give --listen URL and --home LAT,LON,ALT, or --vehicle URL,LAT,LON,ALT per vehicle")
+    lat, lon, alt = _floats(home, 3, "--home")
+    return [(listen, (lat, lon, alt))]
+
+
 def mock_cmd(
     listen: Annotated[
-        str,
+        str | None,
         typer.Option("--listen", help="udpin://HOST:PORT (bind; GCS uses udpout://) or udpout://HOST:PORT"),
-    ],
-    home: Annotated[str, typer.Option("--home", help="LAT,LON,ALT (AMSL) where the vehicle stands")],
+    ] = None,
+    home: Annotated[
+        str | None, typer.Option("--home", help="LAT,LON,ALT (AMSL) where the vehicle stands")
+    ] = None,
+    vehicle: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--vehicle",
+            help="URL,LAT,LON,ALT: one vehicle of several (repeat it); vehicle k has MAVLink system id k",
+        ),
+    ] = None,
     speedup: Annotated[
         float, typer.Option("--speedup", help="flight simulated this many times faster")
     ] = 1.0,
@@ -178,9 +204,10 @@ def mock_cmd(
     ] = 1.0,
     seed: Annotated[int, typer.Option("--seed", help="seed of the injected loss")] = 0,
 ) -> None:
-    """A mock PX4 quadrotor (MAVLink) that flies uploaded missions, with optional fault injection."""
+    """Mock PX4 quadrotors (MAVLink) that fly uploaded missions, with optional fault injection: one
+    vehicle (--listen, --home) or several in one process (--vehicle, repeated), each with the faults."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
-    lat, lon, alt = _floats(home, 3, "--home")
+    endpoints = _endpoints(listen, home, vehicle or [])
     try:
         uav = UavProfile(cruise_speed_mps, endurance_s, 0.0)
         faults = Faults(
@@ -206,21 +233,22 @@ def mock_cmd(
             "MPC_Z_V_AUTO_DN": descent_mps,
             "MPC_Z_VEL_MAX_DN": descent_mps,
         }
-        mock = MockAutopilot(
-            listen, (lat, lon, alt), uav, speedup=speedup, swap_s=swap_s, faults=faults, params=speeds
-        )
+        fleet = MockFleet(endpoints, uav, speedup=speedup, swap_s=swap_s, faults=faults, params=speeds)
     except (ValueError, OSError) as exc:
         raise fail(str(exc)) from None
-    host, port = mock.address
-    typer.echo(
-        f"mock autopilot on {host}:{port} (PX4 quadrotor, speed-up {speedup:g}); Ctrl-C stops it", err=True
-    )
+    for mock in fleet.vehicles:
+        host, port = mock.address
+        typer.echo(
+            f"mock autopilot {mock.system_id} on {host}:{port} (PX4 quadrotor, speed-up {speedup:g})",
+            err=True,
+        )
+    typer.echo("Ctrl-C stops the mock autopilot", err=True)
     try:
-        mock.run()
+        fleet.run()
     except KeyboardInterrupt:
         pass
     finally:
-        mock.link.close()
+        fleet.stop()
 
 
 def register(cli: typer.Typer) -> None:

@@ -27,9 +27,10 @@ from __future__ import annotations
 
 import logging
 import math
+import select
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -102,10 +103,12 @@ class FlightLog:
 
 
 class MockAutopilot:
-    """One simulated vehicle on one MAVLink link; `start` runs it in a thread, `run` in the caller.
+    """One simulated vehicle on one MAVLink link; `start` runs it in a thread, `run` in the caller, and
+    `serve` runs several in one thread (`mission.mock.fleet`).
 
     `uav` gives the battery's endurance only: the flight follows the PX4 parameters, whose defaults
-    `params` may override (name -> value, e.g. {"MPC_XY_VEL_MAX": 20.0}).
+    `params` may override (name -> value, e.g. {"MPC_XY_VEL_MAX": 20.0}). `system_id` is its MAVLink
+    system id: vehicles that share a ground station need distinct ones, as PX4 SITL instances have.
     """
 
     def __init__(
@@ -118,16 +121,20 @@ class MockAutopilot:
         swap_s: float = 120.0,
         faults: Faults | None = None,
         params: Mapping[str, float] | None = None,
+        system_id: int = SYSTEM_ID,
     ):
         if not (math.isfinite(speedup) and speedup > 0):
             raise ValueError(f"speedup must be > 0, got {speedup}")
         if not swap_s >= 0:
             raise ValueError(f"swap_s must be >= 0, got {swap_s}")
+        if not 1 <= system_id <= 255:
+            raise ValueError(f"system_id must be in 1..255, got {system_id}")
+        self.system_id = system_id
         self.faults = faults or Faults()
         self.speedup = speedup
         self.swap_s = swap_s
         self.log = FlightLog()
-        self.link = UdpLink(listen, self.faults, SYSTEM_ID, COMPONENT_ID)
+        self.link = UdpLink(listen, self.faults, system_id, COMPONENT_ID)
         self._mav = self.link.mav
         self.params = Params(params)
         self.battery = Battery(uav.endurance_s, self.faults.battery_factor)
@@ -155,6 +162,7 @@ class MockAutopilot:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
+        self._last = time.monotonic()  # wall clock of the last tick
 
     # --- life cycle -----------------------------------------------------------------------------
 
@@ -181,33 +189,35 @@ class MockAutopilot:
 
     def run(self) -> None:
         """Serve until `stop`: receive, simulate, stream."""
-        last = time.monotonic()
-        while not self._stop.is_set():
-            for msg in self.link.receive(TICK_S):
-                self._heard_at, self._link_failsafe = time.monotonic(), False
-                try:
-                    with self._lock:
-                        self._handle(msg)
-                except Exception:  # one bad message must not stop the vehicle
-                    log.exception("mock autopilot: failed to handle %s", msg.get_type())
-            now = time.monotonic()
-            with self._lock:
-                before = (self.flight.armed, self._landed_state(), self.flight.mode)
-                self._simulate((now - last) * self.speedup)
-                self._count_flights()
-                self._link_faults()
-                self._gps_faults()
-                if (
-                    self.flight.armed,
-                    self._landed_state(),
-                    self.flight.mode,
-                ) != before:  # tell at once, not at the next period
-                    self._send_stream(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
-                    self._send_stream(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
-                self.store.tick()
-                self._stream(now)
-            last = now
-            self.link.flush()
+        serve([self], self._stop)
+
+    def tick(self) -> None:
+        """Handle what has arrived, simulate the wall-clock time since the last tick, and stream."""
+        for msg in self.link.receive(0.0):
+            self._heard_at, self._link_failsafe = time.monotonic(), False
+            try:
+                with self._lock:
+                    self._handle(msg)
+            except Exception:  # one bad message must not stop the vehicle
+                log.exception("mock autopilot %d: failed to handle %s", self.system_id, msg.get_type())
+        now = time.monotonic()
+        with self._lock:
+            before = (self.flight.armed, self._landed_state(), self.flight.mode)
+            self._simulate((now - self._last) * self.speedup)
+            self._count_flights()
+            self._link_faults()
+            self._gps_faults()
+            if (
+                self.flight.armed,
+                self._landed_state(),
+                self.flight.mode,
+            ) != before:  # tell at once, not at the next period
+                self._send_stream(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+                self._send_stream(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
+            self.store.tick()
+            self._stream(now)
+        self._last = now
+        self.link.flush()
 
     def locked(self, action: Callable[[MockAutopilot], object]) -> object:
         """Run `action` on the vehicle between two ticks (for tests that inspect or poke it)."""
@@ -252,7 +262,9 @@ class MockAutopilot:
         flown = self._in_flight_for(self.faults.cut_link_flight)
         if after is not None and flown is not None and not self._cut and flown >= after:
             self._cut = True
-            log.warning("mock autopilot: cutting the link for %.1f s (fault)", self.faults.cut_link_s)
+            log.warning(
+                "mock autopilot %d: link cut for %.1f s (fault)", self.system_id, self.faults.cut_link_s
+            )
             self.link.drop_for(self.faults.cut_link_s)
         action = int(self.params["NAV_DLL_ACT"])
         lost = time.monotonic() - self._heard_at > self.params["COM_DL_LOSS_T"]
@@ -268,7 +280,9 @@ class MockAutopilot:
         flown = self._in_flight_for(self.faults.gps_loss_flight)
         if after is not None and flown is not None and not self._gps_cut and flown >= after:
             self._gps_cut = True
-            log.warning("mock autopilot: GNSS lost for %.1f s (fault)", self.faults.gps_loss_s)
+            log.warning(
+                "mock autopilot %d: GNSS lost for %.1f s (fault)", self.system_id, self.faults.gps_loss_s
+            )
             self._gps_back_at = time.monotonic() + self.faults.gps_loss_s
             self.flight.failsafes.lose_gps(self.flight)
         if self._gps_back_at is not None and time.monotonic() >= self._gps_back_at:
@@ -280,7 +294,9 @@ class MockAutopilot:
         self.flight.set_mission(items)
 
     def _on_drop(self) -> None:
-        log.warning("mock autopilot: dropping the link for %.1f s (fault injection)", self.faults.drop_link_s)
+        log.warning(
+            "mock autopilot %d: link dropped for %.1f s (fault)", self.system_id, self.faults.drop_link_s
+        )
         self.link.drop_for(self.faults.drop_link_s)
 
     def _on_reached(self, seq: int) -> None:
@@ -321,8 +337,8 @@ class MockAutopilot:
     # --- messages in ----------------------------------------------------------------------------
 
     def _handle(self, msg: mavlink.MAVLink_message) -> None:
-        target = getattr(msg, "target_system", SYSTEM_ID)
-        if target not in (0, SYSTEM_ID):
+        target = getattr(msg, "target_system", self.system_id)
+        if target not in (0, self.system_id):
             return
         kind = msg.get_type()
         if kind == "MISSION_SET_CURRENT":
@@ -400,7 +416,7 @@ class MockAutopilot:
             if name in params:
                 self._send_param(name)
         elif params.set_from_mavlink(name, msg.param_value, msg.param_type):
-            log.info("mock autopilot: %s = %g", name, params[name])
+            log.info("mock autopilot %d: %s = %g", self.system_id, name, params[name])
             self._send_param(name)
 
     def _send_param(self, name: str) -> None:
@@ -599,6 +615,19 @@ class MockAutopilot:
                 [0] * 18,
             )
         )
+
+
+def serve(vehicles: Sequence[MockAutopilot], stop: threading.Event) -> None:
+    """Run `vehicles` in the calling thread until `stop` is set: one loop waits up to a tick for any of
+    their links, then ticks each (its own clock, flight and battery; the speed-up is each vehicle's)."""
+    now = time.monotonic()
+    for vehicle in vehicles:
+        vehicle._last = now
+    links = [vehicle.link for vehicle in vehicles]
+    while not stop.is_set():
+        select.select(links, [], [], TICK_S)
+        for vehicle in vehicles:
+            vehicle.tick()
 
 
 def _param_name(raw: str | bytes) -> str:

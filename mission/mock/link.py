@@ -65,6 +65,10 @@ class UdpLink:
         host, port = self._sock.getsockname()[:2]
         return str(host), int(port)
 
+    def fileno(self) -> int:
+        """The socket's descriptor, so that one `select` can wait on several links."""
+        return self._sock.fileno()
+
     def drop_for(self, seconds: float) -> None:
         """Lose everything both ways for `seconds` (wall clock), and what is queued to be sent."""
         self._dead_until = time.monotonic() + seconds

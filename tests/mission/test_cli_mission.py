@@ -63,7 +63,7 @@ def test_export_mission_errors_name_the_problem(tmp_path: Path) -> None:
 
 
 def test_mock_autopilot_flags_are_validated() -> None:
-    """Bad --home and fault values exit 2 with a message naming them."""
+    """Bad --home, --vehicle and fault values exit 2 with a message naming them."""
     code, output = run("mock-autopilot", "--listen", "udpin://127.0.0.1:0", "--home", "38,-3")
     assert code == 2 and "--home must be 3 comma-separated numbers" in output
     code, output = run(
@@ -71,6 +71,14 @@ def test_mock_autopilot_flags_are_validated() -> None:
     )
     assert code == 2 and "loss_in" in output
     code, output = run("mock-autopilot", "--listen", "tcp://x:1", "--home", "38,-3,0")
+    assert code == 2 and "udpin:// or udpout://" in output
+    code, output = run("mock-autopilot", "--vehicle", "udpin://127.0.0.1:0,38,-3")
+    assert code == 2 and "LAT,LON,ALT must be 3 comma-separated numbers" in output
+    code, output = run("mock-autopilot", "--vehicle", "udpin://127.0.0.1:0,38,-3,0", "--home", "38,-3,0")
+    assert code == 2 and "not both" in output
+    code, output = run(
+        "mock-autopilot", "--vehicle", "udpin://127.0.0.1:0,38,-3,0", "--vehicle", "tcp://x:1,1,2,3"
+    )
     assert code == 2 and "udpin:// or udpout://" in output
 
 
