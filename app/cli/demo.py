@@ -1,25 +1,26 @@
 """`towerpatrol demo load`: the demo datasets (paper20 on the map, the real OSM line with SYNTHETIC risk,
-the paper's UAV, vehicle sim-1), each loaded once."""
+the paper's UAV, vehicles sim-1 and sim-2), each loaded once."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Annotated
 
 import typer
 
 from app.cli.db import migrated_engine
 from app.errors import DomainError
-from app.services.demo import DEFAULT_VEHICLE_URL, DemoDataMissing, DemoReport, load_demo
+from app.services.demo import DEFAULT_VEHICLE_URLS, DemoDataMissing, DemoReport, load_demo
 from app.settings import Settings
 
 group = typer.Typer(help="Demo data: paper20 placed on a real map and the real 499-tower line.")
 
 
-def load_into(url: str, vehicle_url: str) -> DemoReport:
+def load_into(url: str, vehicle_urls: Sequence[str]) -> DemoReport:
     """Load the demo into a migrated database; a clear error and exit status 2 when it cannot."""
     engine = migrated_engine(url)
     try:
-        return load_demo(engine, vehicle_url=vehicle_url)
+        return load_demo(engine, vehicle_urls=vehicle_urls)
     except DemoDataMissing as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -33,11 +34,17 @@ def load_into(url: str, vehicle_url: str) -> DemoReport:
 @group.command("load")
 def load(
     vehicle_url: Annotated[
-        str, typer.Option("--vehicle-url", help="connection URL of the demo vehicle sim-1")
-    ] = DEFAULT_VEHICLE_URL,
+        list[str] | None,
+        typer.Option(
+            "--vehicle-url",
+            help="connection URL of a demo vehicle: the first sim-1's, the next sim-2's, ... (default: "
+            + ", ".join(DEFAULT_VEHICLE_URLS)
+            + ")",
+        ),
+    ] = None,
 ) -> None:
     """Load the demo datasets that are not in the database yet (run `db upgrade` first)."""
-    report = load_into(Settings().database_url, vehicle_url)
+    report = load_into(Settings().database_url, vehicle_url or DEFAULT_VEHICLE_URLS)
     for name in report.created:
         typer.echo(f"loaded {name}")
     for name in report.skipped:

@@ -1,5 +1,6 @@
-"""`towerpatrol run` (what `make run` calls): migrate the database, load the demo, start a mock vehicle at
-its hangar and the service, print the dashboard URL and a dispatcher key; Ctrl-C stops both."""
+"""`towerpatrol run` (what `make run` calls): migrate the database, load the demo, start one mock autopilot
+process with the demo vehicles (sim-1, sim-2, ...) each at its home hangar, and the service; print the
+dashboard URL, a dispatcher key and the vehicles; Ctrl-C stops both processes."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import typer
 from app import db
 from app.cli.demo import load_into
 from app.services import access
-from app.services.demo import SimVehicle, point_vehicle
+from app.services.demo import SimVehicle, point_vehicle, vehicle_name
 from app.settings import Settings
 
 KEY_NAME = "towerpatrol run"
@@ -37,6 +38,18 @@ def free_port(kind: socket.SocketKind) -> int:
 def _child(*args: str) -> subprocess.Popen[bytes]:
     """`towerpatrol ARGS` in its own session, so a terminal's Ctrl-C reaches it once, through us."""
     return subprocess.Popen([sys.executable, "-m", "app.cli", *args], start_new_session=True)
+
+
+def _free_udp_ports(n: int) -> list[int]:
+    """`n` distinct UDP ports free on 127.0.0.1 now (held together while chosen, so none repeats)."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    try:
+        for s in socks:
+            s.bind(("127.0.0.1", 0))
+        return [int(s.getsockname()[1]) for s in socks]
+    finally:
+        for s in socks:
+            s.close()
 
 
 Children = dict[str, subprocess.Popen[bytes]]
@@ -81,20 +94,43 @@ def _wait_ready(url: str, children: Children) -> None:
     raise RuntimeError(f"the service was not ready at {url}health/ready within {STARTUP_TIMEOUT_S:g} s")
 
 
-def _prepare(url: str, vehicle_url: str) -> tuple[SimVehicle, str]:
-    """Migrate, load the demo, point sim-1 at the mock, and make a dispatcher key."""
+def _prepare(url: str, vehicle_urls: list[str]) -> tuple[list[SimVehicle], str]:
+    """Migrate, load the demo, point sim-1, sim-2, ... at their mock endpoints, and make a dispatcher key."""
     db.upgrade(url)
-    report = load_into(url, vehicle_url)
+    report = load_into(url, vehicle_urls)
     for name in report.created:
         typer.echo(f"loaded demo data: {name}", err=True)
     engine = db.make_engine(url)
     try:
         with db.session_factory(engine).begin() as session:
-            sim = point_vehicle(session, vehicle_url)
+            sims = [point_vehicle(session, u, vehicle_name(k)) for k, u in enumerate(vehicle_urls, start=1)]
             _, secret = access.create_key(session, KEY_NAME, "dispatcher")
     finally:
         engine.dispose()
-    return sim, secret
+    return sims, secret
+
+
+def _mock_args(sims: list[SimVehicle], ports: list[int], speedup: float) -> list[str]:
+    """`towerpatrol mock-autopilot` with one --vehicle per demo vehicle (system id k for sim-k), flying as
+    sim-1's UAV profile says (the demo's vehicles share one)."""
+    args = ["mock-autopilot"]
+    for sim, port in zip(sims, ports, strict=True):
+        lat, lon, alt = sim.home
+        args += ["--vehicle", f"udpin://127.0.0.1:{port},{lat},{lon},{alt}"]
+    first = sims[0]
+    return [
+        *args,
+        "--speedup",
+        f"{speedup:g}",
+        "--cruise-speed-mps",
+        f"{first.cruise_speed_mps:g}",
+        "--climb-mps",
+        f"{first.climb_mps:g}",
+        "--descent-mps",
+        f"{first.descent_mps:g}",
+        "--endurance-s",
+        f"{first.endurance_s:g}",
+    ]
 
 
 def _raise_interrupt(_signum: int, _frame: FrameType | None) -> None:
@@ -114,40 +150,27 @@ def run(
             help="the mock vehicle flies this many times faster than life", envvar="TOWERPATROL_SPEEDUP"
         ),
     ] = 60.0,
+    vehicles: Annotated[
+        int, typer.Option(help="demo vehicles sim-1 ... sim-N, all in one mock autopilot", min=1, max=11)
+    ] = 2,
 ) -> None:
-    """Bring up the demo: database migrated, demo data, mock vehicle sim-1 at hangar I, the service."""
+    """Bring up the demo: database migrated, demo data, the mock vehicles (sim-1 at paper20's hangar I,
+    sim-2 in a hangar of the real line, ...), the service."""
     url = Settings().database_url
     if port == 0:
         port = free_port(socket.SOCK_STREAM)
-    mock_port = free_port(socket.SOCK_DGRAM)
+    mock_ports = _free_udp_ports(vehicles)
     try:
-        sim, secret = _prepare(url, f"udpout://127.0.0.1:{mock_port}")
+        sims, secret = _prepare(url, [f"udpout://127.0.0.1:{p}" for p in mock_ports])
     except (RuntimeError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    lat, lon, alt = sim.home
     # Handlers, not SIG_IGN (which a shell's background job inherits), so that the children start with
     # the default dispositions and a SIGINT forwarded to them stops them.
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     children = {
-        "mock-autopilot": _child(
-            "mock-autopilot",
-            "--listen",
-            f"udpin://127.0.0.1:{mock_port}",
-            "--home",
-            f"{lat},{lon},{alt}",
-            "--speedup",
-            f"{speedup:g}",
-            "--cruise-speed-mps",
-            f"{sim.cruise_speed_mps:g}",
-            "--climb-mps",
-            f"{sim.climb_mps:g}",
-            "--descent-mps",
-            f"{sim.descent_mps:g}",
-            "--endurance-s",
-            f"{sim.endurance_s:g}",
-        ),
+        "mock-autopilot": _child(*_mock_args(sims, mock_ports, speedup)),
         "serve": _child("serve", "--host", host, "--port", str(port)),
     }
     base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"
@@ -155,10 +178,12 @@ def run(
         _wait_ready(base, children)
         typer.echo(f"dashboard: {base}")
         typer.echo(f"dispatcher key: {secret}")
-        typer.echo(
-            f"vehicle sim-1: mock autopilot on udp 127.0.0.1:{mock_port}, {speedup:g}x faster than life"
-        )
-        typer.echo("Ctrl-C stops the service and the mock vehicle.", err=True)
+        for k, (sim, mock_port) in enumerate(zip(sims, mock_ports, strict=True), start=1):
+            typer.echo(
+                f"vehicle {sim.name}: mock autopilot system {k} on udp 127.0.0.1:{mock_port}, at "
+                f"{sim.hangar}, {speedup:g}x faster than life"
+            )
+        typer.echo("Ctrl-C stops the service and the mock vehicles.", err=True)
         sys.stdout.flush()
         while (dead := _dead(children)) is None:
             time.sleep(0.5)

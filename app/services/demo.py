@@ -1,6 +1,7 @@
 """Demo data for `make run`: the paper's 20 towers placed on a real map, the real 499-tower
 Santivañez–Palca line with its towers' ground elevations, sited hangars and SYNTHETIC risk, the paper's UAV
-and one simulated vehicle.
+and simulated vehicles: sim-1 in the paper20 line's hangar I, sim-2 (and any further) in sited hangars
+spread along the real line.
 
 Each dataset is written in one transaction through the ordinary service functions (they flush; the load
 commits each dataset) and is skipped when it exists already, so loading twice changes nothing."""
@@ -11,8 +12,9 @@ import csv
 import io
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +47,8 @@ VEHICLE_NAME = "sim-1"
 PAPER20_PLAN = "paper20 plan from hangar I"
 PAPER_RISK_VERSION = "paper20 P_i (the paper's values, not a model)"
 DEFAULT_VEHICLE_URL = "udpout://127.0.0.1:14600"
+DEFAULT_VEHICLE_URLS = (DEFAULT_VEHICLE_URL, "udpout://127.0.0.1:14601")
+"""Where sim-1 and sim-2 are pointed until `towerpatrol run` points them at its mock."""
 # k-means with 10 hangars serves every tower of the real line (bench/README.md, "Hangar siting").
 REAL_LINE_HANGARS = 10
 REAL_LINE_BATTERY_SETS = 60
@@ -232,14 +236,39 @@ def _real_line(session: Session, shared: Path) -> None:
     _interpolate_hangars(session, line.id)
 
 
-def _vehicle(session: Session, url: str) -> None:
-    """The simulated vehicle, at home in the paper20 line's hangar I."""
+def vehicle_name(k: int) -> str:
+    """The name of demo vehicle k (from 1): sim-1, sim-2, ..."""
+    return f"sim-{k}"
+
+
+def _real_line_home(session: Session, k: int, count: int) -> Hangar:
+    """Home of demo vehicle k (from 2) of `count`: the real line's sited hangar nearest the tower at
+    fraction (k - 1) / count of the line (its middle for two vehicles, a third and two thirds for three),
+    not taken by a vehicle before it."""
+    line_id = session.scalars(select(Line.id).where(Line.name == REAL_LINE)).one()
+    towers = lines.line_towers(session, line_id)
+    tower = towers[round((k - 1) / count * (len(towers) - 1))]
+    taken = set(session.scalars(select(Vehicle.home_hangar_id).where(Vehicle.home_hangar_id.is_not(None))))
+    free = [h for h in session.scalars(select(Hangar).where(Hangar.line_id == line_id)) if h.id not in taken]
+    if not free:
+        raise DomainError(f"every hangar of {REAL_LINE} is the home of a vehicle already")
+    origin = (tower.lat, tower.lon)
+    xy = to_local(np.array([h.lat for h in free]), np.array([h.lon for h in free]), origin)
+    return free[int(np.argmin(np.hypot(*xy.T)))]
+
+
+def _vehicle(session: Session, k: int, count: int, url: str) -> None:
+    """Demo vehicle k of `count`, at home in the paper20 line's hangar I (sim-1) or in a hangar of the
+    real line (`_real_line_home`)."""
     profile = session.scalars(select(UavProfile).where(UavProfile.name == UAV_NAME)).one()
-    home = session.scalars(select(Hangar).where(Hangar.name == "I")).one()
+    if k == 1:
+        home = session.scalars(select(Hangar).where(Hangar.name == "I")).one()
+    else:
+        home = _real_line_home(session, k, count)
     fleet.create_vehicle(
         session,
         VehicleCreate(
-            name=VEHICLE_NAME, connection_url=url, uav_profile_id=profile.id, home_hangar_id=home.id
+            name=vehicle_name(k), connection_url=url, uav_profile_id=profile.id, home_hangar_id=home.id
         ),
     )
 
@@ -278,8 +307,11 @@ def _paper20_plan_exists(session: Session) -> bool:
     return session.scalar(stmt.limit(1)) is not None
 
 
-def load_demo(bind: Engine, shared: Path | None = None, vehicle_url: str = DEFAULT_VEHICLE_URL) -> DemoReport:
-    """Load every demo dataset that is not there yet, each in its own transaction."""
+def load_demo(
+    bind: Engine, shared: Path | None = None, vehicle_urls: Sequence[str] = DEFAULT_VEHICLE_URLS
+) -> DemoReport:
+    """Load every demo dataset that is not there yet, each in its own transaction; one vehicle per URL
+    (sim-1, sim-2, ...), each pointed at its URL when created."""
     shared = shared or shared_dir()
     report = DemoReport()
 
@@ -290,7 +322,14 @@ def load_demo(bind: Engine, shared: Path | None = None, vehicle_url: str = DEFAU
         (UAV_NAME, named(UavProfile, UAV_NAME), _paper_profile),
         (PAPER20_LINE, named(Line, PAPER20_LINE), lambda s: _paper20(s, shared)),
         (REAL_LINE, named(Line, REAL_LINE), lambda s: _real_line(s, shared)),
-        (VEHICLE_NAME, named(Vehicle, VEHICLE_NAME), lambda s: _vehicle(s, vehicle_url)),
+        *(
+            (
+                vehicle_name(k),
+                named(Vehicle, vehicle_name(k)),
+                partial(_vehicle, k=k, count=len(vehicle_urls), url=url),
+            )
+            for k, url in enumerate(vehicle_urls, start=1)
+        ),
         (PAPER20_PLAN, _paper20_plan_exists, lambda _s: _paper20_plan(bind)),
     ]
     sessions = sessionmaker(bind, expire_on_commit=False)
@@ -311,9 +350,11 @@ def load_demo(bind: Engine, shared: Path | None = None, vehicle_url: str = DEFAU
 
 @dataclass(frozen=True)
 class SimVehicle:
-    """Where the mock autopilot of the demo vehicle must stand and what it flies like."""
+    """Where the mock autopilot of a demo vehicle must stand and what it flies like."""
 
+    name: str
     url: str
+    hangar: str
     home: tuple[float, float, float]
     cruise_speed_mps: float
     endurance_s: float
@@ -321,19 +362,22 @@ class SimVehicle:
     descent_mps: float
 
 
-def point_vehicle(session: Session, url: str) -> SimVehicle:
-    """Point the demo vehicle at `url` (where `towerpatrol run` starts its mock) and say where it stands."""
-    vehicle = session.scalars(select(Vehicle).where(Vehicle.name == VEHICLE_NAME)).one_or_none()
+def point_vehicle(session: Session, url: str, name: str = VEHICLE_NAME) -> SimVehicle:
+    """Point demo vehicle `name` at `url` (where `towerpatrol run` starts its mock) and say where it
+    stands: its home hangar's position and pad altitude."""
+    vehicle = session.scalars(select(Vehicle).where(Vehicle.name == name)).one_or_none()
     if vehicle is None:
-        raise DemoDataMissing(f"vehicle {VEHICLE_NAME} does not exist: run `towerpatrol demo load`")
+        raise DemoDataMissing(f"vehicle {name} does not exist: run `towerpatrol demo load`")
     fleet.update_vehicle(session, vehicle.id, VehicleUpdate(connection_url=url))
     profile = fleet.get_profile(session, vehicle.uav_profile_id)
     hangar = session.get(Hangar, vehicle.home_hangar_id) if vehicle.home_hangar_id else None
     if hangar is None:
-        raise DemoDataMissing(f"vehicle {VEHICLE_NAME} has no home hangar: give it one")
+        raise DemoDataMissing(f"vehicle {name} has no home hangar: give it one")
     home = (hangar.lat, hangar.lon, hangar.elevation_m)
     return SimVehicle(
+        name,
         url,
+        f"hangar {hangar.name}",
         home,
         profile.cruise_speed_mps,
         profile.endurance_s,

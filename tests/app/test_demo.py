@@ -17,7 +17,16 @@ from sqlalchemy import func, select
 
 from app import db
 from app.models import Hangar, Line, Plan, RiskAssessment, RiskRecord, Tower, Vehicle
-from app.services.demo import OSM, PAPER20_LINE, REAL_LINE, DemoDataMissing, load_demo, shared_dir
+from app.services.demo import (
+    OSM,
+    PAPER20_LINE,
+    REAL_LINE,
+    DemoDataMissing,
+    load_demo,
+    point_vehicle,
+    shared_dir,
+    vehicle_name,
+)
 from tests.app.conftest import REPO, SHARED
 
 
@@ -45,15 +54,36 @@ def test_demo_load_twice_loads_once(tmp_path: Path) -> None:
     db.upgrade(url)
     engine = db.make_engine(url)
     first = load_demo(engine, SHARED)
-    assert first.skipped == [] and len(first.created) == 5
+    assert first.skipped == [] and len(first.created) == 6
     counts = _counts(url)
     assert counts["towers"] == {PAPER20_LINE: 20, REAL_LINE: 499}
-    assert counts["hangars"] == 3 + 10 and counts["vehicles"] == 1 and counts["plans"] == 1
+    assert counts["hangars"] == 3 + 10 and counts["vehicles"] == 2 and counts["plans"] == 1
     assert counts["records"] == 499 and counts["assessments"] == 20 + 499
     assert counts["attribution"] == OSM
     second = load_demo(engine, SHARED)
     assert second.created == [] and second.skipped == first.created
     assert _counts(url) == counts
+
+
+def test_the_demo_vehicles_stand_in_their_own_hangars(tmp_path: Path) -> None:
+    """sim-1 stands in paper20's hangar I; sim-2 and sim-3 (a third load adds it) in two different
+    hangars of the real line, on its ground, each pointed at its own URL."""
+    url = f"sqlite:///{tmp_path / 'demo.db'}"
+    db.upgrade(url)
+    engine = db.make_engine(url)
+    load_demo(engine, SHARED)
+    urls = [f"udpout://127.0.0.1:{p}" for p in (15601, 15602, 15603)]
+    assert load_demo(engine, SHARED, urls).created == [vehicle_name(3)]
+    with db.session_factory(engine)() as s:
+        sims = [point_vehicle(s, u, vehicle_name(k)) for k, u in enumerate(urls, start=1)]
+        homes = {v.name: s.get(Hangar, v.home_hangar_id) for v in s.scalars(select(Vehicle))}
+        real_line = s.scalars(select(Line.id).where(Line.name == REAL_LINE)).one()
+    assert [sim.url for sim in sims] == urls
+    assert homes["sim-1"].name == "I" and sims[0].hangar == "hangar I"
+    on_line = [homes["sim-2"], homes["sim-3"]]
+    assert {h.line_id for h in on_line} == {real_line} and on_line[0].id != on_line[1].id
+    for sim, hangar in zip(sims[1:], on_line, strict=True):
+        assert sim.home == (hangar.lat, hangar.lon, hangar.elevation_m) and hangar.elevation_m > 2000
 
 
 def test_missing_shared_data_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -64,8 +94,9 @@ def test_missing_shared_data_is_a_clear_error(tmp_path: Path, monkeypatch: pytes
 
 
 def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
-    """`towerpatrol run` prints the dashboard URL and a dispatcher key; the dashboard answers, the key
-    lists both demo lines; SIGINT ends it and its children (the mock and the service)."""
+    """`towerpatrol run` prints the dashboard URL, a dispatcher key and the two vehicles of its one mock
+    process; the dashboard answers, the key lists both demo lines and both vehicles, each pointed at its
+    mock; SIGINT ends it and its children (the mock and the service)."""
     env = os.environ | {
         "PYTHONPATH": str(REPO),
         "TOWERPATROL_DATABASE_URL": f"sqlite:///{tmp_path / 'run.db'}",
@@ -81,7 +112,7 @@ def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
         for line in proc.stdout:
             key, _, value = line.strip().partition(": ")
             printed[key] = value
-            if "dispatcher key" in printed:
+            if "vehicle sim-2" in printed:
                 break
         url, secret = printed["dashboard"], printed["dispatcher key"]
         page = httpx.get(url, timeout=10)
@@ -90,6 +121,11 @@ def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
         assert sorted((x["name"], x["tower_count"]) for x in listed) == sorted(
             [(PAPER20_LINE, 20), (REAL_LINE, 499)]
         )
+        fleet = httpx.get(f"{url}vehicles", headers={"X-API-Key": secret}, timeout=10).json()["data"]
+        for v in fleet:
+            port = v["connection_url"].rsplit(":", 1)[1]
+            assert f"udp 127.0.0.1:{port}," in printed[f"vehicle {v['name']}"]
+        assert sorted(v["name"] for v in fleet) == ["sim-1", "sim-2"]
         children = [
             int(p) for p in subprocess.check_output(["pgrep", "-P", str(proc.pid)], text=True).split()
         ]
