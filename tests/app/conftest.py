@@ -137,12 +137,13 @@ def api(db_url: str) -> Iterator[Api]:
         yield Api(client, keys)
 
 
-def small_line(api: Api, towers: int = 6, name: str = "test line") -> dict[str, Any]:
-    """A straight line of towers 300 m apart near Cochabamba, a hangar at each end, and a UAV profile."""
+def small_line(api: Api, towers: int = 6, name: str = "test line", east_deg: float = 0.0) -> dict[str, Any]:
+    """A straight line of towers 300 m apart near Cochabamba (`east_deg` further east), a hangar at each
+    end, and a UAV profile."""
     line = api.post("/lines", "dispatcher", json={"name": name, "source": "test", "attribution": "test data"})
     assert line.status_code == 201, line.text
     line_id = line.json()["id"]
-    rows = "\n".join(f"{k},{-17.4 + 0.0027 * k:.6f},-66.15" for k in range(towers))
+    rows = "\n".join(f"{k},{-17.4 + 0.0027 * k:.6f},{-66.15 + east_deg:.6f}" for k in range(towers))
     imported = api.post(
         f"/lines/{line_id}/towers/import",
         "dispatcher",
@@ -154,7 +155,7 @@ def small_line(api: Api, towers: int = 6, name: str = "test line") -> dict[str, 
         h = api.post(
             "/hangars",
             "dispatcher",
-            json={"name": f"{name} H{k + 1}", "line_id": line_id, "lat": lat, "lon": -66.149}
+            json={"name": f"{name} H{k + 1}", "line_id": line_id, "lat": lat, "lon": -66.149 + east_deg}
             | {"battery_sets": 20},
         )
         assert h.status_code == 201, h.text

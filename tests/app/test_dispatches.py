@@ -7,6 +7,7 @@ import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from datetime import datetime
 from typing import Any
 
 import pytest
@@ -18,6 +19,7 @@ from app import db
 from app.main import create_app
 from app.models import Dispatch, Plan
 from mission.mock.autopilot import MockAutopilot
+from mission.mock.fleet import MockFleet
 from mission.plan import UavProfile
 from tests.app.conftest import (
     BOTH,
@@ -59,6 +61,43 @@ def test_a_done_plan_flies_to_done_with_its_events_stored(api: Api, vehicle: Moc
     assert [e["sortie"] for e in events if e["kind"] == "landed"] == [1, 2]
     assert len(vehicle.log.missions) == 2
     assert api.get("/dispatches", params={"vehicle_id": vehicle_id, "status": "done"}).json()["count"] == 1
+
+
+def test_two_vehicles_fly_two_dispatches_at_once(api: Api) -> None:
+    """Two vehicles of one mock process, two lines 3 km apart, two plans and two dispatches posted one
+    after the other: both fly at the same time to done, each vehicle only its own line's missions."""
+    made = [small_line(api, towers=2, name=f"line {k}", east_deg=0.03 * k) for k in range(2)]
+    homes = [(HOME[0], HOME[1] + 0.03 * k, HOME[2]) for k in range(2)]
+    endpoints = [("udpin://127.0.0.1:0", home) for home in homes]
+    with MockFleet(endpoints, UavProfile(15, 1800, 0.2), speedup=200, swap_s=30) as fleet:
+        dispatch_ids = []
+        for k, (m, mock) in enumerate(zip(made, fleet.vehicles, strict=True)):
+            plan_id = post_plan(api, m, start_hangar_id=m["hangar_ids"][0]).json()["id"]
+            assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
+            url = f"udpout://127.0.0.1:{mock.address[1]}"
+            body = {"name": f"quad {k + 1}", "connection_url": url, "uav_profile_id": m["uav_profile_id"]}
+            vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
+            made[k] |= {"plan_id": plan_id, "vehicle_id": vehicle_id}
+        for m in made:
+            body = {"plan_id": m["plan_id"], "vehicle_id": m["vehicle_id"]}
+            started = api.post("/dispatches", "dispatcher", json=body)
+            assert started.status_code == 202, started.text
+            dispatch_ids.append(started.json()["id"])
+        flying = []
+        for dispatch_id in dispatch_ids:
+            dispatch = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})
+            assert dispatch["status"] == "done", dispatch["error"]
+            events = api.get(f"/dispatches/{dispatch_id}/events", params={"limit": 1000}).json()["data"]
+            times = [datetime.fromisoformat(e["time"]) for e in events if e["kind"] in ("started", "landed")]
+            flying.append((min(times), max(times)))
+    assert max(a for a, _ in flying) < min(b for _, b in flying), f"one flew after the other: {flying}"
+    for k, mock in enumerate(fleet.vehicles):
+        assert mock.log.missions
+        for item in (i for mission in mock.log.missions for i in mission if (i.x, i.y) != (0, 0)):
+            east = item.y / 1e7 - HOME[1]
+            assert abs(east - 0.03 * k) < 0.005, (k, item)  # its own line, 3 km from the other
+        for lat, lon, _ in mock.log.landings:
+            assert abs(lon - homes[k][1]) < 0.001, (k, lat, lon)
 
 
 def test_a_plan_for_a_known_vehicle_is_priced_at_its_parameters(api: Api, vehicle: MockAutopilot) -> None:
