@@ -147,7 +147,7 @@ def run(
     speedup: Annotated[
         float,
         typer.Option(
-            help="the mock vehicle flies this many times faster than life", envvar="TOWERPATROL_SPEEDUP"
+            help="the mock vehicles fly this many times faster than life", envvar="TOWERPATROL_SPEEDUP"
         ),
     ] = 60.0,
     vehicles: Annotated[
