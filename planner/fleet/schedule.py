@@ -42,13 +42,16 @@ Sortie = tuple[int, int, tuple[int, ...]]
 
 @dataclass(frozen=True)
 class Priced:
-    """One sortie with its flight figures."""
+    """One sortie with its flight figures; `latency_s`: its towers' risk-weighted arrival times after
+    its departure, `risk`: their risk sum (the fleet objective's latency term)."""
 
     start: int
     end: int
     towers: tuple[int, ...]
     distance_m: float
     energy_s: float
+    latency_s: float
+    risk: float
 
 
 def price_route(instance: Instance, route: Sequence[Sortie]) -> list[Priced]:
@@ -61,8 +64,9 @@ def price_route(instance: Instance, route: Sequence[Sortie]) -> list[Priced]:
         if not towers:
             raise ValueError("a sortie inspects at least one tower")
         buf = np.asarray(towers, np.int64)
-        d, e, _, _ = _sortie(buf, len(buf), a, b, xy, wp, lift, risk, insp, n, fm, up, down)
-        out.append(Priced(int(a), int(b), tuple(int(t) for t in towers), float(d), float(e)))
+        d, e, lat, p = _sortie(buf, len(buf), a, b, xy, wp, lift, risk, insp, n, fm, up, down)
+        figures = (float(d), float(e), float(lat), float(p))
+        out.append(Priced(int(a), int(b), tuple(int(t) for t in towers), *figures))
     return out
 
 
