@@ -1,0 +1,88 @@
+"""The fleet planner's schedules pass the independent checker; one vehicle plans as the single-vehicle
+HGS does, and three on the real 499-tower line finish in at most 40 % of one's time."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bench.instances import real_line_xy
+from planner import Instance, Weights
+from planner.fleet import Fleet, check, solve_fleet
+from planner.search import Stop
+from planner.solve import solve
+from tests.planner.test_robustness import limited_line
+
+STOP = Stop(time_limit_s=None, max_iterations=10)
+
+
+def spread(instance: Instance, vehicles: int) -> tuple[int, ...]:
+    """The hangars nearest 1/2M, 3/2M, ... of the line (in tower order)."""
+    n, hangars = instance.num_towers, instance.xy[instance.num_towers :]
+    at = [instance.xy[round((2 * k + 1) / (2 * vehicles) * (n - 1))] for k in range(vehicles)]
+    return tuple(int(np.argmin(np.hypot(*(hangars - p).T))) for p in at)
+
+
+@pytest.fixture(scope="module")
+def real_line() -> Instance:
+    return limited_line(real_line_xy(), every=10, departures=4)
+
+
+def test_one_vehicle_flies_the_single_vehicle_plan(paper20: Instance) -> None:
+    """M = 1 on paper20: a checked schedule within 3 % of the HGS route's distance, flown back to back."""
+    fleet = Fleet.uniform(paper20, (paper20.start,), battery_sets=2, recharge_s=0.0)
+    result = solve_fleet(paper20, fleet, stop=STOP)
+    assert result.schedule is not None and check(paper20, fleet, result.schedule) == []
+    single = solve(paper20, Weights(), STOP)
+    assert single.evaluation is not None
+    assert result.distance_m is not None and result.distance_m <= 1.03 * single.evaluation.distance_m
+    energy = sum(s.energy_s for s in result.schedule.sorties)
+    assert result.makespan_s == pytest.approx(energy)
+
+
+@pytest.mark.parametrize(("starts", "pads"), [((2, 1), 1), ((0, 2, 2), 2)])
+def test_two_and_three_vehicles_on_paper20_are_feasible(
+    paper20: Instance, starts: tuple[int, ...], pads: int
+) -> None:
+    """Two and three vehicles (two sharing a hangar): checked schedules, shorter than one vehicle's."""
+    fleet = Fleet.uniform(paper20, starts, pads=pads)
+    result = solve_fleet(paper20, fleet, stop=STOP)
+    assert result.schedule is not None and check(paper20, fleet, result.schedule) == [], result.reasons
+    one = solve_fleet(paper20, Fleet.uniform(paper20, (paper20.start,)), stop=STOP)
+    assert one.makespan_s is not None and result.makespan_s is not None
+    assert result.makespan_s < 0.75 * one.makespan_s
+    assert {s.vehicle for s in result.schedule.sorties} == set(fleet.vehicle_ids)
+
+
+def test_the_same_seed_plans_the_same_fleet(paper20: Instance) -> None:
+    """Under an iteration stop, one seed gives one schedule and one history of objectives."""
+    fleet = Fleet.uniform(paper20, (2, 1))
+    runs = [solve_fleet(paper20, fleet, Weights(1.0, 0.5, "latency"), STOP, seed=5) for _ in range(2)]
+    assert runs[0].schedule == runs[1].schedule
+    assert [h[1:] for h in runs[0].history] == [h[1:] for h in runs[1].history]
+
+
+def test_the_result_is_json_with_every_vehicles_sorties(paper20: Instance) -> None:
+    """`to_dict` gives each vehicle's timed sorties and the plan's figures, and survives json."""
+    fleet = Fleet.uniform(paper20, (2, 1))
+    out = json.loads(json.dumps(solve_fleet(paper20, fleet, stop=STOP).to_dict()))
+    assert set(out["vehicles"]) == {"v1", "v2"} and out["feasible"]
+    sortie = out["vehicles"]["v1"][0]
+    assert set(sortie) == {"from", "to", "towers", "depart_s", "land_s", "distance_m", "energy_s"}
+    assert out["makespan_s"] == max(s["land_s"] for v in out["vehicles"].values() for s in v)
+
+
+def test_three_vehicles_on_the_real_line_take_at_most_forty_percent_of_one(real_line: Instance) -> None:
+    """The 499-tower Santivañez–Palca line, a hangar every 10 towers left at most 4 times by all: three
+    vehicles from the hangars nearest 1/6, 1/2 and 5/6 of it finish, checked, in <= 40 % of the time
+    one vehicle from its end needs."""
+    three = Fleet.uniform(real_line, spread(real_line, 3))
+    result = solve_fleet(real_line, three, stop=STOP)
+    assert result.schedule is not None and check(real_line, three, result.schedule) == [], result.reasons
+    one = Fleet.uniform(real_line, (real_line.start,))
+    alone = solve_fleet(real_line, one, stop=STOP)
+    assert alone.schedule is not None and check(real_line, one, alone.schedule) == []
+    assert result.makespan_s is not None and alone.makespan_s is not None
+    assert result.makespan_s <= 0.4 * alone.makespan_s
