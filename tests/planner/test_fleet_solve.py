@@ -3,17 +3,23 @@ HGS does, and three on the real 499-tower line finish in at most 40 % of one's t
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
 import pytest
 
 from bench.instances import real_line_xy
-from planner import Instance, Weights
+from planner import Instance, Weights, parse_instance
 from planner.fleet import Fleet, check, solve_fleet
+from planner.fleet.solve import sub_problem
+from planner.flight import node_leg_s
+from planner.kernel import KernelData
 from planner.search import Stop
 from planner.solve import solve
 from tests.planner.test_robustness import limited_line
+from tests.planner.test_terrain_legs import every_leg
+from tests.planner.test_terrain_legs import line as terrain_line
 
 STOP = Stop(time_limit_s=None, max_iterations=10)
 
@@ -86,3 +92,20 @@ def test_three_vehicles_on_the_real_line_take_at_most_forty_percent_of_one(real_
     assert alone.schedule is not None and check(real_line, one, alone.schedule) == []
     assert result.makespan_s is not None and alone.makespan_s is not None
     assert result.makespan_s <= 0.4 * alone.makespan_s
+
+
+def test_a_sub_problem_prices_its_legs_as_the_whole_line_over_terrain() -> None:
+    """Towers 1 and 0 of a surveyed line (a ridge between them) as a sub-problem: every leg between them
+    and the hangars takes what it takes on the whole line, and a fleet of two plans the line, checked."""
+    legs = every_leg({("0", "1"): [[100.0, 0.0, 1100.0], [300.0, 0.0, 1100.0]]})
+    inst = parse_instance(terrain_line(legs))
+    data = KernelData.of(inst, Weights())
+    towers = np.array([1, 0], np.int64)
+    sub = sub_problem(data, towers, 1, data.limits)
+    nodes = [*towers, 3, 4]  # local 0, 1 are towers 1, 0; local 2, 3 the hangars
+    assert node_leg_s(sub.fm, sub.wp, sub.lift, 0, 1) == pytest.approx(110.0)  # over the ridge
+    for p, q in itertools.permutations(range(4), 2):
+        assert node_leg_s(sub.fm, sub.wp, sub.lift, p, q) == pytest.approx(inst.leg_s(nodes[p], nodes[q]))
+    fleet = Fleet.uniform(inst, (0, 1))
+    result = solve_fleet(inst, fleet, stop=STOP)
+    assert result.schedule is not None and check(inst, fleet, result.schedule) == []
