@@ -133,7 +133,12 @@ def solve_fleet(
     iterations = tour_monitor.iteration + monitor.iteration
     search_s = time.perf_counter() - clock
     if best is None:
-        why = "no tower order can be flown" if not found.route else "no giant tour's cut could be scheduled"
+        why = (
+            "no tower order can be flown"
+            if not found.route
+            else "no cut of a giant tour could be scheduled (a vehicle cannot fly its share, or the routes "
+            "deadlock on pads: more pads may help)"
+        )
         return FleetResult(None, None, None, None, search_s, search_s, None, iterations, monitor.history,
                            (f"{why} (stop: {stop.describe()})",))  # fmt: skip
     return FleetResult(
@@ -159,15 +164,11 @@ def _halves(stop: Stop) -> tuple[Stop, Stop]:
     def count(value: int | None, rest: bool) -> int | None:
         return None if value is None else max(1, value - value // 2 if rest else value // 2)
 
-    return tuple(  # type: ignore[return-value]
-        Stop(
-            half(stop.time_limit_s, rest),
-            count(stop.max_iterations, rest),
-            stop.max_stagnation,
-            count(stop.max_evaluations, rest),
-        )
-        for rest in (False, True)
-    )
+    first = Stop(half(stop.time_limit_s, False), count(stop.max_iterations, False), stop.max_stagnation,
+                 count(stop.max_evaluations, False))  # fmt: skip
+    rest = Stop(half(stop.time_limit_s, True), count(stop.max_iterations, True), stop.max_stagnation,
+                count(stop.max_evaluations, True))  # fmt: skip
+    return first, rest
 
 
 class _FleetSearch:
