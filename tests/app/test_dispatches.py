@@ -376,11 +376,10 @@ def test_a_new_dispatch_of_a_plan_continues_where_the_failed_one_stopped(
     back = MockAutopilot("udpin://127.0.0.1:0", HOME, UavProfile(15, 1800, 0.2), speedup=500, swap_s=30)
     back.start()
     try:
+        # the lost vehicle is unavailable until an operator says it stands in hangar 1 again
         url = f"udpout://127.0.0.1:{back.address[1]}"
-        assert (
-            api.patch(f"/vehicles/{vehicle_id}", "dispatcher", json={"connection_url": url}).status_code
-            == 200
-        )
+        placed = {"connection_url": url, "state": "docked", "hangar_id": made["hangar_ids"][0]}
+        assert api.patch(f"/vehicles/{vehicle_id}", "dispatcher", json=placed).status_code == 200
         created = api.post("/dispatches", "dispatcher", json=body)
         assert created.status_code == 202, created.text
         assert created.json()["continues_id"] == dispatch_id
