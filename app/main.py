@@ -80,7 +80,9 @@ def create_app(
         app.state.queue, app.state.dispatch_runner = jobs, runner
         jobs.recover_on_start()
         runner.recover_on_start()
-        scheduler = Scheduler(sessions, jobs, settings.replica_name, settings.scheduler_tick_s, clock)
+        scheduler = Scheduler(
+            sessions, jobs, settings.replica_name, settings.scheduler_tick_s, clock, settings.hangar_swap_s
+        )
         if settings.scheduler_enabled and settings.job_engine == "local":  # else the engine's tick
             scheduler.start()
         try:

@@ -4,8 +4,10 @@ from fastapi import APIRouter, HTTPException, Request
 from fastapi.routing import APIRoute
 
 from app.api import (
+    campaigns,
     dashboard,
     dispatches,
+    fleet_plans,
     hangars,
     health,
     keys,
@@ -31,6 +33,8 @@ MODULES = (
     risk,
     siting,
     plans,
+    fleet_plans,
+    campaigns,
     schedules,
     dispatches,
     keys,

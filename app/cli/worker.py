@@ -118,7 +118,9 @@ def _local_worker(settings: Settings, sessions: sessionmaker[Session]) -> None:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     queue.recover_on_start()
-    scheduler = Scheduler(sessions, queue, settings.replica_name, settings.scheduler_tick_s)
+    scheduler = Scheduler(
+        sessions, queue, settings.replica_name, settings.scheduler_tick_s, swap_s=settings.hangar_swap_s
+    )
     scheduler.start()
     typer.echo(
         f"worker {settings.replica_name}: schedules checked every {settings.scheduler_tick_s:g} s", err=True

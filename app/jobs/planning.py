@@ -20,15 +20,18 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.db import database_unavailable
 from app.errors import DomainError, InvalidInput
+from app.jobs.fleet_planning import planner_fleet_solve, store_fleet_result
 from app.models import Hangar, Plan
 from app.models.base import utcnow
 from app.models.status import PlanStatus
 from app.schemas.plan import PlanResult
 from app.services.dispatches import build_flyable
+from app.services.fleet_plans import fleet_instance, fleet_of
 from app.services.plan_views import stored_result
 from app.services.plans import plan_instance
 from app.services.terrain import survey_instance
 from planner import Instance, Weights, evaluate, parse_instance
+from planner.fleet import Fleet
 from planner.solve import Stop, solve
 
 log = logging.getLogger(__name__)
@@ -65,6 +68,23 @@ class SolveFn(Protocol):
         seed: int,
         solver: str,
         on_progress: Progress,
+    ) -> dict[str, Any]: ...
+
+
+class FleetSolveFn(Protocol):
+    """Plans a fleet (`app.jobs.fleet_planning.planner_fleet_solve`) and returns its outcome as JSON."""
+
+    def __call__(
+        self,
+        instance: Instance,
+        fleet: Fleet,
+        weights: Weights,
+        *,
+        time_limit_s: float,
+        max_iterations: int | None,
+        seed: int,
+        on_progress: Progress,
+        campaign: dict[str, Any] | None,
     ) -> dict[str, Any]: ...
 
 
@@ -161,6 +181,7 @@ def run_plan(
     stop: threading.Event,
     solve: SolveFn = planner_solve,
     progress_interval_s: float = 0.5,
+    fleet_solve: FleetSolveFn = planner_fleet_solve,
 ) -> str:
     """Run one plan's job and return its final status (or the status it already had). While the
     database is unavailable, a job that cannot start leaves its plan queued ("queued") and one that
@@ -222,6 +243,27 @@ def run_plan(
             ferry = (plan.request or {}).get("ferry_from") is not None
             start = session.get_one(Hangar, plan.start_hangar_id).name if ferry else instance["start_hangar"]
         weights = Weights(plan.alpha, plan.beta, plan.risk_term)  # type: ignore[arg-type]
+        request = plan.request or {}
+        if request.get("fleet"):
+            instance = fleet_instance(instance, request["fleet"])
+            parsed = parse_instance(instance)
+            raw = fleet_solve(
+                parsed,
+                fleet_of(parsed, request["fleet"]),
+                weights,
+                time_limit_s=plan.time_limit_s,
+                max_iterations=plan.max_iterations,
+                seed=plan.seed,
+                on_progress=on_progress,
+                campaign=request.get("campaign"),
+            )
+            fleet_outcome: Outcome = partial(_store_fleet, plan_id=plan_id, raw=raw, instance=instance)
+            if cancelled or stop.is_set():
+                reason = "cancelled on request while running"
+                fleet_outcome = partial(
+                    _finish, plan_id=plan_id, status=PlanStatus.CANCELLED, status_reason=reason
+                )
+            return store_outcome(sessions, plan_id, fleet_outcome)
         raw = solve(
             parse_instance({**instance, "start_hangar": start}),
             weights,
@@ -274,6 +316,15 @@ def _result_outcome(plan: Plan, raw: dict[str, Any], instance: dict[str, Any]) -
         reason = f"the planner's result is malformed: {where}"
         return partial(_finish, plan_id=plan.id, status=PlanStatus.FAILED, status_reason=reason)
     return partial(_store_result, plan_id=plan.id, line_id=plan.line_id, result=result, instance=instance)
+
+
+def _store_fleet(session: Session, plan_id: int, raw: dict[str, Any], instance: dict[str, Any]) -> str:
+    """A fleet plan's outcome with its vehicles' plans, unless it stopped running meanwhile."""
+    plan = session.get_one(Plan, plan_id)
+    if plan.status != PlanStatus.RUNNING:
+        return "gone"
+    values = store_fleet_result(session, plan, raw, instance)
+    return _finish(session, plan_id, instance=instance, **values)
 
 
 def _built(sessions: sessionmaker[Session], plan_id: int) -> Plan:

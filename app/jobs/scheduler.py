@@ -19,8 +19,9 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.errors import DomainError
 from app.jobs.queue import JobQueue
-from app.models import Schedule, ScheduleRun
+from app.models import Campaign, Schedule, ScheduleRun
 from app.schemas.plan import PlanCreate
+from app.services import campaigns as campaign_service
 from app.services import plans as plan_service
 from app.services import risk as risk_service
 
@@ -53,10 +54,16 @@ def claim(session: Session, schedule_id: int, slot: datetime, replica: str) -> S
 
 
 def run_schedule(
-    session: Session, schedule: Schedule, run: ScheduleRun, queue: JobQueue, replica: str
+    session: Session,
+    schedule: Schedule,
+    run: ScheduleRun,
+    queue: JobQueue,
+    replica: str,
+    swap_s: float = 0.0,
 ) -> None:
     """Refresh the line's risk (assess it with the newest model, if any; committed), plan it for the
-    claimed slot, and link the plan to the run; what failed is recorded on the run."""
+    claimed slot (a campaign's schedule: the campaign's next day), and link the plan to the run; what
+    failed is recorded on the run."""
     notes = []
     try:
         risk_service.refresh_line(session, schedule.line_id)
@@ -64,6 +71,9 @@ def run_schedule(
     except DomainError as exc:
         session.rollback()
         notes.append(f"risk not refreshed: {exc.detail}")
+    if schedule.campaign_id is not None:
+        _campaign_night(session, schedule.campaign_id, run, queue, replica, swap_s, notes)
+        return
     request = PlanCreate(
         line_id=schedule.line_id,
         uav_profile_id=schedule.uav_profile_id,
@@ -85,7 +95,34 @@ def run_schedule(
     session.commit()
 
 
-def run_due(sessions: sessionmaker[Session], queue: JobQueue, now: datetime, replica: str) -> list[int]:
+def _campaign_night(
+    session: Session,
+    campaign_id: int,
+    run: ScheduleRun,
+    queue: JobQueue,
+    replica: str,
+    swap_s: float,
+    notes: list[str],
+) -> None:
+    """Plan a campaign's next day (the first whose window opens after the slot) from what was flown."""
+    campaign = session.get_one(Campaign, campaign_id)
+    day = campaign_service.next_day(campaign, run.slot_time)
+    try:
+        plan = campaign_service.plan_day(session, campaign, day, queue, replica, swap_s)
+        run.plan_id = None if plan is None else plan.id
+        if plan is None:
+            notes.append(f"no tower is due on {day}")
+    except DomainError as exc:
+        session.rollback()
+        notes.append(exc.detail)
+    run.error = "; ".join(notes)[:2000] or None
+    session.add(run)
+    session.commit()
+
+
+def run_due(
+    sessions: sessionmaker[Session], queue: JobQueue, now: datetime, replica: str, swap_s: float = 0.0
+) -> list[int]:
     """Claim and run every slot that is due at `now`; returns the ids of the runs this replica made."""
     made = []
     with sessions() as session:
@@ -104,7 +141,7 @@ def run_due(sessions: sessionmaker[Session], queue: JobQueue, now: datetime, rep
             run = claim(session, schedule.id, slot, replica)
             if run is None:
                 continue
-            run_schedule(session, schedule, run, queue, replica)
+            run_schedule(session, schedule, run, queue, replica, swap_s)
             made.append(run.id)
     return made
 
@@ -119,8 +156,9 @@ class Scheduler:
         replica: str,
         tick_s: float = 30.0,
         clock: Clock = system_clock,
+        swap_s: float = 0.0,
     ):
-        self.sessions, self.queue, self.replica = sessions, queue, replica
+        self.sessions, self.queue, self.replica, self.swap_s = sessions, queue, replica, swap_s
         self.tick_s, self.clock = tick_s, clock
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="scheduler", daemon=True)
@@ -131,7 +169,7 @@ class Scheduler:
     def _loop(self) -> None:
         while not self._stop.is_set():
             try:
-                run_due(self.sessions, self.queue, self.clock(), self.replica)
+                run_due(self.sessions, self.queue, self.clock(), self.replica, self.swap_s)
             except Exception:
                 log.exception("scheduler tick failed")
             self._stop.wait(self.tick_s)

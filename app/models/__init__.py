@@ -2,6 +2,7 @@
 
 from app.models.access import ROLES, ApiKey, AuditEntry
 from app.models.base import Base
+from app.models.campaign import Campaign
 from app.models.dispatch import Dispatch, DispatchEvent
 from app.models.fleet import UavProfile, Vehicle
 from app.models.hangar import Hangar
@@ -17,6 +18,7 @@ __all__ = [
     "ApiKey",
     "AuditEntry",
     "Base",
+    "Campaign",
     "Dispatch",
     "DispatchEvent",
     "Hangar",

@@ -9,7 +9,10 @@ from app.models.base import Base
 
 
 class Hangar(Base):
-    """`battery_sets` bounds how often a plan may leave the hangar (the paper's max departures);
+    """`battery_sets` bounds how often a plan may leave the hangar (the paper's max departures) unless
+    the hangar charges packs: with `recharge_s` (seconds to charge one) a drained pack is charged again
+    that long after it landed, and a fleet's departures are limited by charged packs instead; `pads` is
+    how many vehicles it can hold on the ground at once;
     `landing_target` says it has a marker or beacon for precision landing (missions ask for precision
     landing only there: without a target PX4 searches for one before touching down); `elevation_source` says
     where `elevation_m` came from (`app.models.terrain`)."""
@@ -24,5 +27,7 @@ class Hangar(Base):
     elevation_m: Mapped[float] = mapped_column(Float, default=0.0)
     elevation_source: Mapped[str | None] = mapped_column(String(20))
     battery_sets: Mapped[int] = mapped_column(Integer, default=4)
+    recharge_s: Mapped[float | None] = mapped_column(Float)
+    pads: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
     landing_target: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     status: Mapped[str] = mapped_column(String(20), default="active")

@@ -8,10 +8,10 @@ same job."""
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import date, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Boolean, Float, ForeignKey, Integer, String, Text
+from sqlalchemy import JSON, Boolean, Date, Float, ForeignKey, Integer, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.models.base import Base, UTCDateTime, utcnow
@@ -57,6 +57,15 @@ class Plan(Base):
     runtime_s: Mapped[float | None] = mapped_column(Float)
     search_s: Mapped[float | None] = mapped_column(Float)
     sortie_count: Mapped[int | None] = mapped_column(Integer)
+    fleet_plan_id: Mapped[int | None] = mapped_column(ForeignKey("plans.id", ondelete="CASCADE"), index=True)
+    """The fleet plan this plan is one vehicle's part of (`app.services.fleet_plans`): made by that
+    plan's job, never queued itself."""
+    campaign_id: Mapped[int | None] = mapped_column(
+        ForeignKey("campaigns.id", ondelete="SET NULL"), index=True
+    )
+    campaign_day: Mapped[date | None] = mapped_column(Date)
+    """A campaign's fleet plan: the day (the line's local date) it was planned for, and its vehicles'
+    plans that day's sorties."""
     mission: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     """The flyable plan (`mission.plan.MissionPlan` as JSON), built once with a feasible result: every
     dispatch and mission file of the plan flies it."""

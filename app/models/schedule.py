@@ -26,6 +26,11 @@ class Schedule(Base):
     solver: Mapped[str] = mapped_column(String(50))
     time_limit_s: Mapped[float] = mapped_column(Float)
     enabled: Mapped[bool] = mapped_column(Boolean, default=True)
+    campaign_id: Mapped[int | None] = mapped_column(
+        ForeignKey("campaigns.id", ondelete="CASCADE"), index=True
+    )
+    """A campaign's nightly schedule: each slot plans the campaign's next day (`app.services.campaigns`)
+    instead of the line."""
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
 
 

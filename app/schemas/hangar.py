@@ -12,6 +12,9 @@ from app.schemas.line import ElevationSource
 HangarStatus = Literal["active", "maintenance", "offline"]
 Elevation = Annotated[float, Field(ge=-500, le=9000), NotBool]
 BatterySets = Annotated[int, Field(ge=1, le=1000), NotBool]
+Recharge = Annotated[float, Field(gt=0, le=86_400), NotBool]
+"""Seconds to charge one drained pack."""
+Pads = Annotated[int, Field(ge=1, le=20), NotBool]
 
 
 class HangarCreate(Input):
@@ -21,6 +24,10 @@ class HangarCreate(Input):
     lon: Lon
     elevation_m: Elevation = 0.0
     battery_sets: BatterySets = 4
+    recharge_s: Recharge | None = None
+    """Seconds to charge a drained pack (None: packs are not charged within a plan)."""
+    pads: Pads = 1
+    """Vehicles the hangar holds on the ground at once."""
     landing_target: bool = False
     """A precision-landing marker or beacon on the pad."""
     status: HangarStatus = "active"
@@ -36,7 +43,7 @@ class HangarCreate(Input):
 class HangarUpdate(Patch):
     """A change; a new `elevation_m` is marked "manual"."""
 
-    nullable = frozenset({"line_id"})
+    nullable = frozenset({"line_id", "recharge_s"})
 
     name: Name | None = None
     line_id: Id | None = None
@@ -44,6 +51,8 @@ class HangarUpdate(Patch):
     lon: Lon | None = None
     elevation_m: Elevation | None = None
     battery_sets: BatterySets | None = None
+    recharge_s: Recharge | None = None
+    pads: Pads | None = None
     landing_target: bool | None = None
     status: HangarStatus | None = None
 
@@ -65,6 +74,8 @@ class HangarPublic(Output):
     """where `elevation_m` came from: "manual" (a request), "dem" (the line's terrain rasters),
     "interpolated" (from the nearest towers' elevations); null: not recorded (the default 0 m)"""
     battery_sets: int
+    recharge_s: float | None
+    pads: int
     landing_target: bool
     status: str
 

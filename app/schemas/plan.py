@@ -103,12 +103,44 @@ class SortieResult(Stored):
     distance_m: float
     energy_s: float
     reserve_left_s: float
+    vehicle: str | None = None
+    """A fleet plan's sortie: the vehicle that flies it, the day (0 the first) and when it departs and
+    lands, seconds from that day's start (the plan's start, or a campaign day's window opening)."""
+    day: int | None = None
+    depart_s: float | None = None
+    land_s: float | None = None
 
 
 class HistoryPoint(Stored):
     time_s: float
     iteration: int
     objective: float
+
+
+class FleetVehiclePart(Stored):
+    """One vehicle of a fleet plan: where it starts, its plan of the first day, and its share."""
+
+    vehicle_id: int
+    vehicle: str
+    start: str
+    plan_id: int | None
+    sorties: int
+    towers: int
+    distance_m: float
+    last_landing_s: float | None
+
+
+class FleetPart(Stored):
+    """A fleet plan's figures: the makespan (when the last sortie lands, on the last day), how soon the
+    search found a feasible schedule, each vehicle's share, the days (a campaign's) and the towers no
+    day could hold."""
+
+    makespan_s: float | None
+    first_feasible_s: float | None
+    vehicles: list[FleetVehiclePart]
+    days: list[str] = []
+    """A campaign's dates (the line's local dates), one per day index of the sorties."""
+    left: list[str] = []
 
 
 class PlanResult(Stored):
@@ -136,6 +168,8 @@ class PlanResult(Stored):
     iterations: int | None = None
     cancelled: bool = False
     history: list[HistoryPoint] = []
+    fleet: FleetPart | None = None
+    """A fleet plan's schedule (`route` is then empty: each vehicle's route is its own plan's)."""
 
 
 class SortiePublic(SortieResult):

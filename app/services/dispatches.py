@@ -103,6 +103,12 @@ def flyable(plan: Plan) -> MissionPlan:
         raise InvalidInput(
             f"plan_id: plan {plan.id} is {plan.status}; only a done plan can be flown", "plan_id"
         )
+    if plan.mission is None and (plan.request or {}).get("fleet"):
+        raise InvalidInput(
+            f"plan_id: plan {plan.id} is a fleet plan: fly all its vehicles' plans with POST "
+            f"/fleet-plans/{plan.id}/dispatches, or one of them (its result's fleet.vehicles) here",
+            "plan_id",
+        )
     if plan.mission is None:
         result = result_of(plan)
         why = "is not feasible" if result is None or not result.feasible else "was made before flyable plans"
