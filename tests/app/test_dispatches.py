@@ -76,6 +76,7 @@ def test_two_vehicles_fly_two_dispatches_at_once(api: Api) -> None:
             assert wait_for(api, plan_id, {"done", "failed"})["status"] == "done"
             url = f"udpout://127.0.0.1:{mock.address[1]}"
             body = {"name": f"quad {k + 1}", "connection_url": url, "uav_profile_id": m["uav_profile_id"]}
+            body["home_hangar_id"] = m["hangar_ids"][0]  # where its mock stands
             vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
             made[k] |= {"plan_id": plan_id, "vehicle_id": vehicle_id}
         for m in made:
