@@ -13,6 +13,11 @@ uploading a two-item mission (waypoint over the hangar at the current or transit
 precision landing) and restarting the mission from item 0; that works the same on PX4 and the mock and
 keeps the precision landing, unlike RTL (which goes to home, the departure hangar).
 
+Pads: before each sortie's pre-flight check, the hangars' side (`Hangar.clear_to_land`) must give the
+vehicle a pad at the hangar the sortie lands at; while every pad there is held by other vehicles the
+sortie is held on the ground ("pad hold", status HELD), polled every `pad_poll_s`, and a hold longer
+than `pad_timeout_s` fails the dispatch. A dispatcher flying alone (`SimulatedHangar`) is always clear.
+
 Weather (`weather`, a `mission.weather.WeatherSource`): before the pre-flight check of each sortie not
 yet uploaded, the conditions at the departure hangar are checked against `weather_limits`. Bad weather
 (or none known) holds the dispatch on the ground: status HELD, a "weather hold" event with the reason,
@@ -54,7 +59,13 @@ DLL_ACTIONS = {0: "nothing", 1: "hold", 2: "return to launch", 3: "land", 5: "te
 
 
 class Hangar(Protocol):
-    """The hangars' side: a swap of the battery of the vehicle standing in hangar `hangar_id`."""
+    """The hangars' side: a pad to land on, and a swap of the battery of the vehicle standing in
+    hangar `hangar_id`."""
+
+    async def clear_to_land(self, hangar_id: str) -> str | None:
+        """Give the vehicle a pad of hangar `hangar_id` for its next landing: None once it has one,
+        else why not yet (every pad held by other vehicles)."""
+        ...
 
     async def swap_battery(self, hangar_id: str) -> None:
         """Return when the hangar reports the battery swapped."""
@@ -70,13 +81,17 @@ class SimulatedHangar:
         self.swap_s = swap_s
         self.swaps: list[str] = []
 
+    async def clear_to_land(self, hangar_id: str) -> str | None:
+        return None  # one vehicle, its pads to itself
+
     async def swap_battery(self, hangar_id: str) -> None:
         await asyncio.sleep(self.swap_s)
         self.swaps.append(hangar_id)
 
 
 class HeldTooLong(Exception):
-    """A sortie held on the ground for the weather longer than the dispatcher's `weather_timeout_s`."""
+    """A sortie held on the ground for the weather longer than the dispatcher's `weather_timeout_s`, or
+    for a pad longer than its `pad_timeout_s`."""
 
 
 def _duration(seconds: float) -> str:
@@ -129,6 +144,8 @@ class Dispatcher:
         weather_limits: WeatherLimits | None = None,
         weather_poll_s: float = 60.0,
         weather_timeout_s: float = 3600.0,
+        pad_poll_s: float = 2.0,
+        pad_timeout_s: float = 3600.0,
         link_timeout_s: float = 20.0,
         link_wait_s: float = 600.0,
         continues: DispatchState | None = None,
@@ -173,6 +190,11 @@ class Dispatcher:
         self.weather_limits = weather_limits or WeatherLimits()
         self.weather_poll_s = weather_poll_s
         self.weather_timeout_s = weather_timeout_s
+        if not pad_poll_s > 0 or not pad_timeout_s >= 0:
+            raise ValueError(
+                f"pad_poll_s must be > 0 and pad_timeout_s >= 0, got {pad_poll_s}, {pad_timeout_s}"
+            )
+        self.pad_poll_s, self.pad_timeout_s = pad_poll_s, pad_timeout_s
         self.missions = build_plan(plan, self.options)
         self.continues = continues
         self._abort = asyncio.Event()
@@ -430,6 +452,9 @@ class Dispatcher:
                 await self._weather_gate(state, k, mission)
                 if self._abort.is_set():
                     return
+                await self._pad_gate(state, k, mission)
+                if self._abort.is_set():
+                    return
             await self._preflight(vehicle, k, mission)
             report = await vehicle.upload(mission.raw(), self.upload_attempts)
             self._set(state, k, Step.UPLOADED, attempts=report.attempts, verified=report.verified_by_download)
@@ -516,6 +541,34 @@ class Dispatcher:
                 await asyncio.wait_for(self._abort.wait(), wait)
             if self._abort.is_set():
                 return
+
+    async def _pad_gate(self, state: DispatchState, k: int, mission: SortieMission) -> None:
+        """Hold the sortie on the ground (status HELD, a "pad hold" event saying who holds the pads)
+        until the hangar it lands at gives the vehicle a pad ("pad clear"), so that two vehicles never
+        meet on one; returns at an abort request; raises `HeldTooLong` after `pad_timeout_s`."""
+        hangar = mission.sortie.to_hangar
+        loop = asyncio.get_running_loop()
+        held_at: float | None = None
+        while (reason := await self.hangar.clear_to_land(hangar.id)) is not None:
+            now = loop.time()
+            if held_at is None:
+                held_at = now
+                state.status = Status.HELD
+                self.store.save(state)
+                self._event("pad hold", k, hangar=hangar.id, reason=reason)
+            elif now - held_at >= self.pad_timeout_s:
+                raise HeldTooLong(
+                    f"sortie {k + 1}: held {_duration(now - held_at)} for a pad at hangar '{hangar.id}' "
+                    f"({reason}) and gave up"
+                )
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._abort.wait(), self.pad_poll_s)
+            if self._abort.is_set():
+                return
+        if held_at is not None:
+            state.status = Status.RUNNING
+            self.store.save(state)
+            self._event("pad clear", k, hangar=hangar.id, held_s=round(loop.time() - held_at, 1))
 
     async def _reconcile(
         self, vehicle: Vehicle, state: DispatchState, k: int, mission: SortieMission

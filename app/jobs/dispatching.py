@@ -28,9 +28,10 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.db import database_unavailable
 from app.models import Dispatch, Plan, Vehicle
+from app.models import Hangar as HangarRow
 from app.models.base import utcnow
 from app.models.status import DISPATCH_ACTIVE
-from app.services import vehicle_state
+from app.services import pads, vehicle_state
 from app.services.dispatch_store import (
     RETRY_FIRST_S,
     RETRY_MAX_S,
@@ -122,10 +123,14 @@ class TelemetryRecorder:
 
 
 class ChargingHangar:
-    """The hangars' side, telling `on_swap` (the vehicle charges there) before each battery swap."""
+    """The hangars' side, telling `on_swap` (the vehicle charges there) before each battery swap, and
+    giving pads by `clear` (`app.services.pads`: held in the database, shared by every dispatch)."""
 
-    def __init__(self, hangar: Hangar, on_swap: Callable[[str], None]):
-        self.hangar, self.on_swap = hangar, on_swap
+    def __init__(self, hangar: Hangar, on_swap: Callable[[str], None], clear: Callable[[str], str | None]):
+        self.hangar, self.on_swap, self.clear = hangar, on_swap, clear
+
+    async def clear_to_land(self, hangar_id: str) -> str | None:
+        return self.clear(hangar_id)
 
     async def swap_battery(self, hangar_id: str) -> None:
         self.on_swap(hangar_id)
@@ -191,7 +196,11 @@ class InProcessDispatchRunner:
             mission,
             url,
             store,
-            ChargingHangar(SimulatedHangar(self.swap_s), lambda h: track("battery swap", {"hangar": h})),
+            ChargingHangar(
+                SimulatedHangar(self.swap_s),
+                lambda h: track("battery swap", {"hangar": h}),
+                lambda h: self._clear_to_land(vehicle_id, h),
+            ),
             limits=Limits(terrain=dem),
             connect_timeout_s=self.connect_timeout_s,
             on_event=lambda event: track(event.kind, event.detail),
@@ -229,6 +238,22 @@ class InProcessDispatchRunner:
             log.warning(
                 "vehicle %s: its state after '%s' not stored, the database is unavailable", vehicle_id, kind
             )
+
+    def _clear_to_land(self, vehicle_id: int, hangar: str) -> str | None:
+        """A pad of `hangar` (by name) for the vehicle's next landing (`pads.clear_to_land`); held while
+        the database is unavailable (nobody can tell the pads free)."""
+        try:
+            with self.sessions() as session:
+                hangar_id = session.scalar(select(HangarRow.id).where(HangarRow.name == hangar))
+                if hangar_id is None:
+                    return f"hangar '{hangar}' is no longer known"
+                reason = pads.clear_to_land(session, vehicle_id, hangar_id)
+                session.commit()
+                return reason
+        except SQLAlchemyError as exc:
+            if not database_unavailable(exc):
+                raise
+            return "the database is unavailable: the pads cannot be told free"
 
     def _store_params(self, vehicle_id: int, params: VehicleParams) -> None:
         """Keep the PX4 parameters the vehicle reported, so plans made for it are priced at them (not

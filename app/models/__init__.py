@@ -7,6 +7,7 @@ from app.models.dispatch import Dispatch, DispatchEvent
 from app.models.fleet import UavProfile, Vehicle
 from app.models.hangar import Hangar
 from app.models.line import Line, Tower
+from app.models.pad import PadClaim
 from app.models.plan import Plan
 from app.models.risk import RiskAssessment, RiskModel, RiskRecord, TrainingRun
 from app.models.schedule import Schedule, ScheduleRun
@@ -23,6 +24,7 @@ __all__ = [
     "DispatchEvent",
     "Hangar",
     "Line",
+    "PadClaim",
     "Plan",
     "RiskAssessment",
     "RiskModel",

@@ -50,6 +50,7 @@ def create_vehicle(session: Session, data: VehicleCreate) -> Vehicle:
     vehicle_state.initial(vehicle)
     session.add(vehicle)
     crud.flush(session, f"a vehicle named '{data.name}' exists")
+    vehicle_state.hold_pad(session, vehicle)
     return vehicle
 
 

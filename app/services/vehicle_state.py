@@ -19,6 +19,7 @@ from sqlalchemy.orm import Session
 from app.errors import Conflict, InvalidInput
 from app.models import Dispatch, Hangar, Vehicle
 from app.models.status import DISPATCH_ACTIVE, VehicleState
+from app.services import pads
 from mission.geodesy import distance_m
 
 AT_HANGAR_M = 25.0
@@ -35,8 +36,18 @@ def initial(vehicle: Vehicle) -> None:
 
 
 def set_state(session: Session, vehicle_id: int, state: VehicleState, hangar_id: int | None) -> None:
-    """Write what the vehicle does and the hangar it stands in (flushed; the caller commits)."""
+    """Write what the vehicle does and the hangar it stands in, and the pad it holds with it (flushed;
+    the caller commits): in the air it keeps only the pad it was cleared onto (`app.services.pads`)."""
     session.execute(update(Vehicle).where(Vehicle.id == vehicle_id).values(state=state, hangar_id=hangar_id))
+    if state == VehicleState.FLYING:
+        pads.took_off(session, vehicle_id)
+    else:
+        pads.stand(session, vehicle_id, hangar_id)
+
+
+def hold_pad(session: Session, vehicle: Vehicle) -> None:
+    """A vehicle just stored holds a pad where it stands."""
+    pads.stand(session, vehicle.id, vehicle.hangar_id)
 
 
 def observe(
@@ -119,3 +130,5 @@ def place(session: Session, vehicle: Vehicle, changes: dict[str, Any]) -> None:
             field,
         )
     vehicle.hangar_id, vehicle.state = where, VehicleState(state)
+    session.flush()
+    pads.stand(session, vehicle.id, where)
