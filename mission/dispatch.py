@@ -547,6 +547,8 @@ class Dispatcher:
         until the hangar it lands at gives the vehicle a pad ("pad clear"), so that two vehicles never
         meet on one; returns at an abort request; raises `HeldTooLong` after `pad_timeout_s`."""
         hangar = mission.sortie.to_hangar
+        if hangar.id == mission.sortie.from_hangar.id:
+            return  # it lands on the pad it takes off from, its own (and no outage holds it)
         loop = asyncio.get_running_loop()
         held_at: float | None = None
         while (reason := await self.hangar.clear_to_land(hangar.id)) is not None:
