@@ -24,7 +24,14 @@ Route first, cluster second, twice over:
 3. **Educate and time.** Each vehicle's segment is educated as the HGS educates a route (local search
    and split until neither improves, on its sub-problem), and `planner.fleet.schedule.timetable` gives
    the earliest schedule under the packs and pads rules: the makespan the objective counts.
-4. **Improve.** With the other half of the budget, mutations of the best giant tour (a segment reversed
+4. **Own pads.** Vehicles that land anywhere may deadlock on pads (each waits for a pad another holds:
+   with one pad a hangar and a vehicle in each, every landing elsewhere does) or wait for them. Then the
+   tour is decoded again with each vehicle landing only on pads of its own: its start hangar's, and a
+   spare pad (one more than the vehicles starting there) of a hangar, given to the vehicle whose segment
+   lies nearest it along the tour. No hangar then has more vehicles landing on it than pads, so no
+   vehicle ever waits for a pad, and packs never run out for good (each landing brings one): whenever
+   every vehicle can fly its segment landing only there, the timetable exists. The better plan is kept.
+5. **Improve.** With the other half of the budget, mutations of the best giant tour (a segment reversed
    or a tower moved next to a near one) are decoded the same way and kept when the objective falls.
 
 One vehicle is the single-vehicle plan, scheduled.
@@ -38,6 +45,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from planner.fleet.model import Fleet, FleetSchedule
 from planner.fleet.schedule import Priced, Sortie, price_route, timetable_priced
@@ -102,8 +110,11 @@ class FleetResult:
 
 @dataclass(frozen=True)
 class _Plan:
+    """A decoded fleet plan; `waited`: some vehicle waited on the ground for a pad or a pack."""
+
     schedule: FleetSchedule
     objective: float
+    waited: bool
 
 
 def solve_fleet(
@@ -136,8 +147,8 @@ def solve_fleet(
         why = (
             "no tower order can be flown"
             if not found.route
-            else "no cut of a giant tour could be scheduled (a vehicle cannot fly its share, or the routes "
-            "deadlock on pads: more pads may help)"
+            else "no cut of a giant tour could be scheduled (a vehicle cannot fly its share of the line, "
+            "landing anywhere or on pads of its own: more vehicles, hangars or departures may help)"
         )
         return FleetResult(None, None, None, None, search_s, search_s, None, iterations, monitor.history,
                            (f"{why} (stop: {stop.describe()})",))  # fmt: skip
@@ -172,7 +183,7 @@ def _halves(stop: Stop) -> tuple[Stop, Stop]:
 
 
 class _FleetSearch:
-    """Decodes giant tours into fleet schedules and keeps the best (steps 2–4 of the module docstring)."""
+    """Decodes giant tours into fleet schedules and keeps the best (steps 2–5 of the module docstring)."""
 
     def __init__(self, instance: Instance, fleet: Fleet, weights: Weights, monitor: Monitor,
                  rng: np.random.Generator, started: float):  # fmt: skip
@@ -186,10 +197,8 @@ class _FleetSearch:
         self.t_ref = (scale.distance_ref_m / speed + float(instance.inspect_s.sum())) / fleet.size
         self.first_feasible_s: float | None = None
         hangar_xy = instance.xy[instance.num_towers :]
-        self.nearest = [
-            int(np.argmin(np.hypot(*(instance.xy[: instance.num_towers] - hangar_xy[s]).T)))
-            for s in fleet.starts
-        ]
+        self.hangar_nearest = cKDTree(instance.xy[: instance.num_towers]).query(hangar_xy)[1]
+        self.nearest = [int(self.hangar_nearest[s]) for s in fleet.starts]
 
     def run(self, tour: np.ndarray) -> _Plan | None:
         best = self.decode(tour)
@@ -230,20 +239,34 @@ class _FleetSearch:
     # -- decoding ---------------------------------------------------------------------------------------
 
     def decode(self, tour: np.ndarray) -> _Plan | None:
-        """The fleet plan of a giant tour: balanced cuts, educated segments, the timetable."""
+        """The fleet plan of a giant tour: balanced cuts, educated segments, the timetable; landing
+        anywhere, then (if that deadlocks, fails or waits) on the vehicles' own pads, the better kept."""
         where = np.empty(len(tour), np.int64)
         where[tour] = np.arange(len(tour))
         vehicles = sorted(range(self.fleet.size), key=lambda k: (int(where[self.nearest[k]]), k))
-        cuts = self.balance(tour, vehicles)
+        anywhere: list[np.ndarray | None] = [None] * self.fleet.size
+        cuts = self.balance(tour, vehicles, anywhere)
         if cuts is None:
             return None
+        free = self.fly(tour, vehicles, cuts, anywhere)
+        if free is not None and not free.waited:
+            return free
+        landing = self.own_pads(where, vehicles, cuts)
+        cuts = self.balance(tour, vehicles, landing)
+        own = None if cuts is None else self.fly(tour, vehicles, cuts, landing)
+        plans = [p for p in (free, own) if p is not None]
+        return min(plans, key=lambda p: p.objective) if plans else None
+
+    def fly(self, tour: np.ndarray, vehicles: list[int], cuts: list[int],
+            landing: Sequence[np.ndarray | None]) -> _Plan | None:  # fmt: skip
+        """Each vehicle's segment educated on its sub-problem, then the timetable of them all."""
         limits = self.data.limits.copy()
         routes: list[list[Priced]] = [[] for _ in vehicles]
         ratio = 0.0
         for k, lo, hi in zip(vehicles, cuts[:-1], cuts[1:], strict=True):
             if hi == lo:
                 continue
-            sub, order = self.segment(tour[lo:hi], k, limits)
+            sub, order = self.segment(tour[lo:hi], k, limits, landing[k])
             search = _Search(sub, tower_neighbours(sub, 8), HGSParams(), self.monitor, self.rng)
             educated = search.educate(order)
             result = educated.route if educated is not None else split(sub, order)
@@ -259,7 +282,33 @@ class _FleetSearch:
         self.monitor.evaluated()
         if schedule is None:
             return None
-        return _Plan(schedule, self.objective(schedule, routes, ratio))
+        busy = max(sum(s.energy_s for s in r) + self.fleet.swap_s * max(len(r) - 1, 0) for r in routes)
+        waited = schedule.makespan_s > busy + 1e-6 * max(1.0, busy)
+        return _Plan(schedule, self.objective(schedule, routes, ratio), waited)
+
+    def own_pads(self, where: np.ndarray, vehicles: list[int], cuts: list[int]) -> list[np.ndarray | None]:
+        """Where each vehicle may land so that no pad is ever wanted by more vehicles than it has: its
+        start hangar, and the spare pads (more than the vehicles starting there) of a hangar go to the
+        vehicles whose segments lie nearest it along the tour (between `cuts`), one pad each."""
+        m, pads = self.data.m, self.fleet.pads
+        landing = [np.zeros(m, np.bool_) for _ in vehicles]
+        for k, start in enumerate(self.fleet.starts):
+            landing[k][start] = True
+        spans = {k: (lo, hi) for k, lo, hi in zip(vehicles, cuts[:-1], cuts[1:], strict=True)}
+        for h in range(m):
+            spare = int(pads[h]) - self.fleet.starts.count(h)
+            if spare <= 0:
+                continue
+            q = int(where[self.hangar_nearest[h]])
+
+            def gap(k: int, q: int = q) -> tuple[float, int, int]:
+                lo, hi = spans[k]
+                inside = max(lo - q, 0, q - hi + 1) if hi > lo else np.inf
+                return inside, abs(int(where[self.nearest[k]]) - q), k
+
+            for k in sorted((k for k in vehicles if self.fleet.starts[k] != h), key=gap)[:spare]:
+                landing[k][h] = True
+        return list(landing)
 
     def objective(self, schedule: FleetSchedule, routes: Sequence[Sequence[Priced]], ratio: float) -> float:
         """The module docstring's f of a schedule."""
@@ -270,7 +319,8 @@ class _FleetSearch:
         secondary = self.scale.objective(self.weights, schedule.distance_m, ratio, latency)
         return schedule.makespan_s / self.t_ref + SECONDARY * secondary
 
-    def balance(self, tour: np.ndarray, vehicles: list[int]) -> list[int] | None:
+    def balance(self, tour: np.ndarray, vehicles: list[int],
+                landing: Sequence[np.ndarray | None]) -> list[int] | None:  # fmt: skip
         """Cut points (0 = c_0 <= ... <= c_M = n) that even out the vehicles' times: from equal shares of
         towers, each cut in turn moves, by bisection, to where its two vehicles' times cross (one's grows
         and the other's shrinks as it moves), for M passes; None if a vehicle cannot fly its share."""
@@ -282,7 +332,7 @@ class _FleetSearch:
                 return 0.0
             key = (j, lo, hi)
             if key not in memo:
-                sub, order = self.segment(tour[lo:hi], vehicles[j], self.data.limits)
+                sub, order = self.segment(tour[lo:hi], vehicles[j], self.data.limits, landing[vehicles[j]])
                 memo[key] = self.busy_s(tour[lo:hi][order], split(sub, order))
             return memo[key]
 
@@ -308,11 +358,13 @@ class _FleetSearch:
         route = price_route(self.instance, _sorties(flown, result))
         return sum(s.energy_s for s in route) + self.fleet.swap_s * (len(route) - 1)
 
-    def segment(self, towers: np.ndarray, vehicle: int, limits: np.ndarray) -> tuple[KernelData, np.ndarray]:
-        """The sub-problem of `towers` from the vehicle's start (its own node numbers 0..k-1) and the
-        order the vehicle flies them in: out along the shorter side of its start and back, then on."""
+    def segment(self, towers: np.ndarray, vehicle: int, limits: np.ndarray,
+                landing: np.ndarray | None) -> tuple[KernelData, np.ndarray]:  # fmt: skip
+        """The sub-problem of `towers` from the vehicle's start (its own node numbers 0..k-1), landing
+        only where `landing` allows (None: anywhere), and the order the vehicle flies them in: out along
+        the shorter side of its start and back, then on."""
         start = self.fleet.starts[vehicle]
-        sub = sub_problem(self.data, towers, start, limits)
+        sub = sub_problem(self.data, towers, start, limits, landing)
         k = len(towers)
         hangar = self.data.xy[self.data.n + start]
         p = int(np.argmin(np.hypot(*(self.data.xy[towers] - hangar).T)))
@@ -325,10 +377,20 @@ class _FleetSearch:
         return sub, order
 
 
-def sub_problem(data: KernelData, towers: np.ndarray, start: int, limits: np.ndarray) -> KernelData:
+def sub_problem(
+    data: KernelData, towers: np.ndarray, start: int, limits: np.ndarray, landing: np.ndarray | None = None
+) -> KernelData:
     """`data` restricted to `towers` (global node numbers), as towers 0..k-1 with every hangar after
-    them, flown from hangar `start` within departure `limits`: what `split` and the local search take."""
+    them, flown from hangar `start` within departure `limits`: what `split` and the local search take.
+    `landing` (a mask over the hangars) keeps only those as the towers' candidate hangars, nearest first:
+    the split lands nowhere else."""
     k, n, m = len(towers), data.n, data.m
+    near, near_m = data.near_hangars[towers], data.near_hangar_m[towers]
+    if landing is not None and not landing.all():
+        allowed = np.flatnonzero(landing)
+        gaps = np.hypot(*(data.xy[towers][:, None, :] - data.xy[n + allowed][None, :, :]).transpose(2, 0, 1))
+        rank = np.argsort(gaps, axis=1, kind="stable")[:, : near.shape[1]]  # ties by hangar index
+        near, near_m = allowed[rank], np.take_along_axis(gaps, rank, axis=1)
     rows = np.concatenate([towers, np.arange(n, n + m)])
     lift = data.lift
     if lift.shape[1]:
@@ -344,8 +406,8 @@ def sub_problem(data: KernelData, towers: np.ndarray, start: int, limits: np.nda
         "lift": lift,
         "risk": data.risk[towers],
         "inspect_s": data.inspect_s[towers],
-        "near_hangars": data.near_hangars[towers],
-        "near_hangar_m": data.near_hangar_m[towers],
+        "near_hangars": near,
+        "near_hangar_m": near_m,
         "limits": limits.astype(np.int64),
     }
     for name, value in arrays.items():  # read-only, as the instance's: the kernels' compiled types

@@ -1,5 +1,6 @@
 """The fleet planner's schedules pass the independent checker; one vehicle plans as the single-vehicle
-HGS does, and three on the real 499-tower line finish in at most 40 % of one's time."""
+HGS does, three on the real 499-tower line finish in at most 40 % of one's time, and vehicles plan with
+one pad a hangar (one drone a dock)."""
 
 from __future__ import annotations
 
@@ -109,3 +110,27 @@ def test_a_sub_problem_prices_its_legs_as_the_whole_line_over_terrain() -> None:
     fleet = Fleet.uniform(inst, (0, 1))
     result = solve_fleet(inst, fleet, stop=STOP)
     assert result.schedule is not None and check(inst, fleet, result.schedule) == []
+
+
+def test_three_vehicles_with_one_pad_a_hangar_plan_paper20(paper20: Instance) -> None:
+    """One drone a dock: vehicles in hangars I, II and III, each hangar one pad. Landing anywhere every
+    decode deadlocks; landing on their own pads they plan, checked, faster than one vehicle."""
+    fleet = Fleet.uniform(paper20, (0, 1, 2), pads=1)
+    assert list(fleet.pads) == [1, 1, 1]
+    result = solve_fleet(paper20, fleet, stop=STOP)
+    assert result.schedule is not None and check(paper20, fleet, result.schedule) == [], result.reasons
+    one = solve_fleet(paper20, Fleet.uniform(paper20, (paper20.start,)), stop=STOP)
+    assert one.makespan_s is not None and result.makespan_s is not None
+    assert result.makespan_s < 0.75 * one.makespan_s
+
+
+@pytest.mark.parametrize("starts", [(0, 0), (0, 2, 2)])
+def test_vehicles_sharing_a_hangar_of_two_pads_plan_paper20(
+    paper20: Instance, starts: tuple[int, ...]
+) -> None:
+    """Two vehicles in one hangar of two pads, every other hangar one pad: checked schedules."""
+    fleet = Fleet.uniform(paper20, starts, pads=1)
+    assert sorted(fleet.pads) == [1, 1, 2]
+    result = solve_fleet(paper20, fleet, stop=STOP)
+    assert result.schedule is not None and check(paper20, fleet, result.schedule) == [], result.reasons
+    assert {s.vehicle for s in result.schedule.sorties} == set(fleet.vehicle_ids)
