@@ -1,5 +1,5 @@
 """The exact fleet solver's schedules pass the fleet checker, and its makespans are the least a brute-force
-search over tower-to-vehicle assignments and sortie sequences finds."""
+search over tower-to-vehicle assignments and sortie sequences finds; the fleet heuristic reaches them."""
 
 from __future__ import annotations
 
@@ -13,9 +13,10 @@ import pytest
 
 from planner import Instance, parse_instance
 from planner.exact import InfeasibleError
-from planner.fleet import Fleet, TimedSortie, check
+from planner.fleet import Fleet, TimedSortie, check, solve_fleet
 from planner.fleet.check import price
 from planner.fleet.exact import solve_fleet_exact
+from planner.search import Stop
 from tests.planner.conftest import tiny_dict
 
 
@@ -159,3 +160,44 @@ def test_too_many_towers_are_refused() -> None:
     inst = two_ended_line(11)
     with pytest.raises(ValueError, match="at most 10 towers"):
         solve_fleet_exact(inst, ample(inst, (0,)))
+
+
+SMALL = {
+    "tiny": lambda: parse_instance(tiny_dict()),
+    "5 towers, 3 hangars": lambda: two_ended_line(5, middle=True),
+    "8 towers": lambda: two_ended_line(8),
+}
+
+
+@pytest.mark.parametrize(
+    ("line", "starts"),
+    [("tiny", (0,)), ("tiny", (0, 1)), ("5 towers, 3 hangars", (0,)), ("5 towers, 3 hangars", (0, 0)),
+     ("5 towers, 3 hangars", (1, 2)), ("5 towers, 3 hangars", (0, 1, 2)), ("8 towers", (0,)),
+     ("8 towers", (0, 1)), ("8 towers", (0, 1, 1)), ("8 towers", (1, 1, 1))],
+)  # fmt: skip
+def test_the_heuristic_reaches_the_proven_makespan(line: str, starts: tuple[int, ...]) -> None:
+    """`solve_fleet` with 10 iterations, seed 0, plans the makespan HiGHS proves least, checked."""
+    inst = SMALL[line]()
+    fleet = ample(inst, starts, swap_s=0.0 if line == "tiny" else 30.0)
+    exact = solve_fleet_exact(inst, fleet)
+    assert exact.optimal
+    result = solve_fleet(inst, fleet, stop=Stop(time_limit_s=None, max_iterations=10), seed=0)
+    assert result.schedule is not None and check(inst, fleet, result.schedule) == []
+    assert result.makespan_s == pytest.approx(exact.makespan_s, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("line", "starts"),
+    [("tiny", (0, 1)), ("5 towers, 3 hangars", (1, 2)), ("8 towers", (0, 1)), ("8 towers", (0, 1, 1))],
+)
+def test_with_one_pad_a_hangar_the_heuristic_reaches_the_relaxed_bound(
+    line: str, starts: tuple[int, ...]
+) -> None:
+    """One pad a hangar (two where two vehicles start): the exact program relaxes pads, so its least
+    makespan bounds every schedule's from below, and the heuristic's checked schedule lands on it."""
+    inst = SMALL[line]()
+    fleet = Fleet.uniform(inst, starts, battery_sets=len(inst.tower_ids), recharge_s=0.0, pads=1, swap_s=30.0)
+    exact = solve_fleet_exact(inst, fleet)
+    result = solve_fleet(inst, fleet, stop=Stop(time_limit_s=None, max_iterations=10), seed=0)
+    assert result.schedule is not None and check(inst, fleet, result.schedule) == []
+    assert result.makespan_s == pytest.approx(exact.lower_bound_s, rel=1e-6)
