@@ -7,6 +7,10 @@ both risk terms, on a line without departure limits (the plain split), one whose
 bind (the split that counts departures) and one with many limited hangars (the split's Lagrangian
 fallback). The lines are parsed as a real run's instances are, so the kernels see the argument types of
 real runs and none is compiled again.
+
+The fleet planner (`planner.fleet.solve`) runs the same kernels on sub-problems of the line, whose arrays
+keep the line's types, but it also calls the sortie pricing kernel from Python (every other solver only
+calls it from inside kernels): so the warm-up plans the first line for two vehicles too, both risk terms.
 """
 
 from __future__ import annotations
@@ -72,6 +76,11 @@ def _warm() -> None:
         for instance, stop in lines:
             for solver in (HGS(), *BASELINES.values()):
                 solver(instance, weights, Monitor(stop), np.random.default_rng(0))
+        # imported here: planner.fleet.solve imports this module for `ensure_compiled`
+        from planner.fleet import Fleet, solve_fleet
+
+        line = lines[0][0]
+        solve_fleet(line, Fleet.uniform(line, (0, line.num_hangars - 1)), weights, one_iteration)
 
 
 def ensure_compiled() -> float:
