@@ -25,12 +25,13 @@ Route first, cluster second, twice over:
    and split until neither improves, on its sub-problem), and `planner.fleet.schedule.timetable` gives
    the earliest schedule under the packs and pads rules: the makespan the objective counts.
 4. **Own pads.** Vehicles that land anywhere may deadlock on pads (each waits for a pad another holds:
-   with one pad a hangar and a vehicle in each, every landing elsewhere does) or wait for them. Then the
-   tour is decoded again with each vehicle landing only on pads of its own: its start hangar's, and a
-   spare pad (one more than the vehicles starting there) of a hangar, given to the vehicle whose segment
-   lies nearest it along the tour. No hangar then has more vehicles landing on it than pads, so no
-   vehicle ever waits for a pad, and packs never run out for good (each landing brings one): whenever
-   every vehicle can fly its segment landing only there, the timetable exists. The better plan is kept.
+   with one pad a hangar and a vehicle in each, every landing elsewhere does) or wait for them (the
+   timetable with a pad for every vehicle everywhere lands earlier). Then the tour is decoded again with
+   each vehicle landing only on pads of its own: its start hangar's, and a spare pad (one more than the
+   vehicles starting there) of a hangar, given to the vehicle whose segment lies nearest it along the
+   tour. No hangar then has more vehicles landing on it than pads, so no vehicle ever waits for a pad,
+   and packs never run out for good (each landing brings one): whenever every vehicle can fly its
+   segment landing only there, the timetable exists. The better plan is kept.
 5. **Improve.** With the other half of the budget, mutations of the best giant tour (a segment reversed
    or a tower moved next to a near one) are decoded the same way and kept when the objective falls.
 
@@ -110,11 +111,11 @@ class FleetResult:
 
 @dataclass(frozen=True)
 class _Plan:
-    """A decoded fleet plan; `waited`: some vehicle waited on the ground for a pad or a pack."""
+    """A decoded fleet plan; `crowded`: the pads made it land later than pads for all would."""
 
     schedule: FleetSchedule
     objective: float
-    waited: bool
+    crowded: bool
 
 
 def solve_fleet(
@@ -196,6 +197,9 @@ class _FleetSearch:
         speed = instance.uav.cruise_speed_mps
         self.t_ref = (scale.distance_ref_m / speed + float(instance.inspect_s.sum())) / fleet.size
         self.first_feasible_s: float | None = None
+        # the fleet with a pad for every vehicle in every hangar, where pads may bind: what they cost
+        roomy = bool((fleet.pads < fleet.size).any())
+        self.roomy = replace(fleet, pads=np.full(instance.num_hangars, fleet.size)) if roomy else None
         hangar_xy = instance.xy[instance.num_towers :]
         self.hangar_nearest = cKDTree(instance.xy[: instance.num_towers]).query(hangar_xy)[1]
         self.nearest = [int(self.hangar_nearest[s]) for s in fleet.starts]
@@ -240,7 +244,8 @@ class _FleetSearch:
 
     def decode(self, tour: np.ndarray) -> _Plan | None:
         """The fleet plan of a giant tour: balanced cuts, educated segments, the timetable; landing
-        anywhere, then (if that deadlocks, fails or waits) on the vehicles' own pads, the better kept."""
+        anywhere, then (if that deadlocks, fails or waits for pads) on the vehicles' own pads, the
+        better kept."""
         where = np.empty(len(tour), np.int64)
         where[tour] = np.arange(len(tour))
         vehicles = sorted(range(self.fleet.size), key=lambda k: (int(where[self.nearest[k]]), k))
@@ -249,7 +254,7 @@ class _FleetSearch:
         if cuts is None:
             return None
         free = self.fly(tour, vehicles, cuts, anywhere)
-        if free is not None and not free.waited:
+        if free is not None and not free.crowded:
             return free
         landing = self.own_pads(where, vehicles, cuts)
         cuts = self.balance(tour, vehicles, landing)
@@ -282,9 +287,10 @@ class _FleetSearch:
         self.monitor.evaluated()
         if schedule is None:
             return None
-        busy = max(sum(s.energy_s for s in r) + self.fleet.swap_s * max(len(r) - 1, 0) for r in routes)
-        waited = schedule.makespan_s > busy + 1e-6 * max(1.0, busy)
-        return _Plan(schedule, self.objective(schedule, routes, ratio), waited)
+        roomy = schedule if self.roomy is None else timetable_priced(self.instance, self.roomy, routes)
+        span = schedule.makespan_s if roomy is None else roomy.makespan_s
+        crowded = schedule.makespan_s > span + 1e-6 * max(1.0, span)
+        return _Plan(schedule, self.objective(schedule, routes, ratio), crowded)
 
     def own_pads(self, where: np.ndarray, vehicles: list[int], cuts: list[int]) -> list[np.ndarray | None]:
         """Where each vehicle may land so that no pad is ever wanted by more vehicles than it has: its

@@ -15,6 +15,7 @@ from planner import Instance, Weights, parse_instance
 from planner.fleet import Fleet, check, solve_fleet
 from planner.fleet.solve import sub_problem
 from planner.flight import node_leg_s
+from planner.generate import PAPER_UAV, corridor, hangars_along, line_instance, synthetic_risk
 from planner.kernel import KernelData
 from planner.search import Stop
 from planner.solve import solve
@@ -134,3 +135,19 @@ def test_vehicles_sharing_a_hangar_of_two_pads_plan_paper20(
     result = solve_fleet(paper20, fleet, stop=STOP)
     assert result.schedule is not None and check(paper20, fleet, result.schedule) == [], result.reasons
     assert {s.vehicle for s in result.schedule.sorties} == set(fleet.vehicle_ids)
+
+
+def test_three_vehicles_plan_a_2000_tower_corridor_with_one_pad_a_hangar() -> None:
+    """An 800 km corridor of 2000 towers, a hangar every 10 (one pad each), three vehicles from the
+    hangars nearest 1/6, 1/2 and 5/6 of it, 4 iterations (about 10 s on 2 cores): a checked schedule
+    whose makespan is within 15 % of the vehicles' mean time in the air."""
+    rng = np.random.default_rng(0)
+    xy = corridor(2000, rng)
+    inst = parse_instance(
+        line_instance("corridor", xy, hangars_along(xy, 10), synthetic_risk(2000, rng), PAPER_UAV)
+    )
+    fleet = Fleet.uniform(inst, spread(inst, 3), pads=1)
+    result = solve_fleet(inst, fleet, stop=Stop(time_limit_s=None, max_iterations=4))
+    assert result.schedule is not None and check(inst, fleet, result.schedule) == [], result.reasons
+    air = sum(s.energy_s for s in result.schedule.sorties) / 3
+    assert result.makespan_s is not None and result.makespan_s <= 1.15 * air, (result.makespan_s, air)
