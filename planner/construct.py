@@ -56,22 +56,38 @@ def risk_first(data: KernelData) -> np.ndarray:
     return np.argsort(-data.risk, kind="stable").astype(np.int64)
 
 
+def out_and_back(data: KernelData) -> np.ndarray | None:
+    """For a start inside a line (its nearest tower of the input order away from both ends): out along
+    the shorter side inspecting every other tower, back over the others, then along the longer side, so
+    that no two consecutive towers are far apart and every sortie can be split (straight out to the far
+    end and back past the start would need a sortie to cross the line empty). None for a start near an
+    end, where the input order does."""
+    n = data.n
+    d = np.hypot(*(data.xy[:n] - data.xy[n + data.start]).T)
+    p = int(np.argmin(d))
+    if min(p, n - 1 - p) < max(2, n // 10):
+        return None
+    left, right = np.arange(p, -1, -1), np.arange(p + 1, n)
+    if len(left) > len(right):
+        left, right = np.arange(p, n), np.arange(p - 1, -1, -1)
+    order = np.concatenate([left[0::2], left[1::2][::-1], right])
+    return order.astype(np.int64)
+
+
 def initial_orders(
     data: KernelData, neighbours: np.ndarray, rng: np.random.Generator, count: int
 ) -> Iterator[np.ndarray]:
-    """`count` diverse orders, made one at a time so that the first can be searched at once: the input
-    order (a line's own order is often a good one), plain and perturbed nearest neighbour, risk-first,
-    and random ones."""
-    made = 0
-    while made < count:
-        if made == 0:
-            yield np.arange(data.n, dtype=np.int64)
-        elif made == 1:
-            yield nearest_neighbour(data, neighbours, rng)
-        elif made == 2:
-            yield risk_first(data)
+    """`count` diverse orders, made one at a time so that the first can be searched at once: for a start
+    inside the line the out-and-back order, the input order (a line's own order is often a good one),
+    plain and perturbed nearest neighbour, risk-first, and random ones."""
+    inside = out_and_back(data)
+    first = [] if inside is None else [lambda: inside]
+    first += [lambda: np.arange(data.n, dtype=np.int64), lambda: nearest_neighbour(data, neighbours, rng)]
+    first.append(lambda: risk_first(data))
+    for made in range(count):
+        if made < len(first):
+            yield first[made]()
         elif made % 2 == 0 or data.n > 300:
             yield nearest_neighbour(data, neighbours, rng, noise=0.3)
         else:
             yield rng.permutation(data.n).astype(np.int64)
-        made += 1

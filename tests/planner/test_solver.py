@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from planner import Instance, Weights, evaluate
+from planner import Instance, Weights, evaluate, parse_instance
 from planner.exact import InfeasibleError, solve_exact
+from planner.kernel import KernelData
 from planner.search import Stop
 from planner.solve import solve
 from tests.planner.strategies import instances, weights
@@ -80,3 +82,23 @@ def test_unknown_solver_and_bad_stop_are_refused(paper20: Instance) -> None:
         solve(paper20, solver="nope")
     with pytest.raises(ValueError, match="stopping criterion"):
         Stop(time_limit_s=None)
+
+
+def test_a_start_inside_a_line_plans_out_and_back() -> None:
+    """From a hangar in the middle of the real line with hangars far apart, the search starts from the
+    out-and-back order (every other tower out along the shorter side, the others back, then the longer
+    side) and finds a plan; that order never jumps more than two towers along the line."""
+    from bench.instances import real_line_xy
+    from planner.construct import out_and_back
+    from planner.generate import hangars_along, line_instance, synthetic_risk
+
+    xy = real_line_xy()
+    data = line_instance("mid", xy, hangars_along(xy, 40), synthetic_risk(len(xy), np.random.default_rng(0)))
+    data["start_hangar"] = data["hangars"][len(data["hangars"]) // 3]["id"]
+    inst = parse_instance(data)
+    order = out_and_back(KernelData.of(inst, Weights()))
+    assert order is not None and sorted(order) == list(range(inst.num_towers))
+    assert np.abs(np.diff(order)).max() <= 2
+    result = solve(inst, Weights(), Stop(time_limit_s=None, max_iterations=10), seed=0)
+    assert result.feasible, result.reasons
+    assert result.evaluation is not None and result.evaluation.route[0] == data["start_hangar"]
