@@ -346,10 +346,13 @@ class _FleetSearch:
         for _ in range(size if size > 1 else 0):
             for j in range(size - 1):
                 lo, hi = cuts[j], cuts[j + 2]
-                good, bad = lo, hi  # the left vehicle is the less busy up to `good`, not at `bad`
+                good, bad = lo, hi  # the cut moves right from `good`, left from `bad`
                 while bad - good > 1:
                     mid = (good + bad) // 2
-                    if busy(j, lo, mid) < busy(j + 1, mid, hi):
+                    left, right = busy(j, lo, mid), busy(j + 1, mid, hi)
+                    # a share a vehicle cannot fly (its start far outside it) is shrunk: it is no
+                    # sign of the other vehicle's being the less busy
+                    if left == np.inf or (right < np.inf and left < right):
                         good = mid
                     else:
                         bad = mid

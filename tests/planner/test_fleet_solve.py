@@ -151,3 +151,18 @@ def test_three_vehicles_plan_a_2000_tower_corridor_with_one_pad_a_hangar() -> No
     assert result.schedule is not None and check(inst, fleet, result.schedule) == [], result.reasons
     air = sum(s.energy_s for s in result.schedule.sorties) / 3
     assert result.makespan_s is not None and result.makespan_s <= 1.15 * air, (result.makespan_s, air)
+
+
+def test_two_vehicles_share_a_line_whose_far_shares_they_cannot_fly() -> None:
+    """Towers 2 km apart, a hangar every 4 km, a battery for 7.2 km: a vehicle cannot fly a share far
+    from its start. With the vehicles at a third and two thirds of the line the cuts still meet in the
+    middle: the bisection shrinks a share its vehicle cannot fly instead of giving the other one all."""
+    n = 60
+    towers = [{"id": f"t{k}", "x": k * 2000.0, "y": 0.0, "risk": 0.5, "inspect_s": 60} for k in range(n)]
+    hangars = [{"id": f"H{j}", "x": j * 4000.0, "y": 300.0} for j in range(n // 2)]
+    uav = {"cruise_speed_mps": 10.0, "endurance_s": 900.0, "reserve_fraction": 0.2}
+    inst = parse_instance({"towers": towers, "hangars": hangars, "uav": uav, "start_hangar": "H0"})
+    two = Fleet.uniform(inst, (n // 6, n // 3))
+    result = solve_fleet(inst, two, stop=STOP)
+    assert result.schedule is not None and check(inst, two, result.schedule) == [], result.reasons
+    assert [sum(len(s.towers) for s in result.schedule.of(v)) for v in two.vehicle_ids] == [30, 30]
