@@ -95,9 +95,11 @@ def create_fleet_plan(
     """Check the request, store the fleet plan and queue its job once committed. `campaign` (window,
     days, dates, sorties a day) makes it a campaign's plan cut into days; `towers` plans only those."""
     vehicles = fleet_vehicles(session, data.vehicle_ids, data.uav_profile_id)
-    first = vehicles[0].hangar_id
+    # the instance starts where a line's inspection begins (the hangar nearest its first tower): the
+    # fleet planner's giant tour runs from there along the line, and each vehicle starts where it stands
+    start_id = vehicles[0].hangar_id if len(vehicles) == 1 else None
     _, _, hangars, start = plans.plan_start(
-        session, data.line_id, data.uav_profile_id, data.hangar_ids, first
+        session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id
     )
     fleet = fleet_request(vehicles, hangars, swap_s)
     plan = Plan(
