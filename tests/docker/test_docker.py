@@ -224,6 +224,7 @@ def test_the_compose_services_run_as_processes_plan_and_fly(
             assert plan["status"] == "done", plan["status_reason"]
             link = f"udpout://127.0.0.1:{mock.address[1]}"
             body = {"name": "quad 1", "connection_url": link, "uav_profile_id": made["uav_profile_id"]}
+            body["home_hangar_id"] = made["hangar_ids"][0]  # where the mock stands
             vehicle_id = api.post("/vehicles", "dispatcher", json=body).json()["id"]
             accepted = api.post(
                 "/dispatches", "dispatcher", json={"plan_id": plan_id, "vehicle_id": vehicle_id}

@@ -135,6 +135,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
                 "name": "quad 1",
                 "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
                 "uav_profile_id": profile_id,
+                "home_hangar_id": home["id"],  # where the mock stands
             }
             vehicle_id = client.post("/vehicles", json=vehicle).raise_for_status().json()["id"]
         try:
