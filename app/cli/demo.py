@@ -1,5 +1,5 @@
 """`towerpatrol demo load`: the demo datasets (paper20 on the map, the real OSM line with SYNTHETIC risk,
-the paper's UAV, vehicles sim-1 and sim-2), each loaded once."""
+the paper's UAV, vehicles sim-1, sim-2 and sim-3), each loaded once."""
 
 from __future__ import annotations
 

@@ -152,10 +152,10 @@ def run(
     ] = 60.0,
     vehicles: Annotated[
         int, typer.Option(help="demo vehicles sim-1 ... sim-N, all in one mock autopilot", min=1, max=11)
-    ] = 2,
+    ] = 3,
 ) -> None:
     """Bring up the demo: database migrated, demo data, the mock vehicles (sim-1 at paper20's hangar I,
-    sim-2 in a hangar of the real line, ...), the service."""
+    sim-2 and sim-3 in two hangars of the real line, ...), the service."""
     url = Settings().database_url
     if port == 0:
         port = free_port(socket.SOCK_STREAM)

@@ -1,13 +1,14 @@
 """Demo data for `make run`: the paper's 20 towers placed on a real map, the real 499-tower
 Santivañez–Palca line with its towers' ground elevations, sited hangars and SYNTHETIC risk, the paper's UAV
-and simulated vehicles: sim-1 in the paper20 line's hangar I, sim-2 (and any further) in sited hangars
-spread along the real line.
+and simulated vehicles: sim-1 in the paper20 line's hangar I, sim-2 and sim-3 (and any further) in sited
+hangars spread along the real line, so that two vehicles can fly it at once as a fleet.
 
 Each dataset is written in one transaction through the ordinary service functions (they flush; the load
 commits each dataset) and is skipped when it exists already, so loading twice changes nothing."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import os
@@ -22,16 +23,16 @@ import numpy as np
 from sqlalchemy import Engine, select
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.errors import DomainError
+from app.errors import Conflict, DomainError
 from app.jobs.local import LocalJobQueue
 from app.models import Hangar, Line, Plan, RiskAssessment, UavProfile, Vehicle
-from app.models.status import PLAN_FINISHED, PlanStatus
+from app.models.status import PLAN_FINISHED, PlanStatus, VehicleState
 from app.schemas.fleet import UavProfileCreate, VehicleCreate, VehicleUpdate
 from app.schemas.line import LineCreate
 from app.schemas.plan import PlanCreate
 from app.schemas.risk import TrainRequest
 from app.schemas.siting import SitingRequest
-from app.services import fleet, lines, plans, risk, risk_records, siting, tower_import
+from app.services import fleet, lines, plans, risk, risk_records, siting, tower_import, vehicle_state
 from mission.plan import place_instance
 from planner import read_instance
 from planner.geo import centroid, to_local, to_wgs84
@@ -47,8 +48,8 @@ VEHICLE_NAME = "sim-1"
 PAPER20_PLAN = "paper20 plan from hangar I"
 PAPER_RISK_VERSION = "paper20 P_i (the paper's values, not a model)"
 DEFAULT_VEHICLE_URL = "udpout://127.0.0.1:14600"
-DEFAULT_VEHICLE_URLS = (DEFAULT_VEHICLE_URL, "udpout://127.0.0.1:14601")
-"""Where sim-1 and sim-2 are pointed until `towerpatrol run` points them at its mock."""
+DEFAULT_VEHICLE_URLS = (DEFAULT_VEHICLE_URL, "udpout://127.0.0.1:14601", "udpout://127.0.0.1:14602")
+"""Where sim-1, sim-2 and sim-3 are pointed until `towerpatrol run` points them at its mock."""
 # k-means with 10 hangars serves every tower of the real line (bench/README.md, "Hangar siting").
 REAL_LINE_HANGARS = 10
 REAL_LINE_BATTERY_SETS = 60
@@ -363,8 +364,10 @@ class SimVehicle:
 
 
 def point_vehicle(session: Session, url: str, name: str = VEHICLE_NAME) -> SimVehicle:
-    """Point demo vehicle `name` at `url` (where `towerpatrol run` starts its mock) and say where it
-    stands: its home hangar's position and pad altitude."""
+    """Point demo vehicle `name` at `url` (where `towerpatrol run` starts its mock), say where it
+    stands (its home hangar's position and pad altitude: the mock starts there) and store that: docked
+    in its home hangar, wherever it landed before. A dispatch still active from the last run keeps the
+    word on where the vehicle is (`vehicle_state.place` refuses it; its runner resumes it)."""
     vehicle = session.scalars(select(Vehicle).where(Vehicle.name == name)).one_or_none()
     if vehicle is None:
         raise DemoDataMissing(f"vehicle {name} does not exist: run `towerpatrol demo load`")
@@ -373,6 +376,8 @@ def point_vehicle(session: Session, url: str, name: str = VEHICLE_NAME) -> SimVe
     hangar = session.get(Hangar, vehicle.home_hangar_id) if vehicle.home_hangar_id else None
     if hangar is None:
         raise DemoDataMissing(f"vehicle {name} has no home hangar: give it one")
+    with contextlib.suppress(Conflict):
+        vehicle_state.place(session, vehicle, {"hangar_id": hangar.id, "state": VehicleState.DOCKED})
     home = (hangar.lat, hangar.lon, hangar.elevation_m)
     return SimVehicle(
         name,

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 from sqlalchemy import func, select
 
@@ -54,10 +55,10 @@ def test_demo_load_twice_loads_once(tmp_path: Path) -> None:
     db.upgrade(url)
     engine = db.make_engine(url)
     first = load_demo(engine, SHARED)
-    assert first.skipped == [] and len(first.created) == 6
+    assert first.skipped == [] and len(first.created) == 7
     counts = _counts(url)
     assert counts["towers"] == {PAPER20_LINE: 20, REAL_LINE: 499}
-    assert counts["hangars"] == 3 + 10 and counts["vehicles"] == 2 and counts["plans"] == 1
+    assert counts["hangars"] == 3 + 10 and counts["vehicles"] == 3 and counts["plans"] == 1
     assert counts["records"] == 499 and counts["assessments"] == 20 + 499
     assert counts["attribution"] == OSM
     second = load_demo(engine, SHARED)
@@ -66,24 +67,50 @@ def test_demo_load_twice_loads_once(tmp_path: Path) -> None:
 
 
 def test_the_demo_vehicles_stand_in_their_own_hangars(tmp_path: Path) -> None:
-    """sim-1 stands in paper20's hangar I; sim-2 and sim-3 (a third load adds it) in two different
-    hangars of the real line, on its ground, each pointed at its own URL."""
+    """sim-1 stands in paper20's hangar I; sim-2 and sim-3 in two different hangars of the real line, on
+    its ground, near a third and two thirds of it, each pointed at its own URL."""
     url = f"sqlite:///{tmp_path / 'demo.db'}"
     db.upgrade(url)
     engine = db.make_engine(url)
-    load_demo(engine, SHARED)
     urls = [f"udpout://127.0.0.1:{p}" for p in (15601, 15602, 15603)]
-    assert load_demo(engine, SHARED, urls).created == [vehicle_name(3)]
+    assert vehicle_name(3) in load_demo(engine, SHARED, urls).created
     with db.session_factory(engine)() as s:
         sims = [point_vehicle(s, u, vehicle_name(k)) for k, u in enumerate(urls, start=1)]
         homes = {v.name: s.get(Hangar, v.home_hangar_id) for v in s.scalars(select(Vehicle))}
         real_line = s.scalars(select(Line.id).where(Line.name == REAL_LINE)).one()
+        towers = s.scalars(select(Tower).where(Tower.line_id == real_line).order_by(Tower.number)).all()
     assert [sim.url for sim in sims] == urls
     assert homes["sim-1"].name == "I" and sims[0].hangar == "hangar I"
     on_line = [homes["sim-2"], homes["sim-3"]]
     assert {h.line_id for h in on_line} == {real_line} and on_line[0].id != on_line[1].id
     for sim, hangar in zip(sims[1:], on_line, strict=True):
         assert sim.home == (hangar.lat, hangar.lon, hangar.elevation_m) and hangar.elevation_m > 2000
+    # the tower each hangar is nearest: sim-2's in the line's first half, sim-3's in its second
+    lat, lon = np.array([t.lat for t in towers]), np.array([t.lon for t in towers])
+    nearest = [int(np.argmin((lat - h.lat) ** 2 + (lon - h.lon) ** 2)) for h in on_line]
+    assert nearest[0] < len(towers) / 2 < nearest[1]
+
+
+def test_a_restarted_demo_vehicle_stands_docked_at_home_again(tmp_path: Path) -> None:
+    """A vehicle that landed elsewhere (or was lost) last run stands docked in its home hangar once
+    `point_vehicle` points it at its newly started mock, which starts there."""
+    url = f"sqlite:///{tmp_path / 'demo.db'}"
+    db.upgrade(url)
+    engine = db.make_engine(url)
+    load_demo(engine, SHARED)
+    with db.session_factory(engine)() as s:
+        sim = s.scalars(select(Vehicle).where(Vehicle.name == vehicle_name(2))).one()
+        elsewhere = s.scalars(select(Hangar).where(Hangar.id != sim.home_hangar_id)).first()
+        assert elsewhere is not None
+        sim.hangar_id, sim.state = elsewhere.id, "docked"
+        lost = s.scalars(select(Vehicle).where(Vehicle.name == vehicle_name(3))).one()
+        lost.hangar_id, lost.state = None, "unavailable"
+        s.commit()
+        for k in (2, 3):
+            point_vehicle(s, f"udpout://127.0.0.1:{15600 + k}", vehicle_name(k))
+        s.commit()
+        for v in s.scalars(select(Vehicle).where(Vehicle.name.in_([vehicle_name(2), vehicle_name(3)]))):
+            assert (v.state, v.hangar_id) == ("docked", v.home_hangar_id), v.name
 
 
 def test_missing_shared_data_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -94,9 +121,9 @@ def test_missing_shared_data_is_a_clear_error(tmp_path: Path, monkeypatch: pytes
 
 
 def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
-    """`towerpatrol run` prints the dashboard URL, a dispatcher key and the two vehicles of its one mock
-    process; the dashboard answers, the key lists both demo lines and both vehicles, each pointed at its
-    mock; SIGINT ends it and its children (the mock and the service)."""
+    """`towerpatrol run` prints the dashboard URL, a dispatcher key and the three vehicles of its one mock
+    process; the dashboard answers, the key lists both demo lines and the three vehicles, each pointed at
+    its mock; SIGINT ends it and its children (the mock and the service)."""
     env = os.environ | {
         "PYTHONPATH": str(REPO),
         "TOWERPATROL_DATABASE_URL": f"sqlite:///{tmp_path / 'run.db'}",
@@ -112,7 +139,7 @@ def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
         for line in proc.stdout:
             key, _, value = line.strip().partition(": ")
             printed[key] = value
-            if "vehicle sim-2" in printed:
+            if "vehicle sim-3" in printed:
                 break
         url, secret = printed["dashboard"], printed["dispatcher key"]
         page = httpx.get(url, timeout=10)
@@ -125,7 +152,7 @@ def test_run_brings_up_the_demo_and_ctrl_c_stops_it(tmp_path: Path) -> None:
         for v in fleet:
             port = v["connection_url"].rsplit(":", 1)[1]
             assert f"udp 127.0.0.1:{port}," in printed[f"vehicle {v['name']}"]
-        assert sorted(v["name"] for v in fleet) == ["sim-1", "sim-2"]
+        assert sorted(v["name"] for v in fleet) == ["sim-1", "sim-2", "sim-3"]
         children = [
             int(p) for p in subprocess.check_output(["pgrep", "-P", str(proc.pid)], text=True).split()
         ]
