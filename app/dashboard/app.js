@@ -1,5 +1,6 @@
 // The dispatch console: sign in with an API key, pick a line, plan it, upload and start it on a vehicle,
-// and follow the flight. Everything goes through the service's REST API with the key in X-API-Key.
+// and follow the flight; see the whole fleet, plan and fly several vehicles at once, and follow a
+// campaign's calendar. Everything goes through the service's REST API with the key in X-API-Key.
 
 import { LineMap, SORTIE_COLOURS } from "/dashboard/map.js";
 
@@ -9,7 +10,9 @@ const $ = (id) => document.getElementById(id);
 
 const state = {
   key: sessionStorage.getItem(KEY), role: null, lines: [], line: null, profiles: [], vehicles: [],
-  plan: null, nodes: {}, streamAbort: null, live: false, dispatch: null,
+  plan: null, nodes: {}, streamAbort: null, live: false, dispatch: null, followVehicle: null,
+  hangars: [], hangarsById: {}, dispatches: [], plansInfo: {}, tracks: {}, picked: new Set(),
+  fleetPlan: null, fleetFlown: null, campaign: null, confirmAction: null, ticks: 0,
 };
 const map = new LineMap($("map-svg"), $("scale-bar"), $("scale-text"));
 
@@ -39,6 +42,13 @@ const can = (role) => state.role !== null && ROLES.indexOf(state.role) >= ROLES.
 const km = (m) => `${(m / 1000).toFixed(2)} km`;
 const minutes = (s) => `${(s / 60).toFixed(1)} min`;
 const pct = (f) => `${Math.round(f * 100)} %`;
+const clock = (iso) => new Date(iso).toLocaleTimeString([], { hour12: false });
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+function duration(s) {
+  if (s < 3600) return minutes(s);
+  const h = Math.floor(s / 3600);
+  return `${h} h ${Math.round((s - 3600 * h) / 60)} min`;
+}
 function text(tag, content, cls) {
   const e = document.createElement(tag);
   e.textContent = content;
@@ -67,6 +77,8 @@ function applyRole() {
   $("schedule-form").hidden = !can("planner");
   $("upload-btn").hidden = !can("dispatcher");
   $("upload-note").textContent = can("dispatcher") ? "" : "Uploading needs the dispatcher role.";
+  $("fleet-plan-btn").hidden = !can("planner");
+  $("fly-fleet-btn").hidden = !can("dispatcher");
   updateButtons();
 }
 
@@ -75,6 +87,11 @@ function updateButtons() {
   const plan = state.plan;
   const flyable = plan && plan.status === "done" && plan.result && plan.result.feasible;
   $("upload-btn").disabled = !(can("dispatcher") && flyable && $("vehicle").value && !state.streamAbort);
+  $("fleet-plan-btn").disabled = !(can("planner") && state.line && pickedVehicles().length > 0);
+  const fleet = state.fleetPlan;
+  $("fly-fleet-btn").disabled = !(can("dispatcher") && fleet && fleet.status === "done"
+    && fleet.result?.fleet?.vehicles.some((v) => v.plan_id) && state.fleetFlown !== fleet.id);
+  $("campaign-plan-btn").disabled = !(can("planner") && state.campaign);
 }
 
 $("login-form").addEventListener("submit", async (ev) => {
@@ -99,6 +116,7 @@ async function loadReference() {
   state.lines = lines.data;
   state.profiles = profiles.data;
   state.vehicles = vehicles.data;
+  await loadHangars();
   const ul = $("lines");
   ul.replaceChildren();
   for (const line of state.lines) {
@@ -113,6 +131,12 @@ async function loadReference() {
   fillSelect($("profile"), state.profiles, (p) => `${p.name} · ${p.cruise_speed_mps} m/s · ${minutes(p.endurance_s)}`);
   fillSelect($("vehicle"), state.vehicles, (v) => v.name);
   updateButtons();
+  if (!state.fleetTimer) pollFleet();
+}
+
+async function loadHangars() {
+  state.hangars = (await api("/hangars?limit=1000")).data;
+  state.hangarsById = Object.fromEntries(state.hangars.map((h) => [h.id, h]));
 }
 
 function fillSelect(select, rows, label) {
@@ -140,12 +164,23 @@ async function selectLine(id) {
   $("attribution").textContent = doc.attribution || "";
   $("attribution").hidden = !doc.attribution;
   map.setLine({ towers, hangars });
+  state.tracks = {};
   const vehicleProfile = state.vehicles[0] && state.vehicles[0].uav_profile_id;
   if (vehicleProfile) $("profile").value = vehicleProfile;
+  await loadHangars();
   const done = await api(`/plans?line_id=${id}&status=done&limit=1000`);
-  const latest = done.data.sort((a, b) => b.id - a.id)[0];
-  if (latest) await showPlan(await api(`/plans/${latest.id}`)); else clearPlan();
+  // the line's newest plan, and its newest fleet plan (no route of its own: its vehicles' plans have them)
+  let latest = null, fleet = null;
+  for (const summary of done.data.sort((a, b) => b.id - a.id).slice(0, 8)) {
+    const plan = await api(`/plans/${summary.id}`);
+    if (plan.result?.fleet) fleet ||= plan; else latest ||= plan;
+    if (latest && fleet) break;
+  }
+  if (latest) await showPlan(latest); else clearPlan();
+  await showFleetPlan(fleet);
   await loadSchedules();
+  await loadCampaigns();
+  renderFleet();
   updateButtons();
   if (latest) {
     const flown = (await api(`/dispatches?plan_id=${latest.id}&limit=1`)).data[0];
@@ -301,22 +336,33 @@ async function showComparison(plan) {
 $("vehicle").addEventListener("change", updateButtons);
 $("profile").addEventListener("change", updateButtons);
 
+// The one confirmation dialog: what is about to fly, and the action once confirmed.
+function confirmThen(title, message, ok, action) {
+  $("confirm-title").textContent = title;
+  $("confirm-text").textContent = message;
+  $("confirm-ok").textContent = ok;
+  state.confirmAction = action;
+  $("confirm").returnValue = "";
+  $("confirm").showModal();
+}
+
 $("upload-btn").addEventListener("click", () => {
   const vehicle = state.vehicles.find((v) => v.id === Number($("vehicle").value));
   const plan = state.plan;
-  $("confirm-text").textContent = `Upload plan #${plan.id} (${plan.result.sorties.length} sorties, `
-    + `${km(plan.result.distance_m)}, line “${state.line.name}”) to vehicle “${vehicle.name}” and start it?`;
-  $("confirm").returnValue = "";
-  $("confirm").showModal();
+  const vehicleId = Number($("vehicle").value);
+  confirmThen("Upload and start?", `Upload plan #${plan.id} (${plan.result.sorties.length} sorties, `
+    + `${km(plan.result.distance_m)}, line “${state.line.name}”) to vehicle “${vehicle.name}” and start it?`,
+  "Upload and start", async () => {
+    const dispatch = await api("/dispatches", { method: "POST", body: { plan_id: plan.id, vehicle_id: vehicleId } });
+    follow(dispatch.id);
+  });
 });
 
 $("confirm").addEventListener("close", async () => {
-  if ($("confirm").returnValue !== "ok") return;
-  try {
-    const dispatch = await api("/dispatches", { method: "POST",
-      body: { plan_id: state.plan.id, vehicle_id: Number($("vehicle").value) } });
-    follow(dispatch.id);
-  } catch (e) { toast(e.message, true); }
+  const action = state.confirmAction;
+  state.confirmAction = null;
+  if ($("confirm").returnValue !== "ok" || !action) return;
+  try { await action(); } catch (e) { toast(e.message, true); }
 });
 
 function stopStream() {
@@ -338,6 +384,7 @@ async function follow(dispatchId) {
   for (const id of ["dispatch-sortie", "dispatch-battery", "dispatch-position"]) $(id).textContent = "–";
   $("battery-bar").style.width = "0";
   map.setVehicle(null);
+  state.followVehicle = null;
   state.live = false;
   $("dispatch-id").textContent = `#${dispatchId}`;
   state.dispatch = dispatchId;
@@ -384,6 +431,7 @@ $("resume-btn").addEventListener("click", async () => {
 
 function onStream(kind, data) {
   if (kind === "dispatch") {
+    state.followVehicle = data.vehicle_id;
     setStatus(data.status);
     $("dispatch-error").textContent = data.error || "";
     $("resume-btn").hidden = !(data.status === "failed" && can("dispatcher"));
@@ -498,6 +546,327 @@ $("schedule-form").addEventListener("submit", async (ev) => {
     await loadSchedules();
     toast("Schedule added");
   } catch (e) { toast(e.message, true); }
+});
+
+// --- the fleet: every vehicle, its dispatch, fleet plans ------------------------------------------
+
+const ACTIVE = ["pending", "running", "held"];
+const FLEET_POLL_MS = 700;
+const CAMPAIGN_EVERY = 7;  // polls between two reloads of the campaigns
+const colourOf = (vehicleId) => SORTIE_COLOURS[vehicleId % SORTIE_COLOURS.length];
+
+// The newest dispatch of a vehicle (the list is newest first): the one it flies, or flew last.
+const newestDispatch = (vehicleId) => state.dispatches.find((d) => d.vehicle_id === vehicleId);
+
+function metres(lat1, lon1, lat2, lon2) {
+  const dx = (lon2 - lon1) * 111320 * Math.cos((lat1 * Math.PI) / 180), dy = (lat2 - lat1) * 111320;
+  return Math.hypot(dx, dy);
+}
+
+// The vehicles the panel shows: standing in, at home in, or flying for the line shown; every vehicle
+// without a line or with "all lines" ticked.
+function shownVehicles() {
+  if (!state.line || $("fleet-all").checked) return state.vehicles;
+  const lineOf = (hangarId) => state.hangarsById[hangarId]?.line_id;
+  return state.vehicles.filter((v) => lineOf(v.hangar_id) === state.line.id || lineOf(v.home_hangar_id) === state.line.id
+    || state.plansInfo[newestDispatch(v.id)?.plan_id]?.line_id === state.line.id);
+}
+
+// A vehicle a fleet of the shown line may plan: docked in one of its hangars (it starts there).
+function plannable(v) {
+  return Boolean(state.line && v.state === "docked" && state.hangarsById[v.hangar_id]?.line_id === state.line.id);
+}
+
+function pickedVehicles() {
+  return shownVehicles().filter((v) => state.picked.has(v.id) && plannable(v));
+}
+
+$("fleet-all").addEventListener("change", renderFleet);
+
+// What the page knows of a dispatched plan: its line, sorties and towers; its route once asked for.
+async function planInfo(planId) {
+  if (state.plansInfo[planId]) return state.plansInfo[planId];
+  const plan = await api(`/plans/${planId}`);
+  const sorties = plan.result?.sorties || [];
+  state.plansInfo[planId] = { line_id: plan.line_id, sorties: sorties.length, route: null,
+    towers: sorties.reduce((n, s) => n + s.towers.length, 0) };
+  return state.plansInfo[planId];
+}
+
+async function planRoute(planId) {
+  const info = await planInfo(planId);
+  if (!info.route) {
+    const doc = await api(`/plans/${planId}/geojson`);
+    info.route = doc.features.filter((f) => f.properties.kind === "sortie").map((f) => f.geometry.coordinates);
+  }
+  return info.route;
+}
+
+// Every vehicle and the newest dispatches, polled; each flying dispatch's telemetry adds to the track
+// the page has seen it fly.
+async function pollFleet() {
+  try {
+    const [vehicles, dispatches] = await Promise.all([api("/vehicles?limit=1000"), api("/dispatches?limit=200")]);
+    state.vehicles = vehicles.data;
+    state.dispatches = dispatches.data;
+    if (state.vehicles.some((v) => v.hangar_id !== null && !state.hangarsById[v.hangar_id])) await loadHangars();
+    for (const v of state.vehicles) {
+      const d = newestDispatch(v.id);
+      if (!d) continue;
+      const info = await planInfo(d.plan_id);
+      if (ACTIVE.includes(d.status) && state.line && info.line_id === state.line.id) await planRoute(d.plan_id);
+      const t = d.telemetry;
+      if (t && ACTIVE.includes(d.status)) {
+        const track = (state.tracks[d.id] ||= []);
+        const last = track[track.length - 1];
+        if (!last || last[0] !== t.longitude_deg || last[1] !== t.latitude_deg) track.push([t.longitude_deg, t.latitude_deg]);
+      }
+    }
+    renderFleet();
+    if (state.line && ++state.ticks % CAMPAIGN_EVERY === 0) await loadCampaigns();
+  } catch (e) {
+    if (!(e instanceof ApiError)) console.warn(e);  // shown again once the service answers
+  } finally {
+    state.fleetTimer = setTimeout(pollFleet, FLEET_POLL_MS);
+  }
+}
+
+// Where a vehicle is, as reported, never guessed: its flying dispatch's live telemetry, else its last
+// reported position (unless it stands in a hangar away from it since), else the hangar the service says
+// it stands in; null when nothing says.
+function whereIs(v, d) {
+  const t = d?.telemetry;
+  if (t && ACTIVE.includes(d.status)) {
+    const air = t.landed_state.toLowerCase().replace("_", " ");
+    return { lat: t.latitude_deg, lon: t.longitude_deg, label: `${v.name} · ${air} · ${clock(t.time)}` };
+  }
+  const hangar = state.hangarsById[v.hangar_id];
+  const p = v.position;
+  if (p && (!hangar || metres(p.lat_deg, p.lon_deg, hangar.lat, hangar.lon) < 50)) {
+    return { lat: p.lat_deg, lon: p.lon_deg, label: `${v.name} · ${v.state} · reported ${clock(v.last_seen_at)}` };
+  }
+  if (hangar) return { lat: hangar.lat, lon: hangar.lon, label: `${v.name} · ${v.state} in hangar ${hangar.name}` };
+  return null;
+}
+
+function dispatchSummary(d) {
+  const info = state.plansInfo[d.plan_id];
+  const steps = d.state?.steps || [];
+  const k = steps.findIndex((s) => s !== "done");
+  const sortie = !steps.length ? "" : k < 0 ? ` · all ${steps.length} sorties` : ` · sortie ${k + 1} of ${steps.length}`;
+  const inspected = (d.state?.inspected || []).length;
+  return `dispatch #${d.id} ${d.status}${sortie} · ${inspected}${info ? ` of ${info.towers}` : ""} towers`;
+}
+
+function fleetRow(v) {
+  const li = document.createElement("li");
+  li.className = "vehicle-row";
+  li.dataset.id = v.id;
+  const hangar = state.hangarsById[v.hangar_id];
+  const pick = document.createElement("input");
+  pick.type = "checkbox";
+  pick.className = "pick";
+  pick.value = v.id;
+  pick.disabled = !plannable(v);
+  pick.checked = state.picked.has(v.id) && !pick.disabled;
+  pick.title = pick.disabled ? "a fleet plans vehicles docked in a hangar of the line shown" : "plan it in the fleet";
+  pick.setAttribute("aria-label", `plan ${v.name} in the fleet`);
+  pick.addEventListener("change", () => {
+    if (pick.checked) state.picked.add(v.id); else state.picked.delete(v.id);
+    updateButtons();
+  });
+  const head = document.createElement("div");
+  head.className = "vhead";
+  const swatch = text("span", "", "swatch");
+  swatch.style.background = colourOf(v.id);
+  head.append(pick, swatch, text("strong", v.name, "v-name"), text("span", v.state, `badge v-state state-${v.state}`));
+  const meta = document.createElement("div");
+  meta.className = "vmeta";
+  meta.append(text("span", hangar ? `hangar ${hangar.name}` : "in no hangar", "v-hangar"),
+    text("span", v.battery_pct === null ? "battery –" : `${Math.round(v.battery_pct)} %`, "v-battery"),
+    text("span", v.last_seen_at ? `seen ${clock(v.last_seen_at)}` : "never seen", "v-seen"));
+  li.append(head, meta);
+  const d = newestDispatch(v.id);
+  if (d) li.append(text("div", dispatchSummary(d), `v-dispatch d-${d.status}`));
+  return li;
+}
+
+function renderFleet() {
+  const shown = shownVehicles();
+  const ul = $("fleet");
+  ul.replaceChildren(...shown.map(fleetRow));
+  if (!shown.length) ul.append(text("li", state.line ? "No vehicle at this line." : "No vehicles.", "note"));
+  updateButtons();
+  if (!state.line) return;
+  const markers = [], tracks = [];
+  for (const v of shown) {
+    const d = newestDispatch(v.id);
+    const where = whereIs(v, d);
+    // the vehicle the Live panel follows has its own marker there
+    if (where && !(v.id === state.followVehicle && map.vehicle)) markers.push({ id: v.id, name: v.name, state: v.state, ...where });
+    const info = d && state.plansInfo[d.plan_id];
+    if (d && info?.line_id === state.line.id && (ACTIVE.includes(d.status) || state.tracks[d.id])) {
+      tracks.push({ id: `d${d.id}`, colour: colourOf(v.id), route: ACTIVE.includes(d.status) ? info.route || [] : [],
+        flown: state.tracks[d.id] || [] });
+    }
+  }
+  const fleet = state.fleetPlan;
+  if (fleet && fleet.line_id === state.line.id && state.fleetFlown !== fleet.id) {  // planned, not flown yet
+    for (const part of fleet.result.fleet.vehicles) {
+      const route = part.plan_id && state.plansInfo[part.plan_id]?.route;
+      if (route) tracks.push({ id: `p${part.plan_id}`, colour: colourOf(part.vehicle_id), route, flown: [] });
+    }
+  }
+  map.fleet = markers;
+  map.setTracks(tracks);
+}
+
+$("fleet-plan-btn").addEventListener("click", async () => {
+  const vehicles = pickedVehicles();
+  const profiles = [...new Set(vehicles.map((v) => v.uav_profile_id))];
+  if (profiles.length !== 1) { toast("The vehicles of one fleet plan fly one UAV profile.", true); return; }
+  const body = { line_id: state.line.id, uav_profile_id: profiles[0], vehicle_ids: vehicles.map((v) => v.id),
+    ...weights(), time_limit_s: Number($("time-limit").value) };
+  $("fleet-plan-btn").disabled = true;
+  $("fleet-note").textContent = "";
+  const progress = (fraction, label) => {
+    $("fleet-progress").hidden = false;
+    $("fleet-bar").style.width = pct(fraction).replace(" ", "");
+    $("fleet-progress-text").textContent = label;
+  };
+  progress(0, "queued");
+  try {
+    const accepted = await api("/fleet-plans", { method: "POST", body });
+    let plan = await api(`/plans/${accepted.id}`);
+    while (plan.status === "queued" || plan.status === "running") {
+      progress(plan.progress, plan.status === "queued" ? "queued" : pct(plan.progress));
+      await sleep(300);
+      plan = await api(`/plans/${accepted.id}`);
+    }
+    if (plan.status !== "done") throw new ApiError(`fleet plan ${plan.id} ${plan.status}: ${plan.status_reason || ""}`);
+    progress(1, "done");
+    await showFleetPlan(plan);
+  } catch (e) {
+    $("fleet-progress").hidden = true;
+    $("fleet-note").textContent = e.message;
+    toast(e.message, true);
+  } finally {
+    updateButtons();
+  }
+});
+
+// A fleet plan's figures: the makespan, and each vehicle's start, sorties, towers, distance, last landing.
+async function showFleetPlan(plan) {
+  state.fleetPlan = plan;
+  $("fleet-result").hidden = !plan;
+  if (!plan) { updateButtons(); return; }
+  const fleet = plan.result.fleet;
+  for (const part of fleet.vehicles) if (part.plan_id) await planRoute(part.plan_id);
+  const flown = state.dispatches.some((d) => fleet.vehicles.some((p) => p.plan_id === d.plan_id));
+  state.fleetFlown = flown ? plan.id : state.fleetFlown === plan.id ? plan.id : null;
+  $("fleet-parts").tBodies[0].replaceChildren(...fleet.vehicles.map((p) => {
+    const tr = document.createElement("tr");
+    tr.dataset.vehicle = p.vehicle_id;
+    const first = document.createElement("td");
+    const sw = text("span", "", "swatch");
+    sw.style.background = colourOf(p.vehicle_id);
+    first.append(sw, ` ${p.vehicle}`);
+    tr.append(first, text("td", p.start), text("td", String(p.sorties)), text("td", String(p.towers)),
+      text("td", km(p.distance_m)), text("td", p.sorties ? duration(p.last_landing_s) : "–"));
+    return tr;
+  }));
+  const days = fleet.days.length > 1 ? ` · ${fleet.days.length} days` : "";
+  const left = fleet.left.length ? ` · ${fleet.left.length} towers left` : "";
+  $("fleet-title").textContent = `Fleet plan #${plan.id} · ${fleet.vehicles.length} vehicles · makespan ${duration(fleet.makespan_s)}${days}${left}`;
+  renderFleet();
+}
+
+$("fly-fleet-btn").addEventListener("click", () => {
+  const plan = state.fleetPlan;
+  const parts = plan.result.fleet.vehicles.filter((p) => p.plan_id);
+  confirmThen("Fly the fleet?", `Upload and start fleet plan #${plan.id} on ${parts.length} vehicles at once `
+    + `(${parts.map((p) => `“${p.vehicle}” ${p.sorties} sorties`).join(", ")}; makespan ${duration(plan.result.fleet.makespan_s)}, `
+    + `line “${state.line.name}”)?`, "Fly fleet", async () => {
+    const flown = await api(`/fleet-plans/${plan.id}/dispatches`, { method: "POST" });
+    state.fleetFlown = plan.id;
+    toast(`Fleet plan #${plan.id}: dispatches ${flown.dispatches.map((d) => `#${d.id}`).join(", ")} started`);
+    updateButtons();
+  });
+});
+
+// --- campaigns ------------------------------------------------------------------------------------
+
+async function loadCampaigns() {
+  const rows = (await api(`/campaigns?line_id=${state.line.id}&limit=1000`)).data.sort((a, b) => a.id - b.id);
+  const select = $("campaign");
+  const current = Number(select.value);
+  const ids = rows.map((c) => c.id).join();
+  if (select.dataset.ids !== ids) {
+    fillSelect(select, rows, (c) => `${c.name} · from ${c.start_date} · ${c.days} days`);
+    select.dataset.ids = ids;
+    if (rows.some((c) => c.id === current)) select.value = current;
+    else if (rows.length) select.value = rows[rows.length - 1].id;  // the newest
+  }
+  select.hidden = !rows.length;
+  if (!rows.length) {
+    state.campaign = null;
+    $("campaign-note").textContent = "No campaign for this line (POST /campaigns).";
+    $("calendar").hidden = true;
+    $("campaign-plan-btn").hidden = true;
+    updateButtons();
+    return;
+  }
+  await showCampaign(Number(select.value));
+}
+
+$("campaign").addEventListener("change", () => showCampaign(Number($("campaign").value)).catch((e) => toast(e.message, true)));
+
+function localDate(zone, when = new Date()) {
+  const parts = Object.fromEntries(new Intl.DateTimeFormat("en", { timeZone: zone, year: "numeric", month: "2-digit",
+    day: "2-digit" }).formatToParts(when).map((p) => [p.type, p.value]));
+  return `${parts.year}-${parts.month}-${parts.day}`;
+}
+
+// The calendar: per day its window (the line's local time), the sorties and towers planned, the towers
+// flown and those due; today highlighted.
+async function showCampaign(id) {
+  const c = await api(`/campaigns/${id}`);
+  state.campaign = c;
+  const today = localDate(c.time_zone);
+  const hm = (iso) => new Date(iso).toLocaleTimeString([], { timeZone: c.time_zone, hour: "2-digit", minute: "2-digit", hour12: false });
+  const names = c.vehicle_ids.map((v) => state.vehicles.find((x) => x.id === v)?.name || `#${v}`).join(", ");
+  $("campaign-note").textContent = `${c.time_zone} · ${names}${c.enabled ? "" : " · disabled"}`;
+  $("calendar").tBodies[0].replaceChildren(...c.calendar.map((day) => {
+    const tr = document.createElement("tr");
+    tr.dataset.date = day.date;
+    if (day.date === today) tr.className = "today";
+    const planned = text("td", `${day.planned_sorties} · ${day.planned_towers}`);
+    planned.title = `${day.planned_sorties} sorties, ${day.planned_towers} towers`
+      + (day.plan_id ? ` (fleet plan #${day.plan_id})` : "");
+    tr.append(text("td", day.date.slice(5)), text("td", `${hm(day.window_opens)}–${hm(day.window_closes)}`), planned,
+      text("td", String(day.flown_towers)), text("td", day.due_towers === null ? "–" : String(day.due_towers)));
+    return tr;
+  }));
+  $("calendar").hidden = false;
+  $("campaign-plan-btn").hidden = !can("planner");
+  updateButtons();
+}
+
+$("campaign-plan-btn").addEventListener("click", async () => {
+  const c = state.campaign;
+  $("campaign-plan-btn").disabled = true;
+  try {
+    const accepted = await api(`/campaigns/${c.id}/plans`, { method: "POST", body: {} });
+    if (!accepted) { toast("No tower is due on the next day."); return; }
+    toast(`Fleet plan #${accepted.id} queued for the next day`);
+    let plan;
+    do {
+      await sleep(500);
+      plan = await api(`/plans/${accepted.id}`);
+    } while (plan.status === "queued" || plan.status === "running");
+    if (plan.status !== "done") toast(`fleet plan ${plan.id} ${plan.status}: ${plan.status_reason || ""}`, true);
+    await showCampaign(c.id);
+  } catch (e) { toast(e.message, true); } finally { updateButtons(); }
 });
 
 if (state.key) signIn(state.key).catch(() => { sessionStorage.removeItem(KEY); state.key = null; });

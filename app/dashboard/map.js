@@ -25,7 +25,9 @@ export class LineMap {
     this.scaleText = scaleText;
     this.line = null;       // {towers: [{id, number, lat, lon, p_high}], hangars: [...]}
     this.sorties = [];      // [{seq, coords: [[lon, lat], ...]}]
-    this.vehicle = null;    // {lat, lon, label}
+    this.vehicle = null;    // {lat, lon, label}: the one dispatch the Live panel follows
+    this.fleet = [];        // [{id, name, lat, lon, state, label}]: every vehicle shown, at its reported place
+    this.tracks = [];       // [{id, colour, route: [[[lon, lat], ...], ...], flown: [[lon, lat], ...]}]
     this.view = null;       // {x, y, w, h} in metres
     this.installPanZoom();
     new ResizeObserver(() => this.render()).observe(svg);
@@ -40,6 +42,8 @@ export class LineMap {
     this.line = line;
     this.sorties = [];
     this.vehicle = null;
+    this.fleet = [];
+    this.tracks = [];
     const pts = [...line.towers, ...line.hangars];
     if (!pts.length) { this.view = null; this.render(); return; }
     const lats = pts.map((p) => p.lat), lons = pts.map((p) => p.lon);
@@ -60,6 +64,16 @@ export class LineMap {
   setSorties(sorties) { this.sorties = sorties; this.render(); }
 
   setVehicle(vehicle) { this.vehicle = vehicle; this.render(); }
+
+  // Several vehicles at once, each marker coloured by its state (docked, flying, charging, unavailable).
+  setFleet(vehicles) { this.fleet = vehicles; this.render(); }
+
+  // Several dispatches at once: each one's planned route (dashed) and the track it has flown (solid).
+  setTracks(tracks) { this.tracks = tracks; this.render(); }
+
+  path(coords) {
+    return coords.map(([lon, lat], k) => `${k ? "L" : "M"}${this.project(lat, lon).join(" ")}`).join("");
+  }
 
   // metres per screen pixel, and the viewBox that keeps the aspect of the element
   frame() {
@@ -105,6 +119,15 @@ export class LineMap {
           "stroke-width": 2.5 * mpp, "marker-mid": `url(#arrow-${i})` }, g);
       }
     }
+    const tracks = el("g", { id: "tracks" }, svg);
+    for (const t of this.tracks) {
+      const g = el("g", { class: "track", "data-id": t.id }, tracks);
+      for (const part of t.route) {
+        el("path", { d: this.path(part), stroke: t.colour, "stroke-width": 2 * mpp,
+          "stroke-dasharray": `${6 * mpp} ${4 * mpp}`, class: "planned" }, g);
+      }
+      if (t.flown.length > 1) el("path", { d: this.path(t.flown), stroke: t.colour, "stroke-width": 3.5 * mpp, class: "flown" }, g);
+    }
     const towers = el("g", { id: "towers" }, svg);
     const showLabels = line.towers.length <= 60 || mpp < 15;
     for (const t of line.towers) {
@@ -124,6 +147,15 @@ export class LineMap {
         class: `hangar ${h.status}` }, hangars);
       const label = el("text", { x: x + 10 * mpp, y: y + 4 * mpp, "font-size": 11 * mpp, class: "hlabel" }, hangars);
       label.textContent = `${h.name} · ${h.battery_sets} sets`;
+    }
+    const fleet = el("g", { id: "fleet-markers" }, svg);
+    for (const v of this.fleet) {
+      const [x, y] = this.project(v.lat, v.lon);
+      const g = el("g", { class: `vehicle-marker state-${v.state}`, "data-id": v.id, "data-name": v.name,
+        "data-lat": v.lat, "data-lon": v.lon, transform: `translate(${x} ${y}) scale(${mpp})` }, fleet);
+      el("circle", { r: 7, class: "vbody" }, g);
+      el("text", { x: 10, y: -8, class: "vlabel" }, g).textContent = v.name;
+      el("title", {}, g).textContent = v.label;
     }
     if (this.vehicle) {
       const [x, y] = this.project(this.vehicle.lat, this.vehicle.lon);
