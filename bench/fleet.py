@@ -2,20 +2,26 @@
 (`bench.fleet_ortools`) at equal wall time, M = 1..5 vehicles; both solvers' schedules are judged by
 `planner.fleet.check`, never by their own figures.
 
-The fleet: vehicles spread along the line's hangars (vehicle k of M at hangar (2k + 1) m // 2M), every
-hangar with 2 spare packs, a recharge of 1 h, 1 pad (more where vehicles start) and 2 min on the pad
-between sorties. OR-Tools models neither packs nor pads: its sorties fly back to back and the check
-says whether that keeps them. Model building (and our numba JIT load, one short solve first) is done
-before each clock starts. Our solver's half imports lazily, so that the OR-Tools half runs on its own.
-Needs the `peers` extra for OR-Tools. Usage:
+The fleet: vehicles spread along the line's hangars (vehicle k of M at hangar (2k + 1) m // 2M), 2 min
+on the pad between sorties, and one of two kinds of docks (`--docks`):
+- open: no recharge (a landed pack is charged at once), M spare packs and M pads at every hangar, so
+  that packs and pads never bind. OR-Tools models neither; here its relaxation is exact and the check
+  judges both solvers by the same rules.
+- real: 2 spare packs, a recharge of 1 h, 1 pad (more where vehicles start). Our solver alone: OR-Tools
+  cannot model packs nor pads, so it is skipped there.
+Model building (and our numba JIT load, one short solve first) is done before each clock starts. Our
+solver's half imports lazily, so that the OR-Tools half runs on its own. Needs the `peers` extra for
+OR-Tools. Usage:
     python bench/fleet.py [--instances line499 corridor2000] [--vehicles 1 2 3 4 5] [--budget 30]
-                          [--solvers ours ortools] [--json FILE]
-    python bench/fleet.py --render FILE   # the table of a finished run
+                          [--solvers ours ortools] [--docks open real] [--ortools-factor 1]
+                          [--json FILE]
+    python bench/fleet.py --render FILE   # the tables of a finished run
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -29,47 +35,63 @@ from planner import Instance, parse_instance
 from planner.fleet import Fleet, FleetSchedule, check
 from planner.search import Stop
 
+DOCKS = ("open", "real")
 INSTANCES = ("line499", "corridor2000")
 VEHICLES = (1, 2, 3, 4, 5)
 BUDGET_S = 30.0
 SOLVERS = ("ours", "ortools")
 
 
-def fleet_of(instance: Instance, vehicles: int) -> Fleet:
-    """The benchmark fleet: `vehicles` spread along the hangars, 2 spare packs, 1 h recharge, 1 pad."""
+def fleet_of(instance: Instance, vehicles: int, docks: str = "open") -> Fleet:
+    """The benchmark fleet: `vehicles` spread along the hangars, 2 min on the pad between sorties, and
+    docks "open" (packs and pads never bind: no recharge, so a landed pack is charged at once and a
+    vehicle always finds one, M spare packs besides and M pads; OR-Tools' relaxation is exact) or "real"
+    (2 spare packs, 1 h recharge, 1 pad)."""
     m = instance.num_hangars
     starts = tuple((2 * k + 1) * m // (2 * vehicles) for k in range(vehicles))
+    if docks == "open":
+        return Fleet.uniform(
+            instance, starts, battery_sets=vehicles, recharge_s=0.0, pads=vehicles, swap_s=120.0
+        )
     return Fleet.uniform(instance, starts, battery_sets=2, recharge_s=3600.0, pads=1, swap_s=120.0)
 
 
-def ours(instance: Instance, fleet: Fleet, budget_s: float) -> tuple[FleetSchedule | None, float | None]:
-    from planner.fleet.solve import solve_fleet  # the other branch's heuristic, imported when run
+Run = tuple[FleetSchedule | None, float | None, dict[str, Any]]
+
+
+def ours(instance: Instance, fleet: Fleet, budget_s: float) -> Run:
+    from planner.fleet.solve import solve_fleet  # imported when run, so that OR-Tools runs on its own
 
     solve_fleet(instance, fleet, stop=Stop(time_limit_s=None, max_iterations=1))  # numba JIT load
     result = solve_fleet(instance, fleet, stop=Stop(time_limit_s=budget_s), seed=0)
-    return result.schedule, result.first_feasible_s
+    return result.schedule, result.first_feasible_s, {"search_s": round(result.search_s, 2)}
 
 
-def ortools(instance: Instance, fleet: Fleet, budget_s: float) -> tuple[FleetSchedule | None, float | None]:
-    from bench.fleet_ortools import FleetModel
+def ortools(instance: Instance, fleet: Fleet, budget_s: float) -> Run:
+    from bench.fleet_ortools import FIRST_SOLUTION, FleetModel
 
-    result = FleetModel(instance, fleet).solve(budget_s)
-    return result.schedule, result.first_feasible_s
+    model = FleetModel(instance, fleet)
+    result = model.solve(budget_s)
+    extra = {"search_s": round(result.runtime_s, 2), "reload_nodes": result.reload_nodes,
+             "first_solution": FIRST_SOLUTION}  # fmt: skip
+    return result.schedule, result.first_feasible_s, extra
 
 
-def cell(instance: Instance, vehicles: int, solver: str, budget_s: float) -> dict[str, Any]:
-    """One instance, fleet size and solver: its schedule as the checker sees it."""
-    fleet = fleet_of(instance, vehicles)
+def cell(instance: Instance, vehicles: int, solver: str, budget_s: float, docks: str) -> dict[str, Any]:
+    """One instance, fleet size, docks and solver: its schedule as the checker sees it."""
+    fleet = fleet_of(instance, vehicles, docks)
     run = ours if solver == "ours" else ortools
     began = time.perf_counter()
-    schedule, first = run(instance, fleet, budget_s)
+    schedule, first, extra = run(instance, fleet, budget_s)
     row: dict[str, Any] = {
         "instance": instance.name,
         "vehicles": vehicles,
+        "docks": docks,
         "solver": solver,
         "budget_s": budget_s,
         "wall_s": round(time.perf_counter() - began, 2),
         "first_feasible_s": first,
+        **extra,
     }
     if schedule is None:
         return {**row, "makespan_h": None, "distance_km": None, "violations": None}
@@ -85,22 +107,30 @@ def cell(instance: Instance, vehicles: int, solver: str, budget_s: float) -> dic
 
 
 def render(rows: list[dict[str, Any]]) -> str:
-    lines = [
-        "| instance | M | solver | makespan h | distance km | first feasible s | budget s | check |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        if r["violations"] is None:
-            figures, verdict = "— | —", "no schedule"
-        else:
-            figures = f"{r['makespan_h']:.2f} | {r['distance_km']:.1f}"
-            verdict = "ok" if r["violations"] == 0 else f"{r['violations']} violations"
-        first = "—" if r["first_feasible_s"] is None else f"{r['first_feasible_s']:.2f}"
-        lines.append(
-            f"| {r['instance']} | {r['vehicles']} | {r['solver']} | {figures} | {first} | "
-            f"{r['budget_s']:g} | {verdict} |"
-        )
-    return "\n".join(lines)
+    """One table per kind of docks, in the order the rows came."""
+    tables = []
+    for docks in dict.fromkeys(r.get("docks", "real") for r in rows):
+        lines = [
+            f"docks: {docks}",
+            "",
+            "| instance | M | solver | makespan h | distance km | first feasible s | budget s | check ok |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in rows:
+            if r.get("docks", "real") != docks:
+                continue
+            if r["violations"] is None:
+                figures, verdict = "— | —", "no schedule"
+            else:
+                figures = f"{r['makespan_h']:.2f} | {r['distance_km']:.1f}"
+                verdict = "yes" if r["violations"] == 0 else f"no: {r['violations']} violations"
+            first = "—" if r["first_feasible_s"] is None else f"{r['first_feasible_s']:.2f}"
+            lines.append(
+                f"| {r['instance']} | {r['vehicles']} | {r['solver']} | {figures} | {first} | "
+                f"{r['budget_s']:g} | {verdict} |"
+            )
+        tables.append("\n".join(lines))
+    return "\n\n".join(tables)
 
 
 def main() -> None:
@@ -109,6 +139,10 @@ def main() -> None:
     parser.add_argument("--vehicles", nargs="+", type=int, default=list(VEHICLES))
     parser.add_argument("--budget", type=float, default=BUDGET_S)
     parser.add_argument("--solvers", nargs="+", choices=SOLVERS, default=list(SOLVERS))
+    parser.add_argument("--docks", nargs="+", choices=DOCKS, default=["open"])
+    parser.add_argument(
+        "--ortools-factor", type=float, default=1.0, help="OR-Tools' budget as a multiple of ours"
+    )
     parser.add_argument("--json", type=Path, help="append each cell as a JSON line")
     parser.add_argument("--render", type=Path, help="print the table of a finished run and stop")
     args = parser.parse_args()
@@ -118,14 +152,16 @@ def main() -> None:
     rows = []
     for name in args.instances:
         instance = parse_instance(build(name))
-        for vehicles in args.vehicles:
-            for solver in args.solvers:
-                row = cell(instance, vehicles, solver, args.budget)
-                rows.append(row)
-                print(json.dumps(row), flush=True)
-                if args.json:
-                    with args.json.open("a") as fh:
-                        fh.write(json.dumps(row) + "\n")
+        for docks, vehicles, solver in itertools.product(args.docks, args.vehicles, args.solvers):
+            if solver == "ortools" and docks != "open":
+                continue  # OR-Tools models no packs nor pads: only where they never bind
+            budget = args.budget * (args.ortools_factor if solver == "ortools" else 1.0)
+            row = cell(instance, vehicles, solver, budget, docks)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+            if args.json:
+                with args.json.open("a") as fh:
+                    fh.write(json.dumps(row) + "\n")
     print(render(rows))
 
 

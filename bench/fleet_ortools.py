@@ -1,29 +1,34 @@
 """OR-Tools routing as a fleet peer: M vehicles, battery swaps as optional hangar nodes, the makespan as
 the global span of a time dimension; its routes become a `FleetSchedule` for `planner.fleet.check`.
 
-Nodes: one start node per vehicle (its start hangar), the towers, `copies` optional reload nodes per
-hangar (disjunction, penalty 0; any vehicle may use any), and one end node shared by all vehicles (land
+Nodes: one start node per vehicle (its start hangar), the towers, optional reload nodes per hangar
+(disjunction, penalty 0; any vehicle may use any), and one end node shared by all vehicles (land
 anywhere: from a tower the quickest landing, from a hangar node nothing more). Arcs between two hangar
-nodes are removed, as in `bench.peers_ortools`: an empty hop never shortens these lines' schedules, and
-with them PATH_CHEAPEST_ARC finds no first solution.
+nodes are removed, as in `bench.peers_ortools`: an empty hop never shortens these lines' schedules.
+A hangar's copies (`reload_copies`) come from a lower bound on the sorties that land there (on line499
+195 in all, where 441 at a flat 7 a hangar let the search fly one tower a sortie).
 
 - **Energy** (centiseconds in the air, each arc rounded up, so that OR-Tools never thinks a sortie
   lighter than it is): an arc costs its leg (`Instance.leg_s`), the inspection of a tower it reaches,
-  the take-off when it leaves a hangar node, the landing when it reaches one. Every cumul is capped at
-  one battery's `usable_s`. A reload node's arcs out carry -usable, its slack lies in [0, usable], and
-  ``cumul + slack >= usable`` there, so the next sortie starts from 0 or above (the reload pattern of
-  OR-Tools' cvrp_reload example, made safe: with the slack free, a sortie could start below 0 and fly
-  more than a battery; an equality made the search find nothing on line200 in 10 s).
+  the take-off when it leaves a hangar node, the landing when it reaches one; arcs out of a reload node
+  carry -usable besides. The dimension's slack (in [0, usable], 0 at reload nodes) lets a cumul only
+  rise, and a reload node's cumul is fixed at one battery's `usable_s`: the sortie that lands there
+  used at most a battery, the next starts from 0. This is a time window, which the routing filters
+  check as they build; the cvrp_reload pattern (slack at the reload node, ``cumul + slack >= usable``
+  added as a constraint of the CP solver) is invisible to them, and with it no first solution came
+  even on paper20.
 - **Time** (centiseconds): the same arcs plus `swap_s` on the pad out of a reload node; fixed to 0 at
   the starts. The makespan is the span of the time dimension, `SetGlobalSpanCostCoefficient`
-  (coefficient 100 against the sum of arc times, which keeps vehicles off the critical path from
-  idling in the air); the arc cost is the time.
+  (coefficient 100 against the arc costs). The arc cost is the time, plus `reload_cost_s` (600 s) on
+  an arc out of a reload node, so that a battery swap is never free.
 
 Not modelled: the hangars' shared packs and recharge time, their pads, and departure limits (the
 benchmark lines have none). The schedule is the vehicles' sorties back to back; the checker then says
-whether it keeps packs and pads. The search: PARALLEL_CHEAPEST_INSERTION first (PATH_CHEAPEST_ARC,
-the single-UAV peer's, found no first solution on line200 in 5 s, even with one vehicle), then guided
-local search until the budget; OR-Tools has no seed.
+whether it keeps packs and pads (`bench.fleet` compares on docks where they never bind). The search:
+PARALLEL_CHEAPEST_INSERTION first (on line499 in 10 s, one and three vehicles, the only one of it,
+SAVINGS and LOCAL_CHEAPEST_INSERTION to find a solution; LOCAL_CHEAPEST_COST_INSERTION found none
+either), then guided local search until the budget; OR-Tools has no seed, and it is never warm-started
+from our routes.
 """
 
 from __future__ import annotations
@@ -42,7 +47,9 @@ from planner.fleet.check import price
 
 CS = 100  # centiseconds per second
 SPAN_COEFFICIENT = 100
-FIRST_SOLUTION = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
+FIRST_SOLUTION = "PARALLEL_CHEAPEST_INSERTION"
+COPY_FACTOR = 1.0
+RELOAD_COST_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -53,6 +60,7 @@ class OrToolsFleetResult:
     schedule: FleetSchedule | None
     first_feasible_s: float | None
     runtime_s: float
+    reload_nodes: int
 
 
 def leg_matrix(instance: Instance) -> np.ndarray:
@@ -64,24 +72,34 @@ def leg_matrix(instance: Instance) -> np.ndarray:
     return np.array([[instance.leg_s(p, q) for q in range(size)] for p in range(size)])
 
 
-def reload_copies(instance: Instance, vehicles: int, leg: np.ndarray) -> int:
-    """Reload nodes per hangar: twice a hangar's fair share of the sorties the line needs, plus one.
-    Sorties: the towers' inspections and the spans between them over one battery, plus one partly
-    filled last sortie per vehicle."""
-    n, uav = instance.num_towers, instance.uav
-    spans = float(np.diag(leg[:n, :n], 1).sum())
-    sorties = math.ceil((float(instance.inspect_s.sum()) + spans) / (0.8 * uav.usable_s)) + vehicles
-    return min(sorties, 2 * math.ceil(sorties / instance.num_hangars) + 1)
+def reload_copies(instance: Instance, leg: np.ndarray, factor: float = 1.0) -> np.ndarray:
+    """Reload nodes per hangar, from a lower bound on the sorties that land there: each tower is given to
+    its nearest hangar, and a hangar's towers (their inspections and the spans between consecutive ones
+    of them) fill at least ceil(work / usable) batteries; `factor` times that, rounded up, plus one."""
+    n, m, uav = instance.num_towers, instance.num_hangars, instance.uav
+    near = np.argmin(leg[:n, n:], axis=1)
+    work = np.bincount(near, np.asarray(instance.inspect_s, np.float64), minlength=m)
+    same = near[:-1] == near[1:]
+    work += np.bincount(near[:-1][same], np.diag(leg[:n, :n], 1)[same], minlength=m)
+    bound = np.ceil(work / uav.usable_s)
+    return (np.ceil(factor * bound) + 1).astype(np.int64)
 
 
 class FleetModel:
     """The routing model of one instance and fleet, built once and solvable at any time budget."""
 
-    def __init__(self, instance: Instance, fleet: Fleet, copies: int | None = None):
-        self.instance, self.fleet = instance, fleet
+    def __init__(
+        self,
+        instance: Instance,
+        fleet: Fleet,
+        copy_factor: float = COPY_FACTOR,
+        reload_cost_s: float = RELOAD_COST_S,
+        first_solution: str = FIRST_SOLUTION,
+    ):
+        self.instance, self.fleet, self.first_solution = instance, fleet, first_solution
         n, m, k = instance.num_towers, instance.num_hangars, fleet.size
         leg = leg_matrix(instance)
-        self.copies = copies if copies is not None else reload_copies(instance, k, leg)
+        self.copies = reload_copies(instance, leg, copy_factor)
         # node -> instance node number (towers first, then hangars); the end node maps to -1
         self.nodes = np.array(
             [*(n + s for s in fleet.starts), *range(n), *np.repeat(np.arange(n, n + m), self.copies), -1],
@@ -118,21 +136,19 @@ class FleetModel:
         self.manager = pywrapcp.RoutingIndexManager(size, k, list(range(k)), [end] * k)
         self.routing = pywrapcp.RoutingModel(self.manager)
         clock = self.routing.RegisterTransitMatrix(time_cs.tolist())
-        self.routing.SetArcCostEvaluatorOfAllVehicles(clock)
+        cost_cs = time_cs.copy()
+        cost_cs[reload, :end] += round(reload_cost_s * CS)
+        self.routing.SetArcCostEvaluatorOfAllVehicles(self.routing.RegisterTransitMatrix(cost_cs.tolist()))
         self.routing.AddDimension(clock, 0, int(time_cs.sum(axis=1).max()) * size, True, "time")
         self.routing.GetDimensionOrDie("time").SetGlobalSpanCostCoefficient(SPAN_COEFFICIENT)
         battery = self.routing.RegisterTransitMatrix(energy_cs.tolist())
         self.routing.AddDimension(battery, usable, usable, True, "energy")
         dim = self.routing.GetDimensionOrDie("energy")
-        solver = self.routing.solver()
-        for node in range(k, end):
-            index = self.manager.NodeToIndex(node)
-            if reload[node]:
-                dim.SlackVar(index).SetRange(0, usable)
-                solver.Add(dim.CumulVar(index) + dim.SlackVar(index) >= usable)
-                self.routing.AddDisjunction([index], 0)
-            else:
-                dim.SlackVar(index).SetValue(0)
+        for node in np.flatnonzero(reload):
+            index = self.manager.NodeToIndex(int(node))
+            dim.CumulVar(index).SetValue(usable)
+            dim.SlackVar(index).SetValue(0)
+            self.routing.AddDisjunction([index], 0)
         reloads = [self.manager.NodeToIndex(node) for node in range(k + n, end)]
         for v in range(k):
             self.routing.NextVar(self.routing.Start(v)).RemoveValues(reloads)
@@ -150,11 +166,11 @@ class FleetModel:
 
         self.routing.AddAtSolutionCallback(found)
         params = search_parameters(budget_s)
-        params.first_solution_strategy = FIRST_SOLUTION
+        params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, self.first_solution)
         solution = self.routing.SolveWithParameters(params)
         runtime = time.perf_counter() - began
         schedule = None if solution is None else self.schedule(solution)
-        return OrToolsFleetResult(schedule, first[0] if first else None, runtime)
+        return OrToolsFleetResult(schedule, first[0] if first else None, runtime, int(self.copies.sum()))
 
     def schedule(self, solution: pywrapcp.Assignment) -> FleetSchedule:
         """Each vehicle's route as sorties back to back from time 0, priced by the checker's `price`."""
