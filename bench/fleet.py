@@ -14,7 +14,7 @@ solver's half imports lazily, so that the OR-Tools half runs on its own. Needs t
 OR-Tools. Usage:
     python bench/fleet.py [--instances line499 corridor2000] [--vehicles 1 2 3 4 5] [--budget 30]
                           [--solvers ours ortools] [--docks open real] [--ortools-factor 1]
-                          [--json FILE]
+                          [--at-end] [--json FILE]
     python bench/fleet.py --render FILE   # the tables of a finished run
 """
 
@@ -42,13 +42,14 @@ BUDGET_S = 30.0
 SOLVERS = ("ours", "ortools")
 
 
-def fleet_of(instance: Instance, vehicles: int, docks: str = "open") -> Fleet:
+def fleet_of(instance: Instance, vehicles: int, docks: str = "open", at_end: bool = False) -> Fleet:
     """The benchmark fleet: `vehicles` spread along the hangars, 2 min on the pad between sorties, and
     docks "open" (packs and pads never bind: no recharge, so a landed pack is charged at once and a
     vehicle always finds one, M spare packs besides and M pads; OR-Tools' relaxation is exact) or "real"
-    (2 spare packs, 1 h recharge, 1 pad)."""
+    (2 spare packs, 1 h recharge, 1 pad). `at_end`: vehicle k at hangar k m // M, the first at the line's
+    end (hangar 0, the instance's own start)."""
     m = instance.num_hangars
-    starts = tuple((2 * k + 1) * m // (2 * vehicles) for k in range(vehicles))
+    starts = tuple((2 * k + (0 if at_end else 1)) * m // (2 * vehicles) for k in range(vehicles))
     if docks == "open":
         return Fleet.uniform(
             instance, starts, battery_sets=vehicles, recharge_s=0.0, pads=vehicles, swap_s=120.0
@@ -77,9 +78,11 @@ def ortools(instance: Instance, fleet: Fleet, budget_s: float) -> Run:
     return result.schedule, result.first_feasible_s, extra
 
 
-def cell(instance: Instance, vehicles: int, solver: str, budget_s: float, docks: str) -> dict[str, Any]:
+def cell(
+    instance: Instance, vehicles: int, solver: str, budget_s: float, docks: str, at_end: bool = False
+) -> dict[str, Any]:
     """One instance, fleet size, docks and solver: its schedule as the checker sees it."""
-    fleet = fleet_of(instance, vehicles, docks)
+    fleet = fleet_of(instance, vehicles, docks, at_end)
     run = ours if solver == "ours" else ortools
     began = time.perf_counter()
     schedule, first, extra = run(instance, fleet, budget_s)
@@ -87,6 +90,7 @@ def cell(instance: Instance, vehicles: int, solver: str, budget_s: float, docks:
         "instance": instance.name,
         "vehicles": vehicles,
         "docks": docks,
+        "starts": list(fleet.starts),
         "solver": solver,
         "budget_s": budget_s,
         "wall_s": round(time.perf_counter() - began, 2),
@@ -126,7 +130,8 @@ def render(rows: list[dict[str, Any]]) -> str:
                 verdict = "yes" if r["violations"] == 0 else f"no: {r['violations']} violations"
             first = "—" if r["first_feasible_s"] is None else f"{r['first_feasible_s']:.2f}"
             lines.append(
-                f"| {r['instance']} | {r['vehicles']} | {r['solver']} | {figures} | {first} | "
+                f"| {r['instance']} | {r['vehicles']}{' (H0)' if r.get('starts', [1])[0] == 0 else ''} | "
+                f"{r['solver']} | {figures} | {first} | "
                 f"{r['budget_s']:g} | {verdict} |"
             )
         tables.append("\n".join(lines))
@@ -143,6 +148,9 @@ def main() -> None:
     parser.add_argument(
         "--ortools-factor", type=float, default=1.0, help="OR-Tools' budget as a multiple of ours"
     )
+    parser.add_argument(
+        "--at-end", action="store_true", help="the first vehicle at hangar 0, the rest k m // M"
+    )
     parser.add_argument("--json", type=Path, help="append each cell as a JSON line")
     parser.add_argument("--render", type=Path, help="print the table of a finished run and stop")
     args = parser.parse_args()
@@ -156,7 +164,7 @@ def main() -> None:
             if solver == "ortools" and docks != "open":
                 continue  # OR-Tools models no packs nor pads: only where they never bind
             budget = args.budget * (args.ortools_factor if solver == "ortools" else 1.0)
-            row = cell(instance, vehicles, solver, budget, docks)
+            row = cell(instance, vehicles, solver, budget, docks, args.at_end)
             rows.append(row)
             print(json.dumps(row), flush=True)
             if args.json:
