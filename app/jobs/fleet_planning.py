@@ -21,6 +21,7 @@ from app.models.status import PlanStatus
 from app.schemas.plan import FleetPart, FleetVehiclePart, PlanResult, SortieResult
 from app.services.dispatches import build_flyable
 from app.services.plan_views import stored_result
+from app.services.plans import PLAN_SETTINGS
 from planner import Instance, Weights, evaluate, parse_instance
 from planner.fleet import solve_fleet, timetable
 from planner.fleet.campaign import by_days
@@ -219,16 +220,8 @@ def _vehicle_plan(
     )
     request = fleet_plan.request or {}
     child = Plan(
-        line_id=fleet_plan.line_id,
-        uav_profile_id=fleet_plan.uav_profile_id,
+        **{name: getattr(fleet_plan, name) for name in PLAN_SETTINGS},
         start_hangar_id=hangar_ids[sorties[0]["from"]],
-        alpha=fleet_plan.alpha,
-        beta=fleet_plan.beta,
-        risk_term=fleet_plan.risk_term,
-        solver=fleet_plan.solver,
-        time_limit_s=fleet_plan.time_limit_s,
-        max_iterations=fleet_plan.max_iterations,
-        seed=fleet_plan.seed,
         request={
             "hangar_ids": request.get("hangar_ids"),
             "towers": towers,

@@ -17,7 +17,6 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
 from app.models import Dispatch, Hangar, Plan, Vehicle
@@ -102,33 +101,15 @@ def create_fleet_plan(
         session, data.line_id, data.uav_profile_id, data.hangar_ids, start_id
     )
     fleet = fleet_request(vehicles, hangars, swap_s)
-    plan = Plan(
-        line_id=data.line_id,
-        uav_profile_id=data.uav_profile_id,
-        start_hangar_id=start.id,
-        alpha=data.alpha,
-        beta=data.beta,
-        risk_term=data.risk_term,
-        solver=data.solver,
-        time_limit_s=data.time_limit_s,
-        max_iterations=data.max_iterations,
-        seed=data.seed,
-        request={
-            "hangar_ids": [h.id for h in hangars],
-            "towers": None if towers is None else list(towers),
-            "wind": None if data.wind is None else data.wind.model_dump(),
-            "vehicle_id": None,
-            "fleet": fleet,
-            "campaign": campaign,
-        },
-        status=PlanStatus.QUEUED,
-        replica=replica,
-    )
-    session.add(plan)
-    session.flush()
-    plan_id = plan.id
-    after_commit(session, lambda: queue.submit(plan_id))
-    return plan
+    request = {
+        "hangar_ids": [h.id for h in hangars],
+        "towers": None if towers is None else list(towers),
+        "wind": None if data.wind is None else data.wind.model_dump(),
+        "vehicle_id": None,
+        "fleet": fleet,
+        "campaign": campaign,
+    }
+    return plans.queue_plan(session, data, start.id, request, queue, replica)
 
 
 def fleet_instance(instance: dict[str, Any], fleet: dict[str, Any]) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from app.jobs.queue import JobQueue
 from app.models import Hangar, Line, Plan, Tower, UavProfile, Vehicle
 from app.models.base import utcnow
 from app.models.status import PLAN_FINISHED, PlanStatus
+from app.schemas.fleet_plan import FleetPlanCreate
 from app.schemas.plan import PlanCreate, RouteEvaluate
 from app.services import crud
 from app.services import lines as line_service
@@ -320,26 +321,33 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: st
     if ferry_from is not None:
         assert vehicle is not None
         check_ferry(profile, vehicle, wind, ferry_from, start)
+    request = {
+        "hangar_ids": [h.id for h in hangars],
+        "towers": None if left is None else list(left.towers),
+        "wind": wind,
+        "vehicle_id": data.vehicle_id,
+        "after_dispatch_id": data.after_dispatch_id,
+        "ferry_from": None if ferry_from is None else ferry_from.id,
+        "warnings": warnings,
+    }
+    return queue_plan(session, data, start.id, request, queue, replica)
+
+
+def queue_plan(
+    session: Session,
+    data: PlanCreate | FleetPlanCreate,
+    start_hangar_id: int,
+    request: dict[str, Any],
+    queue: JobQueue,
+    replica: str,
+) -> Plan:
+    """Store a queued plan of the request's line, profile, weights and solver settings, starting at
+    `start_hangar_id`, with what its job builds the instance of (`request`), and queue its job once
+    committed."""
     plan = Plan(
-        line_id=data.line_id,
-        uav_profile_id=data.uav_profile_id,
-        start_hangar_id=start.id,
-        alpha=data.alpha,
-        beta=data.beta,
-        risk_term=data.risk_term,
-        solver=data.solver,
-        time_limit_s=data.time_limit_s,
-        max_iterations=data.max_iterations,
-        seed=data.seed,
-        request={
-            "hangar_ids": [h.id for h in hangars],
-            "towers": None if left is None else list(left.towers),
-            "wind": wind,
-            "vehicle_id": data.vehicle_id,
-            "after_dispatch_id": data.after_dispatch_id,
-            "ferry_from": None if ferry_from is None else ferry_from.id,
-            "warnings": warnings,
-        },
+        **data.model_dump(include=set(PLAN_SETTINGS)),
+        start_hangar_id=start_hangar_id,
+        request=request,
         status=PlanStatus.QUEUED,
         replica=replica,
     )
@@ -348,6 +356,20 @@ def create_plan(session: Session, data: PlanCreate, queue: JobQueue, replica: st
     plan_id = plan.id
     after_commit(session, lambda: queue.submit(plan_id))
     return plan
+
+
+PLAN_SETTINGS = (
+    "line_id",
+    "uav_profile_id",
+    "alpha",
+    "beta",
+    "risk_term",
+    "solver",
+    "time_limit_s",
+    "max_iterations",
+    "seed",
+)
+"""The columns a plan takes from its request as given (and a fleet plan's vehicles' plans from it)."""
 
 
 def plan_instance(session: Session, plan: Plan) -> tuple[dict[str, Any], int]:
