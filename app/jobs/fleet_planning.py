@@ -82,21 +82,8 @@ def planner_fleet_solve(
             return out
         days = list(cut.schedules)
         out["left"] = [instance.tower_ids[t] for route in cut.left for _, _, towers in route for t in towers]
-    out["days"] = [[_sortie(s) for s in day.sorties] for day in days]
+    out["days"] = [[s.to_dict() for s in day.sorties] for day in days]
     return out
-
-
-def _sortie(s: Any) -> dict[str, Any]:
-    return {
-        "vehicle": s.vehicle,
-        "from": s.from_hangar,
-        "to": s.to_hangar,
-        "towers": list(s.towers),
-        "depart_s": s.depart_s,
-        "land_s": s.land_s,
-        "distance_m": s.distance_m,
-        "energy_s": s.energy_s,
-    }
 
 
 def part_instance(instance: dict[str, Any], towers: list[str], start: str) -> dict[str, Any]:

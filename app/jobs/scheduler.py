@@ -90,6 +90,11 @@ def run_schedule(
     except DomainError as exc:
         session.rollback()
         notes.append(exc.detail)
+    _record(session, run, notes)
+
+
+def _record(session: Session, run: ScheduleRun, notes: list[str]) -> None:
+    """Commit the run with what went wrong, if anything."""
     run.error = "; ".join(notes)[:2000] or None
     session.add(run)
     session.commit()
@@ -115,9 +120,7 @@ def _campaign_night(
     except DomainError as exc:
         session.rollback()
         notes.append(exc.detail)
-    run.error = "; ".join(notes)[:2000] or None
-    session.add(run)
-    session.commit()
+    _record(session, run, notes)
 
 
 def run_due(

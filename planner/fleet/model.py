@@ -24,6 +24,7 @@ time until the last inspection plus the flight home, which a day's flight window
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -110,6 +111,19 @@ class TimedSortie:
     land_s: float
     distance_m: float
     energy_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON, hangars as `from` and `to` (as in the plan-result JSON's sorties)."""
+        return {
+            "vehicle": self.vehicle,
+            "from": self.from_hangar,
+            "to": self.to_hangar,
+            "towers": list(self.towers),
+            "depart_s": self.depart_s,
+            "land_s": self.land_s,
+            "distance_m": self.distance_m,
+            "energy_s": self.energy_s,
+        }
 
 
 @dataclass(frozen=True)

@@ -84,15 +84,7 @@ class FleetResult:
         vehicles: dict[str, list[dict[str, Any]]] = {}
         for s in self.schedule.sorties if self.schedule else ():
             vehicles.setdefault(s.vehicle, []).append(
-                {
-                    "from": s.from_hangar,
-                    "to": s.to_hangar,
-                    "towers": list(s.towers),
-                    "depart_s": s.depart_s,
-                    "land_s": s.land_s,
-                    "distance_m": s.distance_m,
-                    "energy_s": s.energy_s,
-                }
+                {k: v for k, v in s.to_dict().items() if k != "vehicle"}
             )
         return {
             "vehicles": vehicles,
