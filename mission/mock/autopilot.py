@@ -203,10 +203,14 @@ class MockAutopilot:
         now = time.monotonic()
         with self._lock:
             before = (self.flight.armed, self._landed_state(), self.flight.mode)
+            gps_before = self.flight.failsafes.gps_lost
             self._simulate((now - self._last) * self.speedup)
             self._count_flights()
             self._link_faults()
             self._gps_faults()
+            if self.flight.failsafes.gps_lost != gps_before:  # before any mode the loss leads to
+                self._send_stream(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
+                self._send_stream(mavlink.MAVLINK_MSG_ID_GPS_RAW_INT)
             if (
                 self.flight.armed,
                 self._landed_state(),
