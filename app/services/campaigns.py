@@ -10,7 +10,7 @@ actually flown.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import date, datetime, time, timedelta
 from zoneinfo import ZoneInfo
 
@@ -60,14 +60,15 @@ def last_inspections(session: Session, campaign: Campaign) -> dict[str, date]:
     return last
 
 
-def due_on(session: Session, campaign: Campaign, day: date) -> list[str]:
-    """The line's towers due on `day` by the campaign's revisit rule, most overdue first."""
+def due_by(session: Session, campaign: Campaign) -> Callable[[date], list[str]]:
+    """The line's towers due on a day by the campaign's revisit rule, most overdue first; the towers,
+    their risk and their last inspections are read once, for every day asked."""
     towers = line_service.line_towers(session, campaign.line_id)
     risk = line_service.latest_risk(session, [t.id for t in towers])
     p = {str(t.number): (risk[t.id].p_high if t.id in risk else 1.0) for t in towers}
     last: dict[str, date | None] = dict(last_inspections(session, campaign))
     rule = [(float(least), int(days)) for least, days in campaign.revisit]
-    return due_towers(last, p, day, rule)
+    return lambda day: due_towers(last, p, day, rule)
 
 
 def create_campaign(
@@ -109,7 +110,7 @@ def plan_day(
         raise InvalidInput(
             f"day: {day} is outside campaign {campaign.id} ({campaign.start_date} to {end})", "day"
         )
-    due = due_on(session, campaign, day)
+    due = due_by(session, campaign)(day)
     if not due:
         return None
     opens, closes = window(campaign, day)
@@ -173,6 +174,7 @@ def calendar(session: Session, campaign: Campaign, today: date) -> list[Campaign
             .order_by(Plan.campaign_day, Plan.id)
         )
     )
+    due_on = due_by(session, campaign)
     out = []
     for day in dates(campaign, campaign.start_date):
         opens, closes = window(campaign, day)
@@ -206,7 +208,7 @@ def calendar(session: Session, campaign: Campaign, today: date) -> list[Campaign
                 vehicle_plan_ids=[p.id for p in parts],
                 dispatch_ids=[d.id for d in flights],
                 flown_towers=sum(len((d.state or {}).get("inspected", [])) for d in flights),
-                due_towers=None if day < today else len(due_on(session, campaign, day)),
+                due_towers=None if day < today else len(due_on(day)),
             )
         )
     return out
