@@ -15,6 +15,7 @@ const state = {
   fleetPlan: null, fleetFlown: null, campaign: null, confirmAction: null, ticks: 0,
 };
 const map = new LineMap($("map-svg"), $("scale-bar"), $("scale-text"));
+window.tpMap = map;  // what the map draws, for tests and scripts (LineMap.counts)
 
 class ApiError extends Error {}
 

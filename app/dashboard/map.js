@@ -174,6 +174,20 @@ export class LineMap {
     this.scaleText.textContent = metres >= 1000 ? `${metres / 1000} km` : `${metres} m`;
   }
 
+  // What is drawn, for tests and scripts (window.tpMap.counts()): the towers, the hangars and their
+  // labels, the plan's sorties, the vehicle markers, the dispatches' tracks and those with a flown part.
+  counts() {
+    return {
+      towers: this.line ? this.line.towers.length : 0,
+      hangars: this.line ? this.line.hangars.length : 0,
+      hangarLabels: this.line ? this.line.hangars.map((h) => `${h.name} · ${h.battery_sets} sets`) : [],
+      sorties: this.sorties.length,
+      vehicles: this.fleet.length + (this.vehicle ? 1 : 0),
+      tracks: this.tracks.length,
+      flown: this.tracks.filter((t) => t.flown.length > 1).length,
+    };
+  }
+
   installPanZoom() {
     let drag = null;
     this.svg.addEventListener("wheel", (ev) => {

@@ -5,17 +5,14 @@ start it, and follow the flight to done. Step screenshots go to artifacts/, the 
 from __future__ import annotations
 
 import csv
-import os
 import re
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
-from playwright import sync_api
 
 from app import db
 from mission.mock.autopilot import MockAutopilot
@@ -24,17 +21,6 @@ from tests.app.conftest import LINE_CSV, REPO, make_keys
 from tests.app.test_restart import Service
 from tests.app.test_risk_and_siting import decision_table
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 ARTIFACTS = REPO / "artifacts" / "dashboard"
 SCREENSHOT = REPO / "docs" / "dashboard.png"
 OSM = "© OpenStreetMap contributors"
@@ -43,15 +29,6 @@ UAV = {"cruise_speed_mps": 15.0, "endurance_s": 900.0, "reserve_fraction": 0.2}
 WAIT_MS = 60_000
 
 pytestmark = pytest.mark.slow
-
-
-def chromium() -> Path:
-    """Debian's chromium; missing it fails under CI and skips (with the reason) elsewhere."""
-    if not CHROMIUM.exists():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{CHROMIUM} is missing: CI needs Debian's chromium (see .ci/run)")
-        pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium)")
-    return CHROMIUM
 
 
 @dataclass
@@ -144,15 +121,6 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
             mock.stop()
     finally:
         service.stop()
-
-
-@pytest.fixture
-def browser() -> Iterator[Any]:
-    path = chromium()
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(path), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 def sign_in(browser: Any, demo: Demo, role: str) -> Any:

@@ -20,9 +20,7 @@ from mission.mock.fleet import MockFleet
 from mission.plan import UavProfile
 from tests.app.conftest import make_keys
 from tests.app.test_restart import Service
-from tests.e2e.test_dashboard import TOWERS, UAV, WAIT_MS, browser, load_demo_data, shot
-
-__all__ = ["browser"]  # the Chromium fixture
+from tests.e2e.test_dashboard import TOWERS, UAV, WAIT_MS, load_demo_data, shot
 
 pytestmark = pytest.mark.slow
 LA_PAZ = "America/La_Paz"
