@@ -27,7 +27,7 @@ from sqlalchemy.pool import NullPool
 
 from app.errors import SchemaOutdated
 
-MIGRATIONS = Path(__file__).resolve().parents[1] / "migrations"
+MIGRATIONS = Path(__file__).resolve().parent / "migrations"  # inside the package: a wheel carries them
 CONNECT_TIMEOUT_S = 5
 ENGINE_TABLE_PREFIX = "procrastinate_"
 # SQLite result codes (and their extended codes) that say the file cannot be used now, not that the

@@ -10,13 +10,13 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN useradd --create-home --uid 10001 towerpatrol
 WORKDIR /opt/towerpatrol
 
-# Editable install: app/db.py finds the Alembic migrations beside the source, which a wheel leaves out.
-COPY pyproject.toml README.md alembic.ini ./
+# A plain install of the wheel built from the source, its dependencies pinned by the lock file
+# (constraints.txt); the wheel carries the migrations (app/migrations) and the dashboard's files.
+COPY pyproject.toml README.md constraints.txt ./
 COPY app ./app
 COPY planner ./planner
 COPY mission ./mission
-COPY migrations ./migrations
-RUN pip install -e . && python -m compileall -q app planner mission
+RUN pip install -c constraints.txt . && rm -rf app planner mission
 COPY docker/entrypoint.sh /usr/local/bin/towerpatrol-entrypoint
 RUN chmod 0755 /usr/local/bin/towerpatrol-entrypoint
 

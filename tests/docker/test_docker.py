@@ -64,13 +64,14 @@ def test_compose_sets_only_known_variables(compose: dict[str, Any]) -> None:
 
 
 def test_dockerfile_is_slim_non_root_and_health_checked() -> None:
-    """The image is python:3.11-slim, installs the project, runs as a user other than root, checks
+    """The image is python:3.11-slim, installs the project's wheel with the lock file's pins (not
+    editable), runs as a user other than root, checks
     /health and starts through the entrypoint script."""
     dockerfile = (DOCKER / "Dockerfile").read_text(encoding="utf-8")
     assert re.search(r"^FROM python:3\.11-slim$", dockerfile, re.M)
     users = re.findall(r"^USER (\S+)$", dockerfile, re.M)
     assert users and users[-1] not in ("root", "0")
-    assert re.search(r"^RUN pip install (-e )?\.", dockerfile, re.M)
+    assert re.search(r"^RUN pip install -c constraints\.txt \.", dockerfile, re.M)  # the wheel, locked
     assert re.search(r"^HEALTHCHECK .*\n?.*/health", dockerfile, re.M)
     assert "entrypoint" in re.search(r"^ENTRYPOINT (.+)$", dockerfile, re.M).group(1)  # type: ignore[union-attr]
 
