@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format lock clean
+.PHONY: run test lint format lock screenshot clean
 
 # Every dependency is pinned by the lock file, constraints.txt (`make lock` makes it anew from pyproject.toml).
 $(STAMP): pyproject.toml constraints.txt
@@ -35,6 +35,10 @@ lock: $(STAMP)
 	$(PY) -m pip install -q pip-tools
 	$(VENV)/bin/pip-compile -q --extra test --strip-extras --no-emit-index-url --no-emit-find-links \
 		--output-file constraints.txt pyproject.toml
+
+# the README's picture, docs/dashboard.png, taken from the demo in headless Chromium
+screenshot: $(STAMP)
+	$(PY) docs/screenshot.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
