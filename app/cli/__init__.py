@@ -14,6 +14,7 @@ from app.cli import (
     compare,
     db,
     demo,
+    exits,
     mission,
     plan,
     risk,
@@ -25,16 +26,9 @@ from app.cli import (
     worker,
 )
 
-HELP = """towerpatrol: inspection planning and flight for power-line towers from hangars.
+HELP = f"""towerpatrol: inspection planning and flight for power-line towers from hangars.
 
-Exit statuses, the same for every command:
-0 success (plan, evaluate: the route is feasible);
-1 a negative verdict (plan, evaluate: the route is infeasible; site-hangars: no layout serves every tower; \
-fly: the dispatch did not finish);
-2 bad input, or a usage error;
-3 internal error: a crash, told in one line on stderr (the traceback with --debug), or for run a service \
-or mock vehicle that stopped;
-130 interrupted (Ctrl-C)."""
+{exits.HELP}"""
 
 cli = typer.Typer(
     help=HELP,
@@ -59,8 +53,8 @@ for module in (plan, compare, risk, siting, mission, db, serve, apikey, demo, te
 
 
 def main() -> None:
-    """Run the CLI; an exception no command handled exits 3 with one line on stderr (typer itself exits 2
-    on usage errors and 130 on Ctrl-C)."""
+    """Run the CLI; an exception no command handled exits INTERNAL (3) with one line on stderr (typer
+    itself exits 2 on usage errors and 130 on Ctrl-C, as `exits.ExitCode` says)."""
     try:
         cli()
     except Exception as exc:
@@ -73,4 +67,4 @@ def main() -> None:
                 "(run with --debug for the traceback)",
                 err=True,
             )
-        sys.exit(3)
+        sys.exit(exits.ExitCode.INTERNAL)

@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.cli.exits import fail
 from app.db import make_engine, session_factory
 from app.errors import DomainError
 from app.models import ROLES
@@ -27,8 +28,7 @@ def create(
 ) -> None:
     """Create a key and print its secret (only this once)."""
     if role not in ROLES:
-        typer.echo(f"error: --role must be one of {', '.join(ROLES)}, got '{role}'", err=True)
-        raise typer.Exit(2)
+        raise fail(f"--role must be one of {', '.join(ROLES)}, got '{role}'")
     with _sessions().begin() as session:
         key, secret = access.create_key(session, name, role)
         typer.echo(f"created key {key.id} ({key.role}, '{key.name}'):", err=True)
@@ -52,8 +52,7 @@ def revoke(key_id: Annotated[int, typer.Argument(help="the key's id (see list)")
         try:
             access.revoke_key(session, key_id)
         except DomainError as exc:
-            typer.echo(f"error: {exc.detail}", err=True)
-            raise typer.Exit(2) from None
+            raise fail(exc.detail) from None
     typer.echo(f"revoked key {key_id}")
 
 

@@ -8,7 +8,8 @@ from typing import Annotated
 
 import typer
 
-from app.cli.plan import AlphaOpt, BetaOpt, InstanceArg, RiskTermOpt, fail, load, weights_of
+from app.cli.exits import fail
+from app.cli.plan import AlphaOpt, BetaOpt, InstanceArg, RiskTermOpt, load, weights_of
 from planner.baselines import PENALTY
 from planner.baselines.compare import DEFAULT_SOLVERS, Summary, check_names, compare
 from planner.search import Stop

@@ -8,6 +8,7 @@ import typer
 from sqlalchemy import Engine
 
 from app import db
+from app.cli.exits import fail
 from app.errors import SchemaOutdated
 from app.settings import Settings
 
@@ -22,8 +23,7 @@ def migrated_engine(url: str) -> Engine:
         db.check_schema(engine)
     except SchemaOutdated as exc:
         engine.dispose()
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+        raise fail(str(exc)) from None
     return engine
 
 

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from app.cli.db import migrated_engine
+from app.cli.exits import fail
 from app.errors import DomainError
 from app.services.demo import DEFAULT_VEHICLE_URLS, DemoDataMissing, DemoReport, load_demo
 from app.settings import Settings
@@ -22,11 +23,9 @@ def load_into(url: str, vehicle_urls: Sequence[str]) -> DemoReport:
     try:
         return load_demo(engine, vehicle_urls=vehicle_urls)
     except DemoDataMissing as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+        raise fail(str(exc)) from None
     except DomainError as exc:
-        typer.echo(f"error: {exc.detail}", err=True)
-        raise typer.Exit(2) from None
+        raise fail(exc.detail) from None
     finally:
         engine.dispose()
 

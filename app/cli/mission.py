@@ -10,7 +10,8 @@ from typing import Annotated, cast
 
 import typer
 
-from app.cli.plan import InstanceArg, fail, load
+from app.cli.exits import fail, verdict
+from app.cli.plan import InstanceArg, load
 from mission.build import build_plan
 from mission.checks import Limits, MissionCheckError, check_missions
 from mission.dispatch import Dispatcher, SimulatedHangar
@@ -120,7 +121,7 @@ def fly_cmd(
     typer.echo(f"dispatch {result.status}: sorties " + ", ".join(str(s) for s in result.steps))
     if result.error:
         typer.echo(f"error: {result.error}", err=True)
-    raise typer.Exit(0 if result.status == Status.DONE else 1)
+    raise verdict(result.status == Status.DONE)
 
 
 def _endpoints(listen: str | None, home: str | None, vehicles: list[str]) -> list[tuple[str, Home]]:

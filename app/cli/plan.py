@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from app.cli.exits import fail, verdict
 from planner import (
     Evaluation,
     Instance,
@@ -28,12 +29,6 @@ AlphaOpt = Annotated[float, typer.Option("--alpha", help="weight of the distance
 BetaOpt = Annotated[float, typer.Option("--beta", help="weight of the risk term")]
 RiskTermOpt = Annotated[str, typer.Option("--risk-term", help="ratio (paper eq. 3) or latency")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="print the result as JSON")]
-
-
-def fail(message: str) -> typer.Exit:
-    """Print a clear error to stderr and exit with status 2."""
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(2)
 
 
 def weights_of(alpha: float, beta: float, risk_term: str) -> Weights:
@@ -131,7 +126,7 @@ def evaluate_cmd(
         typer.echo(json.dumps(ev.to_dict(), indent=2))
     else:
         print_evaluation(ev)
-    raise typer.Exit(0 if ev.feasible else 1)
+    raise verdict(ev.feasible)
 
 
 def plan_cmd(
@@ -182,8 +177,8 @@ def plan_cmd(
     if as_json:
         typer.echo(json.dumps(result.to_dict(), indent=2))
     elif result.evaluation is None:
-        verdict = "INFEASIBLE (proven)" if result.proven_infeasible else "NO PLAN FOUND"
-        typer.echo(f"{verdict}:\n  " + "\n  ".join(result.reasons))
+        heading = "INFEASIBLE (proven)" if result.proven_infeasible else "NO PLAN FOUND"
+        typer.echo(f"{heading}:\n  " + "\n  ".join(result.reasons))
     else:
         print_evaluation(result.evaluation)
         gap = "" if result.gap is None else f", {100 * result.gap:.2f} % above it at most"
@@ -193,7 +188,7 @@ def plan_cmd(
             f"solver {result.solver}, seed {result.seed}, {result.iterations} iterations, "
             f"search {result.search_s:.2f} s, total {result.runtime_s:.2f} s"
         )
-    raise typer.Exit(0 if result.feasible else 1)
+    raise verdict(result.feasible)
 
 
 def register(cli: typer.Typer) -> None:

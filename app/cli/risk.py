@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from app.cli.plan import fail
+from app.cli.exits import fail
 
 if TYPE_CHECKING:
     from planner.risk import RiskModel

@@ -18,6 +18,7 @@ import typer
 
 from app import db
 from app.cli.demo import load_into
+from app.cli.exits import ExitCode, fail
 from app.services import access
 from app.services.demo import SimVehicle, point_vehicle, vehicle_name
 from app.settings import Settings
@@ -163,8 +164,7 @@ def run(
     try:
         sims, secret = _prepare(url, [f"udpout://127.0.0.1:{p}" for p in mock_ports])
     except (RuntimeError, ValueError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+        raise fail(str(exc)) from None
     # Handlers, not SIG_IGN (which a shell's background job inherits), so that the children start with
     # the default dispositions and a SIGINT forwarded to them stops them.
     signal.signal(signal.SIGINT, _raise_interrupt)
@@ -187,11 +187,9 @@ def run(
         sys.stdout.flush()
         while (dead := _dead(children)) is None:
             time.sleep(0.5)
-        typer.echo(f"error: {dead}", err=True)
-        raise typer.Exit(3)
+        raise RuntimeError(dead)
     except RuntimeError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(3) from None
+        raise fail(str(exc), ExitCode.INTERNAL) from None
     except KeyboardInterrupt:
         typer.echo("stopping", err=True)
     finally:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from app.cli.plan import fail
+from app.cli.exits import fail
 from planner import InstanceError, Weights, parse_instance
 
 if TYPE_CHECKING:

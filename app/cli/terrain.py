@@ -13,7 +13,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.cli.db import migrated_engine
-from app.cli.plan import fail
+from app.cli.exits import fail
 from app.db import session_factory
 from app.errors import DomainError
 from app.models import Line

@@ -20,6 +20,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app import db
 from app.cli.db import migrated_engine
+from app.cli.exits import fail
 from app.jobs.dispatching import flights
 from app.jobs.engine import DISPATCH, PLANNING, QUEUES, SCHEDULE, EngineJobQueue, Work, worker_app
 from app.jobs.local import LocalJobQueue
@@ -44,15 +45,12 @@ def worker(
     names = [q.strip() for q in queues.split(",") if q.strip()]
     unknown = sorted(set(names) - set(QUEUES)) or ([] if names else ["(none)"])
     if unknown:
-        typer.echo(f"error: unknown queue {', '.join(unknown)}; the queues are {', '.join(QUEUES)}", err=True)
-        raise typer.Exit(2)
+        raise fail(f"unknown queue {', '.join(unknown)}; the queues are {', '.join(QUEUES)}")
     if PLANNING in names and DISPATCH in names:
-        typer.echo(
-            "error: run the dispatch queue in a worker of its own: a planning worker runs one job at a "
-            "time, and a flight takes hours",
-            err=True,
+        raise fail(
+            "run the dispatch queue in a worker of its own: a planning worker runs one job at a time, and a "
+            "flight takes hours"
         )
-        raise typer.Exit(2)
     engine = migrated_engine(settings.database_url)
     if PLANNING in names or settings.job_engine == "local":
         typer.echo("worker: loading the planner kernels", err=True)
