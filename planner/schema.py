@@ -8,7 +8,7 @@ check structure only; `planner.bounds.infeasibility` says when the UAV cannot se
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Literal
@@ -120,54 +120,96 @@ class InstanceIn(_Strict):
     """[lat, lon] of the local plane's origin (crs wgs84; default the points' centroid): a part of a
     larger instance names the whole one's, so that its legs measure exactly the same."""
 
-    @model_validator(mode="after")
-    def _coordinates_match_crs(self) -> InstanceIn:
-        problems: list[str] = []
-        want, other = (("x", "y"), ("lat", "lon")) if self.crs == "local" else (("lat", "lon"), ("x", "y"))
-        for kind, items in (("tower", self.towers), ("hangar", self.hangars)):
-            for item in items:
-                missing = [k for k in want if getattr(item, k) is None]
-                extra = [k for k in other if getattr(item, k) is not None]
-                if missing:
-                    problems.append(f"{kind} '{item.id}': missing {', '.join(missing)} (crs is {self.crs})")
-                if extra:
-                    problems.append(f"{kind} '{item.id}': {', '.join(extra)} not allowed with crs {self.crs}")
-        for kind, items in (("tower", self.towers), ("hangar", self.hangars)):
-            seen: set[str] = set()
-            for item in items:
-                if item.id in seen:
-                    problems.append(f"{kind} '{item.id}': duplicate id")
-                seen.add(item.id)
-        shared = {t.id for t in self.towers} & {h.id for h in self.hangars}
-        problems += [f"id '{i}' is used by a tower and a hangar" for i in sorted(shared)]
-        if self.start_hangar not in {h.id for h in self.hangars}:
-            problems.append(f"start_hangar '{self.start_hangar}' is not a hangar of this instance")
-        if self.terrain is not None:
-            problems += self._terrain_problems()
-        if problems:
-            raise ValueError("; ".join(problems))
-        return self
 
-    def _terrain_problems(self) -> list[str]:
-        assert self.terrain is not None
-        if self.flight is None:
-            return ["terrain: needs a flight model (the flat model flies no altitudes)"]
-        known = {p.id for p in (*self.towers, *self.hangars)}
-        problems, seen = [], set()
-        for a, b, via in self.terrain.legs:
-            if self.crs == "wgs84" and any(
-                not (-90 <= p[0] <= 90 and -180 <= p[1] <= 180) for p in via or ()
-            ):
-                problems.append(f"terrain leg {a} → {b}: a via point is not a position (lat, lon)")
-            unknown = [x for x in (a, b) if x not in known]
-            if unknown:
-                problems.append(f"terrain leg {a} → {b}: '{unknown[0]}' is no tower or hangar here")
-            elif a == b:
-                problems.append(f"terrain leg {a} → {b}: a leg joins two different nodes")
-            elif frozenset((a, b)) in seen:
-                problems.append(f"terrain leg {a} → {b}: listed twice (a leg is surveyed both ways at once)")
-            seen.add(frozenset((a, b)))
-        return problems[:20]
+_KINDS = {"towers": "tower", "hangars": "hangar"}
+
+
+def _items(data: Mapping[str, Any], key: str) -> list[tuple[str, Mapping[str, Any]]]:
+    """The objects of list `key` in the raw JSON, each with the label messages name it by."""
+    value = data.get(key)
+    if not isinstance(value, list):
+        return []
+    kind = _KINDS[key]
+    out = []
+    for k, item in enumerate(value):
+        if isinstance(item, Mapping):
+            ident = item.get("id")
+            out.append((f"{kind} '{ident}'" if isinstance(ident, str) else f"{kind} #{k}", item))
+    return out
+
+
+def relation_problems(data: Any, towers_only: bool = False) -> list[str]:
+    """The problems between items of the raw instance JSON (coordinates against `crs`, duplicate and shared
+    ids, the start hangar, terrain legs), found beside each item's own so that a bad risk does not hide a
+    duplicate id. `towers_only` checks the towers alone (siting's input, whose hangars are replaced)."""
+    kinds = ("towers",) if towers_only else ("towers", "hangars")
+    if not isinstance(data, Mapping):
+        return []
+    problems: list[str] = []
+    crs = data.get("crs", "local")
+    if crs in ("local", "wgs84"):
+        want, other = (("x", "y"), ("lat", "lon")) if crs == "local" else (("lat", "lon"), ("x", "y"))
+        for key in kinds:
+            for label, item in _items(data, key):
+                missing = [k for k in want if item.get(k) is None]
+                extra = [k for k in other if item.get(k) is not None]
+                if missing:
+                    problems.append(f"{label}: missing {', '.join(missing)} (crs is {crs})")
+                if extra:
+                    problems.append(f"{label}: {', '.join(extra)} not allowed with crs {crs}")
+    ids: dict[str, set[str]] = {}
+    for key in kinds:
+        seen = ids.setdefault(key, set())
+        for label, item in _items(data, key):
+            ident = item.get("id")
+            if isinstance(ident, str):
+                if ident in seen:
+                    problems.append(f"{label}: duplicate id")
+                seen.add(ident)
+    shared = ids["towers"] & ids.get("hangars", set())
+    problems += [f"id '{i}' is used by a tower and a hangar" for i in sorted(shared)]
+    if towers_only:
+        return problems
+    hangar_ids, first = ids["hangars"], data.get("start_hangar")
+    if isinstance(first, str) and isinstance(data.get("hangars"), list) and first not in hangar_ids:
+        problems.append(f"start_hangar '{first}' is not a hangar of this instance")
+    if data.get("terrain") is not None:
+        problems += _terrain_problems(data, ids["towers"] | hangar_ids)
+    return problems
+
+
+def _terrain_problems(data: Mapping[str, Any], known: set[str]) -> list[str]:
+    """The terrain legs' problems between nodes (their shape is each leg's own, checked by `TerrainIn`)."""
+    if data.get("flight") is None:
+        return ["terrain: needs a flight model (the flat model flies no altitudes)"]
+    terrain = data["terrain"]
+    legs = terrain.get("legs") if isinstance(terrain, Mapping) else None
+    problems: list[str] = []
+    seen: set[frozenset[str]] = set()
+    for leg in legs if isinstance(legs, list) else []:
+        if not (isinstance(leg, list | tuple) and len(leg) == 3):
+            continue
+        a, b, via = leg
+        if not (isinstance(a, str) and isinstance(b, str)):
+            continue
+        points = via if isinstance(via, list) else []
+        if data.get("crs") == "wgs84" and any(
+            isinstance(p, list | tuple)
+            and len(p) == 3
+            and all(isinstance(c, int | float) for c in p)
+            and not (-90 <= p[0] <= 90 and -180 <= p[1] <= 180)
+            for p in points
+        ):
+            problems.append(f"terrain leg {a} → {b}: a via point is not a position (lat, lon)")
+        unknown = [x for x in (a, b) if x not in known]
+        if unknown:
+            problems.append(f"terrain leg {a} → {b}: '{unknown[0]}' is no tower or hangar here")
+        elif a == b:
+            problems.append(f"terrain leg {a} → {b}: a leg joins two different nodes")
+        elif frozenset((a, b)) in seen:
+            problems.append(f"terrain leg {a} → {b}: listed twice (a leg is surveyed both ways at once)")
+        seen.add(frozenset((a, b)))
+    return problems[:20]
 
 
 def _describe(error: ErrorDetails, data: Any) -> str:
@@ -191,10 +233,13 @@ def parse_instance(data: Any) -> Instance:
     """Validate decoded instance JSON and build the `Instance`; raises `InstanceError`.
 
     Only the structure is checked: whether the UAV can serve the towers is `planner.bounds.infeasibility`."""
+    related = relation_problems(data)
     try:
         spec = InstanceIn.model_validate(data)
     except ValidationError as exc:
-        raise InstanceError([_describe(e, data) for e in exc.errors()]) from None
+        raise InstanceError([*(_describe(e, data) for e in exc.errors()), *related]) from None
+    if related:
+        raise InstanceError(related)
     points = [*spec.towers, *spec.hangars]
     origin = None
     if spec.crs == "local":

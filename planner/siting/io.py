@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from planner.geo import centroid, to_local
 from planner.model import UAV
-from planner.schema import HangarIn, InstanceError, TowerIn, UAVIn, _describe
+from planner.schema import HangarIn, InstanceError, TowerIn, UAVIn, _describe, relation_problems
 from planner.siting.problem import SitingProblem
 
 PAPER_UAV: dict[str, float] = {"cruise_speed_mps": 20.0, "endurance_s": 38 * 60.0, "reserve_fraction": 0.2}
@@ -43,20 +43,14 @@ class _SitingIn(BaseModel):
 def parse_siting(data: Any) -> SitingProblem:
     """Towers and UAV of an instance-shaped JSON (hangars optional). Departures per hangar are kept when
     all given hangars agree on them. Raises `InstanceError` naming each bad item."""
+    related = relation_problems(data, towers_only=True)
     try:
         spec = _SitingIn.model_validate(data)
     except ValidationError as exc:
-        raise InstanceError([_describe(e, data) for e in exc.errors()]) from None
-    problems = []
-    want = ("x", "y") if spec.crs == "local" else ("lat", "lon")
-    for t in spec.towers:
-        missing = [k for k in want if getattr(t, k) is None]
-        if missing:
-            problems.append(f"tower '{t.id}': missing {', '.join(missing)} (crs is {spec.crs})")
+        raise InstanceError([*(_describe(e, data) for e in exc.errors()), *related]) from None
+    if related:
+        raise InstanceError(related)
     ids = [t.id for t in spec.towers]
-    problems += [f"tower '{i}': duplicate id" for i in sorted({i for i in ids if ids.count(i) > 1})]
-    if problems:
-        raise InstanceError(problems)
     departures = {h.max_departures for h in spec.hangars}
     u = spec.uav
     uav = UAV(

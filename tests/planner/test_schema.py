@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from planner import InstanceError, parse_instance, read_instance
+from planner.siting.io import parse_siting
 from tests.planner.conftest import tiny_dict
 
 
@@ -65,6 +66,25 @@ def test_missing_start_hangar_is_rejected() -> None:
     assert "start_hangar: Field required" in problems(data)
     data["start_hangar"] = "H9"
     assert "start_hangar 'H9' is not a hangar" in problems(data)
+
+
+def test_every_problem_is_listed_at_once() -> None:
+    """A risk of 1.7 does not hide a duplicate id, an unknown start hangar or a misplaced coordinate: one
+    error lists each of them, in the siting reader too (towers only, its hangars are replaced)."""
+    data = tiny_dict()
+    data["towers"][0]["risk"] = 1.7
+    data["towers"][2]["id"] = "b"
+    data["towers"][1]["lat"] = 10.0
+    data["start_hangar"] = "H9"
+    assert problems(data).splitlines() == [
+        "tower 'a': risk: Input should be less than or equal to 1",
+        "tower 'b': lat not allowed with crs local",
+        "tower 'b': duplicate id",
+        "start_hangar 'H9' is not a hangar of this instance",
+    ]
+    with pytest.raises(InstanceError) as info:
+        parse_siting(data)
+    assert info.value.problems == problems(data).splitlines()[:3]
 
 
 @pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan])
