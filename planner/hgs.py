@@ -230,6 +230,7 @@ class _Search:
             ind = self.educate(order)
             if ind is not None:
                 self.add(ind)
+            self.monitor.report()
             if self.monitor.done():
                 return
 

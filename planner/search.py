@@ -89,6 +89,11 @@ class Monitor:
         """End one iteration and report progress."""
         self.iteration += 1
         self.since_improvement += 1
+        self.report()
+
+    def report(self) -> None:
+        """Report progress between iterations (e.g. while a first population is built, which on a long
+        line takes a quarter of the time), so that a bar moves from the start; no iteration is counted."""
         if self.on_progress is not None and self.on_progress(self.fraction(), self.best) is False:
             self.cancelled = True
 

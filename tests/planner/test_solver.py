@@ -8,6 +8,7 @@ from hypothesis import HealthCheck, given, settings
 
 from planner import Instance, Weights, evaluate, parse_instance
 from planner.exact import InfeasibleError, solve_exact
+from planner.generate import corridor, hangars_along, line_instance, synthetic_risk
 from planner.kernel import KernelData
 from planner.search import Stop
 from planner.solve import solve
@@ -102,3 +103,20 @@ def test_a_start_inside_a_line_plans_out_and_back() -> None:
     result = solve(inst, Weights(), Stop(time_limit_s=None, max_iterations=10), seed=0)
     assert result.feasible, result.reasons
     assert result.evaluation is not None and result.evaluation.route[0] == data["start_hangar"]
+
+
+def test_progress_reports_start_before_the_first_iteration() -> None:
+    """A 300-tower line's first population takes a while: the search reports progress while building it,
+    so a bar or the API's progress moves from the start (one iteration asked, several reports heard)."""
+    rng = np.random.default_rng(5)
+    xy = corridor(300, rng)
+    inst = parse_instance(line_instance("long", xy, hangars_along(xy, 20), synthetic_risk(300, rng)))
+    heard: list[float] = []
+    result = solve(
+        inst,
+        Weights(),
+        Stop(time_limit_s=None, max_iterations=1),
+        on_progress=lambda f, _b: not heard.append(f),
+    )
+    assert result.iterations == 1
+    assert len(heard) > 5 and heard == sorted(heard)
