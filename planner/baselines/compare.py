@@ -4,7 +4,7 @@ summarise them the way the paper's Table 6 does (route, distance, risk sum, obje
 from __future__ import annotations
 
 import statistics
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,10 +13,12 @@ from planner.baselines import BASELINES, baseline, parse_solver_name
 from planner.evaluate import Evaluation, evaluate_nodes
 from planner.model import Instance
 from planner.objective import Weights
-from planner.search import Monitor, Solver, Stop
+from planner.search import Monitor, ProgressCallback, Solver, Stop
 from planner.solve import SOLVERS
 
 DEFAULT_SOLVERS: tuple[str, ...] = ("hgs", *BASELINES)
+# on_run(share of all runs done in [0, 1], the solver running)
+RunProgress = Callable[[float, str], None]
 
 
 @dataclass(frozen=True)
@@ -89,10 +91,16 @@ def check_names(names: Sequence[str]) -> None:
 
 
 def run_once(
-    instance: Instance, weights: Weights, name: str, stop: Stop, seed: int, paper_iterations: bool = False
+    instance: Instance,
+    weights: Weights,
+    name: str,
+    stop: Stop,
+    seed: int,
+    paper_iterations: bool = False,
+    on_progress: ProgressCallback | None = None,
 ) -> Run:
     """One seeded run of solver `name`, its route scored by the evaluator."""
-    monitor = Monitor(stop)
+    monitor = Monitor(stop, on_progress)
     found = make_solver(name, paper_iterations)(instance, weights, monitor, np.random.default_rng(seed))
     return Run(
         solver=name,
@@ -118,12 +126,31 @@ def compare(
     stop: Stop | None = None,
     seeds: Sequence[int] = (0,),
     paper_iterations: bool = False,
+    on_run: RunProgress | None = None,
 ) -> list[Summary]:
-    """Every solver of `names` for every seed under the same `stop` (default: 1 s each)."""
+    """Every solver of `names` for every seed under the same `stop` (default: 1 s each); `on_run` hears
+    the share of all runs done and the solver running, as each run goes."""
     check_names(names)
     stop = stop or Stop(time_limit_s=1.0)
     warm_up(instance, weights, names)
-    return [
-        Summary(name, tuple(run_once(instance, weights, name, stop, s, paper_iterations) for s in seeds))
-        for name in names
-    ]
+    total = len(names) * len(seeds)
+
+    def tell(done: int, name: str) -> ProgressCallback | None:
+        if on_run is None:
+            return None
+        report = on_run
+
+        def run_progress(fraction: float, _best: float) -> bool:
+            report((done + fraction) / total, name)
+            return True
+
+        return run_progress
+
+    summaries = []
+    for i, name in enumerate(names):
+        runs = [
+            run_once(instance, weights, name, stop, s, paper_iterations, tell(i * len(seeds) + j, name))
+            for j, s in enumerate(seeds)
+        ]
+        summaries.append(Summary(name, tuple(runs)))
+    return summaries

@@ -19,7 +19,7 @@ import numpy as np
 from planner.evaluate import Evaluation
 from planner.model import Instance
 from planner.objective import Weights
-from planner.search import Stop
+from planner.search import ProgressCallback, Stop
 from planner.siting.cluster import kmeans_sites
 from planner.siting.cover import min_cover, p_median
 from planner.siting.groups import group_centres, group_in_threes
@@ -174,8 +174,10 @@ def compare(
     *,
     candidates: tuple[Sequence[str], np.ndarray] | None = None,
     seed: int = 0,
+    on_layout: Callable[[int, int], None] | None = None,
 ) -> list[LayoutResult]:
-    """Site and plan each k; every request problem (k too large, ...) is raised before any planning."""
+    """Site and plan each k; every request problem (k too large, ...) is raised before any planning.
+    `on_layout(i, k)` hears that the i-th layout (k hangars) is being planned."""
     if not ks or min(ks) < 1:
         raise SitingError(f"k values must be >= 1, got {list(ks)}")
     if candidates is None:
@@ -183,7 +185,9 @@ def compare(
     else:
         layouts = candidate_layouts(problem, candidates[0], candidates[1], ks)
     results = []
-    for k, layout in zip(ks, layouts, strict=True):
+    for i, (k, layout) in enumerate(zip(ks, layouts, strict=True)):
+        if on_layout is not None:
+            on_layout(i, k)
         if isinstance(layout, SitingError):
             results.append(
                 LayoutResult(
@@ -232,13 +236,20 @@ def choose(results: Sequence[LayoutResult]) -> LayoutResult | None:
 
 
 def solver_planner(
-    weights: Weights | None = None, time_limit_s: float = 3.0, seed: int = 0, solver: str = "hgs"
+    weights: Weights | None = None,
+    time_limit_s: float = 3.0,
+    seed: int = 0,
+    solver: str = "hgs",
+    on_progress: ProgressCallback | None = None,
 ) -> Planner:
-    """The planner's `solve` with a modest time limit, as the judge of every layout."""
+    """The planner's `solve` with a modest time limit, as the judge of every layout; `on_progress` hears
+    each search's progress."""
     stop = Stop(time_limit_s=time_limit_s)
 
     def plan(instance: Instance) -> Evaluation:
-        result = solve(instance, weights or Weights(), stop, seed=seed, solver=solver)
+        result = solve(
+            instance, weights or Weights(), stop, seed=seed, solver=solver, on_progress=on_progress
+        )
         if result.evaluation is None:
             raise RuntimeError("; ".join(result.reasons))
         return result.evaluation
