@@ -10,6 +10,7 @@ import typer
 
 from app.cli.exits import fail
 from app.cli.plan import AlphaOpt, BetaOpt, InstanceArg, RiskTermOpt, load, weights_of
+from app.cli.progress import progress_bar
 from planner.baselines import PENALTY
 from planner.baselines.compare import DEFAULT_SOLVERS, Summary, check_names, compare
 from planner.search import Stop
@@ -124,7 +125,16 @@ def compare_cmd(
         except ImportError:
             raise fail("--plot needs matplotlib: pip install 'towerpatrol[bench]'") from None
     try:
-        summaries = compare(inst, weights, names, stop, range(runs), paper_iterations)
+        with progress_bar(f"comparing {len(names)} solvers") as bar:
+            summaries = compare(
+                inst,
+                weights,
+                names,
+                stop,
+                range(runs),
+                paper_iterations,
+                bar.update,
+            )
     except RuntimeError as exc:
         raise fail(str(exc)) from None
     typer.echo(

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from app.cli.exits import fail, verdict
+from app.cli.progress import Bar, progress_bar
 from planner import (
     Evaluation,
     Instance,
@@ -20,6 +22,7 @@ from planner import (
     parse_route,
     read_instance,
 )
+from planner.baselines import PENALTY
 from planner.search import Stop
 from planner.solve import SOLVERS, solve
 from planner.warmup import ensure_compiled
@@ -129,6 +132,17 @@ def evaluate_cmd(
     raise verdict(ev.feasible)
 
 
+def shows_on(bar: Bar, offset: float = 0.0, share: float = 1.0) -> Callable[[float, float], bool]:
+    """A search's progress callback that moves `bar` over `share` of its work from `offset` on, with the
+    best objective so far (never cancels)."""
+
+    def report(fraction: float, best: float) -> bool:
+        bar.update(offset + share * fraction, f"best {best:.5f}" if best < PENALTY else "searching")
+        return True
+
+    return report
+
+
 def plan_cmd(
     instance: InstanceArg,
     alpha: AlphaOpt = 1.0,
@@ -171,7 +185,10 @@ def plan_cmd(
     inst = load(instance)
     weights = weights_of(alpha, beta, risk_term)
     try:
-        result = solve(inst, weights, stop, seed=seed, solver=solver, started=started)
+        with progress_bar(f"planning {inst.num_towers} towers", quiet=as_json) as bar:
+            result = solve(
+                inst, weights, stop, seed=seed, solver=solver, started=started, on_progress=shows_on(bar)
+            )
     except (ValueError, RouteError) as exc:
         raise fail(str(exc)) from None
     if as_json:

@@ -7,11 +7,8 @@ commands start without paying for it.
 
 from __future__ import annotations
 
-import ctypes
 import json
-import os
 import re
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -19,6 +16,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from app.cli.exits import fail
+from app.cli.progress import progress_bar
 from planner import InstanceError, Weights, parse_instance
 
 if TYPE_CHECKING:
@@ -39,22 +37,6 @@ def parse_ks(text: str) -> list[int]:
             raise ValueError(f"--k {text!r}: k must be >= 1 and ranges increasing")
         ks.update(range(lo, hi + 1))
     return sorted(ks)
-
-
-def _highs_banner_to_stderr() -> None:
-    """HiGHS prints a banner on stdout when its first solver object is made; send it to stderr instead so
-    that --json output stays JSON."""
-    import highspy
-
-    sys.stdout.flush()
-    saved = os.dup(1)
-    os.dup2(2, 1)
-    try:
-        highspy.Highs()
-    finally:
-        ctypes.CDLL(None).fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def _row(r: LayoutResult, label: str = "") -> str:
@@ -126,7 +108,6 @@ def site_hangars_cmd(
     from planner.siting.compare import solver_planner
     from planner.siting.io import read_candidates, read_siting
 
-    _highs_banner_to_stderr()
     try:
         ks = parse_ks(k)
         problem = read_siting(instance, default_risk=risk)
@@ -135,11 +116,24 @@ def site_hangars_cmd(
                 raise ValueError("--max-departures must be >= 0")
             problem = replace(problem, max_departures=max_departures or None)
         cands = read_candidates(candidates, problem) if candidates else None
-        planner = solver_planner(Weights(), time_limit_s=time_limit, seed=seed)
-        results = compare(problem, ks, planner, candidates=cands, seed=seed)
-        needed = None
-        if not any(r.serves_all for r in results):
-            needed = plan_layout(problem, sites_needed(problem, cands), planner)
+        with progress_bar(f"siting {problem.num_towers} towers", total=len(ks) + 1, quiet=as_json) as bar:
+            at = [0]
+
+            def on_layout(i: int, k: int) -> None:
+                at[0] = i
+                bar.update(i, f"planning k={k}")
+
+            def on_search(fraction: float, _best: float) -> bool:
+                bar.update(at[0] + fraction)
+                return True
+
+            planner = solver_planner(Weights(), time_limit_s=time_limit, seed=seed, on_progress=on_search)
+            results = compare(problem, ks, planner, candidates=cands, seed=seed, on_layout=on_layout)
+            needed = None
+            if not any(r.serves_all for r in results):
+                fewest = sites_needed(problem, cands)
+                on_layout(len(ks), fewest.k)
+                needed = plan_layout(problem, fewest, planner)
     except InstanceError as exc:
         raise fail("\n  ".join([f"{instance}: invalid input", *exc.problems])) from None
     except (SitingError, ValueError) as exc:
