@@ -141,8 +141,11 @@ def test_unservable_tower_is_named(planner_api: Api) -> None:
     assert plan["result"]["proven_infeasible"] and plan["metrics"]["feasible"] is False
 
 
-def test_a_line_too_long_for_its_departures_fails_with_the_count(planner_api: Api) -> None:
-    """Hangars that allow too few departures for the line: the plan fails with the counting reason."""
+def test_a_line_too_long_for_its_departures_fails_with_the_count(
+    planner_api: Api, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """Hangars that allow too few departures for the line: the plan fails with the counting reason, a
+    verdict the service does not log as a crash (no traceback from the planning process)."""
     api = planner_api
     made = small_line(api, towers=12)
     for hangar_id in made["hangar_ids"]:
@@ -150,6 +153,7 @@ def test_a_line_too_long_for_its_departures_fails_with_the_count(planner_api: Ap
     plan = wait_for(api, post_plan(api, made).json()["id"], {"done", "failed"})
     assert plan["status"] == "failed", plan
     assert "towers can be served" in plan["status_reason"] and plan["result"]["route"] == []
+    assert "Traceback" not in capfd.readouterr().err
 
 
 @pytest.fixture
