@@ -93,7 +93,15 @@ def create_app(
             runner.shutdown()
             engine.dispose()
 
-    app = FastAPI(title="towerpatrol", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
+    app = FastAPI(
+        title="towerpatrol",
+        version="0.1.0",
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        # app.api.api_docs serves /docs from the package; ReDoc is CDN-only
+        docs_url=None,
+        redoc_url=None,
+    )
     app.state.settings = settings
     app.state.engine = engine
     app.state.sessions = sessions

@@ -4,6 +4,7 @@ from fastapi import APIRouter, HTTPException, Request
 from fastapi.routing import APIRoute
 
 from app.api import (
+    api_docs,
     campaigns,
     dashboard,
     dispatches,
@@ -39,6 +40,7 @@ MODULES = (
     dispatches,
     keys,
     dashboard,
+    api_docs,
 )
 router = APIRouter()
 for module in MODULES:

@@ -35,6 +35,10 @@ def test_the_wheel_carries_the_migrations_and_the_dashboard(wheel: Path) -> None
     assert len(versions) == len(list((REPO / "app" / "migrations" / "versions").glob("*.py")))
     assert {"app/migrations/env.py", "app/migrations/script.py.mako"} <= names
     assert {"app/dashboard/index.html", "app/dashboard/app.js", "app/dashboard/map.js"} <= names
+    assert {
+        "app/dashboard/vendor/swagger-ui/swagger-ui-bundle.js",
+        "app/dashboard/vendor/swagger-ui/swagger-ui.css",
+    } <= names
 
 
 def test_db_upgrade_from_the_installed_wheel_makes_the_schema(wheel: Path, tmp_path: Path) -> None:
