@@ -1,6 +1,7 @@
 """The dashboard in a real headless Chromium against the real service (uvicorn subprocess) and the mock
 autopilot: sign in, pick a line of real towers, set the weighting, plan, see the route drawn, upload and
-start it, and follow the flight to done. Step screenshots go to artifacts/, the last to docs/dashboard.png."""
+start it, and follow the flight to done. Step screenshots go to artifacts/ (the README's
+picture is made by `make screenshot`)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,6 @@ from tests.app.test_restart import Service
 from tests.app.test_risk_and_siting import decision_table
 
 ARTIFACTS = REPO / "artifacts" / "dashboard"
-SCREENSHOT = REPO / "docs" / "dashboard.png"
 OSM = "© OpenStreetMap contributors"
 TOWERS = 16
 UAV = {"cruise_speed_mps": 15.0, "endurance_s": 900.0, "reserve_fraction": 0.2}
@@ -225,8 +225,6 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     assert not page.is_visible("#resume-btn")
     assert len(demo.mock.log.missions) == len(sorties)
     shot(page, "4-done")
-    SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SCREENSHOT))
 
     with demo.api() as api:
         qgc = api.get(f"/plans/{plan['id']}/missions/1", params={"format": "plan"})
