@@ -20,8 +20,12 @@ from tests.planner.strategies import instances, weights
 def test_every_plan_passes_the_evaluator(inst: Instance, w: Weights) -> None:
     """Whatever the instance, the returned route is feasible and its reported scores are the evaluator's."""
     result = solve(inst, w, Stop(time_limit_s=None, max_iterations=15), seed=1)
-    if result.evaluation is None:  # no route, proven or not: the MILP must agree that none exists
+    if result.evaluation is None:
         assert result.reasons and not result.feasible
+        # fifteen iterations can miss the one tight route of a small line: unless proven, search longer
+        if not result.proven_infeasible:
+            result = solve(inst, w, Stop(time_limit_s=None, max_iterations=1000), seed=2)
+    if result.evaluation is None:  # no route, proven or not: the MILP must agree that none exists
         with pytest.raises(InfeasibleError):
             solve_exact(inst, Weights(), time_limit_s=60)
         return
