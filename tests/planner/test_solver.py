@@ -70,7 +70,8 @@ def test_latency_term_puts_risky_towers_first(paper20: Instance) -> None:
 
 
 def test_progress_callback_can_cancel(paper20: Instance) -> None:
-    """Returning False from on_progress stops the search early with the best plan so far."""
+    """Returning False from on_progress stops the search early with the best plan so far (the third report
+    may come while the first population is built: at most three iterations are run)."""
     calls: list[float] = []
 
     def progress(fraction: float, best: float) -> bool:
@@ -78,7 +79,7 @@ def test_progress_callback_can_cancel(paper20: Instance) -> None:
         return len(calls) < 3
 
     result = solve(paper20, Weights(), Stop(time_limit_s=None, max_iterations=10_000), on_progress=progress)
-    assert result.cancelled and result.iterations == 3 and result.evaluation.feasible
+    assert result.cancelled and result.iterations <= 3 and result.evaluation.feasible
 
 
 def test_unknown_solver_and_bad_stop_are_refused(paper20: Instance) -> None:
