@@ -13,6 +13,15 @@ uploading a two-item mission (waypoint over the hangar at the current or transit
 precision landing) and restarting the mission from item 0; that works the same on PX4 and the mock and
 keeps the precision landing, unlike RTL (which goes to home, the departure hangar).
 
+Pause (`request_pause`, `request_continue`): a vehicle in the air is put in PX4's Hold (AUTO.LOITER)
+where it is, status PAUSED and a "paused" event; a continue flies its mission on from the item it was
+flying (AUTO.MISSION again), status RUNNING and a "continued" event. While paused the dispatch follows the
+vehicle as in flight: its battery drains, PX4's failsafes and the battery check here still act, and an
+abort lands it at the nearest hangar; a flight's time limit is lengthened by the time it held. A vehicle
+that refuses the Hold (or the Mission mode again) flies on as it was ("pause refused", "continue
+refused") and is asked again every `PAUSE_RETRY_S`. A pause asked while the vehicle is on the ground
+(between sorties) holds the next sortie there until continued.
+
 Pads: before each sortie's pre-flight check, the hangars' side (`Hangar.clear_to_land`) must give the
 vehicle a pad at the hangar the sortie lands at; while every pad there is held by other vehicles the
 sortie is held on the ground ("pad hold", status HELD), polled every `pad_poll_s`, and a hold longer
@@ -54,6 +63,8 @@ log = logging.getLogger(__name__)
 BATTERY_SLACK = 0.02
 """Of the endurance: how far the battery may fall behind the plan before the vehicle is diverted
 (reports come in whole percent)."""
+PAUSE_RETRY_S = 5.0
+"""Seconds before a pause or continue the vehicle refused is asked of it again."""
 DLL_ACTIONS = {0: "nothing", 1: "hold", 2: "return to launch", 3: "land", 5: "terminate", 6: "disarm"}
 """PX4's NAV_DLL_ACT values."""
 
@@ -149,9 +160,11 @@ class Dispatcher:
         link_timeout_s: float = 20.0,
         link_wait_s: float = 600.0,
         continues: DispatchState | None = None,
+        paused: bool = False,
     ):
         """`continues`: the state of an earlier dispatch of the same missions that ended before its
-        last sortie; a new dispatch (empty `store`) starts after the sorties that one finished."""
+        last sortie; a new dispatch (empty `store`) starts after the sorties that one finished.
+        `paused`: a pause was asked and not continued (a dispatch resumed while paused)."""
         self.plan = plan
         self.url = vehicle_url
         self.store = store
@@ -198,6 +211,18 @@ class Dispatcher:
         self.missions = build_plan(plan, self.options)
         self.continues = continues
         self._abort = asyncio.Event()
+        self._pause = paused
+        """Whether the operator wants the dispatch paused (`request_pause`, `request_continue`)."""
+        self._paused_now = False
+        """Whether the vehicle holds for a pause now (in the air)."""
+        self._paused_at = 0.0
+        self._held_s = 0.0
+        """Seconds the vehicle held for pauses in this run (a flight's time limit is lengthened by them)."""
+        self._refused: bool | None = None
+        """The request (True: pause, False: continue) the vehicle refused last, until one is done."""
+        self._pause_retry_at = 0.0
+        self._wake = asyncio.Event()
+        """Set by an abort or a pause or continue: a flight being followed stops being followed to act."""
         self._divert: str | None = None
         """Why the vehicle turns to the nearest hangar on its own account (the battery), else None."""
 
@@ -206,6 +231,19 @@ class Dispatcher:
     def request_abort(self) -> None:
         """Stop the dispatch: a flying vehicle lands at the nearest hangar, no further sortie starts."""
         self._abort.set()
+        self._wake.set()
+
+    def request_pause(self) -> None:
+        """Hold a flying vehicle where it is (or the next sortie on the ground) until `request_continue`."""
+        if not self._pause:
+            self._pause, self._pause_retry_at = True, 0.0
+            self._wake.set()
+
+    def request_continue(self) -> None:
+        """Fly the paused mission on from where it paused (or start the sortie held on the ground)."""
+        if self._pause:
+            self._pause, self._pause_retry_at = False, 0.0
+            self._wake.set()
 
     async def abort(self) -> DispatchState:
         """Abort a dispatch that is not running here (e.g. after a restart): connect, land a flying vehicle
@@ -226,8 +264,7 @@ class Dispatcher:
             check_missions(self.missions, self.plan, self.limits)
         except MissionCheckError as exc:
             return self._fail(state, str(exc))
-        state.status, state.error = Status.RUNNING, None
-        self.store.save(state)
+        self._set_status(state, Status.RUNNING)
         if not created:
             self._event("dispatch resumed", state.current)
         else:
@@ -257,8 +294,7 @@ class Dispatcher:
             )
         except HeldTooLong as exc:
             return self._fail(state, str(exc))
-        state.status = Status.DONE
-        self.store.save(state)
+        self._set_status(state, Status.DONE)
         self._event("dispatch done")
         return state
 
@@ -294,6 +330,11 @@ class Dispatcher:
                 state.steps[k] = Step.DONE
                 state.inspected += [ins.tower.id for ins in self.missions[k].inspections]
 
+    def _set_status(self, state: DispatchState, status: Status, error: str | None = None) -> None:
+        """Write the dispatch's status (and its error, None but when it fails): the one place that does."""
+        state.status, state.error = status, error
+        self.store.save(state)
+
     def _set(self, state: DispatchState, k: int, step: Step, **detail: object) -> None:
         state.steps[k] = step
         self.store.save(state)
@@ -307,8 +348,7 @@ class Dispatcher:
             self.on_event(event)
 
     def _fail(self, state: DispatchState, error: str) -> DispatchState:
-        state.status, state.error = Status.FAILED, error
-        self.store.save(state)
+        self._set_status(state, Status.FAILED, error)
         self._event("dispatch failed", state.current, error=error)
         return state
 
@@ -366,8 +406,7 @@ class Dispatcher:
         failsafe; back to RUNNING when telemetry returns within `link_wait_s` (then each sortie is
         reconciled with what the vehicle shows, as after a restart), else `LinkLost` again."""
         k = state.current
-        state.status = Status.LINK_LOST
-        self.store.save(state)
+        self._set_status(state, Status.LINK_LOST)
         self._event("link lost", k, error=str(lost), waiting_s=self.link_wait_s, failsafe=self._failsafe())
         loop = asyncio.get_running_loop()
         began = loop.time()
@@ -375,8 +414,7 @@ class Dispatcher:
             if (await vehicle.snapshot()).connected:
                 await asyncio.sleep(1.0)  # fresh telemetry first: what it showed before the cut is stale
                 s = await vehicle.snapshot()
-                state.status = Status.RUNNING
-                self.store.save(state)
+                self._set_status(state, Status.PAUSED if self._paused_now else Status.RUNNING)
                 self._event(
                     "link regained",
                     k,
@@ -446,6 +484,7 @@ class Dispatcher:
         if state.steps[k] in (Step.UPLOADED, Step.STARTED, Step.AIRBORNE):
             await self._reconcile(vehicle, state, k, mission)
         if state.steps[k] in (Step.PENDING, Step.UPLOADED):
+            await self._pause_gate(state, k, mission)
             if self._abort.is_set():
                 return
             if state.steps[k] == Step.PENDING:
@@ -485,6 +524,60 @@ class Dispatcher:
                 await asyncio.sleep(self.start_retry_s)
                 await vehicle.start_again()
 
+    async def _pause_gate(self, state: DispatchState, k: int, mission: SortieMission) -> None:
+        """Hold sortie `k` on the ground (status PAUSED) while a pause is asked; returns once it is
+        continued, or at an abort request."""
+        if not self._pause or self._abort.is_set():
+            return
+        hangar = mission.sortie.from_hangar.id
+        loop = asyncio.get_running_loop()
+        began = loop.time()
+        self._set_status(state, Status.PAUSED)
+        self._event("paused", k, on_ground=True, hangar=hangar)
+        while self._pause and not self._abort.is_set():
+            self._wake.clear()
+            await self._wake.wait()
+        if not self._abort.is_set():
+            self._set_status(state, Status.RUNNING)
+            self._event("continued", k, on_ground=True, hangar=hangar, paused_s=round(loop.time() - began, 1))
+
+    def _pause_due(self) -> bool:
+        """Whether the flying vehicle is to be held or flown on now: a pause or continue asked and not yet
+        done, no abort, and no refusal of it within `PAUSE_RETRY_S`."""
+        wanted = self._pause != self._paused_now and not self._abort.is_set()
+        return wanted and asyncio.get_running_loop().time() >= self._pause_retry_at
+
+    async def _apply_pause(self, vehicle: Vehicle, state: DispatchState, k: int, health: HealthWatch) -> None:
+        """Hold the flying vehicle for a pause, or fly it on after one; the Hold is ours, so the health
+        watch is told it is no failsafe. A vehicle that refuses is left as it flies, said once per
+        request ("pause refused", "continue refused"), and asked again after `PAUSE_RETRY_S`."""
+        loop = asyncio.get_running_loop()
+        pause = self._pause
+        try:
+            s = await (vehicle.hold() if pause else vehicle.continue_mission())
+        except VehicleError as exc:
+            self._pause_retry_at = loop.time() + PAUSE_RETRY_S
+            if self._refused != pause:
+                self._refused = pause
+                what = "the vehicle flies its mission on" if pause else "the vehicle holds where it is"
+                self._event(f"{'pause' if pause else 'continue'} refused", k, said=exc.detail, words=what)
+            return
+        self._refused = None
+        health.mode, self._paused_now = s.flight_mode, pause
+        self._set_status(state, Status.PAUSED if pause else Status.RUNNING)
+        detail = {"battery": s.battery_fraction, "mission_current": s.mission_current}
+        if pause:
+            self._paused_at = loop.time()
+            where = {
+                "lat_lon": [s.latitude_deg, s.longitude_deg],
+                "altitude_amsl_m": round(s.altitude_amsl_m, 1),
+            }
+            self._event("paused", k, **where, **detail)
+        else:
+            paused_s = loop.time() - self._paused_at
+            self._held_s += paused_s
+            self._event("continued", k, paused_s=round(paused_s, 1), **detail)
+
     async def _conditions(self, hangar: GeoHangar) -> tuple[Conditions | None, str | None]:
         """The weather at `hangar` and why it holds a sortie (None: fly); unknown weather holds too."""
         assert self.weather is not None
@@ -517,8 +610,7 @@ class Dispatcher:
                 if held_at is None:
                     self._event("weather ok", k, **self._weather_detail(hangar, conditions))
                 else:
-                    state.status = Status.RUNNING
-                    self.store.save(state)
+                    self._set_status(state, Status.RUNNING)
                     self._event(
                         "weather cleared",
                         k,
@@ -528,8 +620,7 @@ class Dispatcher:
                 return
             if held_at is None:
                 held_at = now
-                state.status = Status.HELD
-                self.store.save(state)
+                self._set_status(state, Status.HELD)
                 self._event("weather hold", k, reason=reason, **self._weather_detail(hangar, conditions))
             elif now - held_at >= self.weather_timeout_s:
                 raise HeldTooLong(
@@ -555,8 +646,7 @@ class Dispatcher:
             now = loop.time()
             if held_at is None:
                 held_at = now
-                state.status = Status.HELD
-                self.store.save(state)
+                self._set_status(state, Status.HELD)
                 self._event("pad hold", k, hangar=hangar.id, reason=reason)
             elif now - held_at >= self.pad_timeout_s:
                 raise HeldTooLong(
@@ -568,8 +658,7 @@ class Dispatcher:
             if self._abort.is_set():
                 return
         if held_at is not None:
-            state.status = Status.RUNNING
-            self.store.save(state)
+            self._set_status(state, Status.RUNNING)
             self._event("pad clear", k, hangar=hangar.id, held_s=round(loop.time() - held_at, 1))
 
     async def _reconcile(
@@ -705,6 +794,8 @@ class Dispatcher:
         started_at = vehicle.clock_s()
         said = len(vehicle.texts)
         health = HealthWatch(self.vehicle_params or VehicleParams())
+        if self._paused_now:  # followed again (a lost link came back): the vehicle holds for the pause
+            health.mode = "HOLD"
         first = await vehicle.snapshot()
 
         def sample(s: Snapshot) -> None:
@@ -722,6 +813,8 @@ class Dispatcher:
                     self._set(state, k, Step.AIRBORNE)
             if state.steps[k] != Step.AIRBORNE:
                 return  # before take-off the progress may still be the previous mission's (PX4)
+            if self._pause_due():
+                self._wake.set()  # a pause asked before the take-off, now in the air; or a retry
             for ins in mission.inspections:
                 if s.mission_current > ins.item_index and s.mission_total:
                     self._inspected(state, k, ins.tower.id, battery=s.battery_fraction)
@@ -731,21 +824,35 @@ class Dispatcher:
                     elapsed = now - started_at
                 self._divert = self._battery_short(priced, s, elapsed)
                 if self._divert is not None:
-                    self._abort.set()
+                    self.request_abort()
 
         to = mission.sortie.to_hangar
-        timeout = self.flight_timeout_s or 2 * planned_s + 120
+        loop = asyncio.get_running_loop()
+        # the flight's time limit, lengthened by the time it held for pauses
+        deadline, held_before = loop.time() + (self.flight_timeout_s or 2 * planned_s + 120), self._held_s
         try:
-            s, finished = await vehicle.follow(
-                (to.lat_deg, to.lon_deg),
-                link_timeout_s=self.link_timeout_s,
-                flown=state.steps[k] == Step.AIRBORNE,
-                timeout_s=timeout,
-                arrival_tolerance_m=self.arrival_tolerance_m,
-                on_sample=sample,
-                stop=self._abort,
-                takeoff_timeout_s=self.takeoff_timeout_s if watched_start else None,
-            )
+            while True:
+                self._wake.clear()
+                airborne = state.steps[k] == Step.AIRBORNE
+                if airborne and self._pause_due():
+                    await self._apply_pause(vehicle, state, k, health)
+                left_s = deadline + self._held_s - held_before - loop.time()
+                s, finished = await vehicle.follow(
+                    (to.lat_deg, to.lon_deg),
+                    link_timeout_s=self.link_timeout_s,
+                    flown=airborne,
+                    # paused, it holds until continued or its battery's failsafe takes it down
+                    timeout_s=2 * self.plan.uav.endurance_s if self._paused_now else max(0.0, left_s),
+                    arrival_tolerance_m=self.arrival_tolerance_m,
+                    on_sample=sample,
+                    stop=self._wake,
+                    takeoff_timeout_s=self.takeoff_timeout_s if watched_start else None,
+                )
+                if finished or self._abort.is_set():
+                    break
+            if finished and self._paused_now:  # down while paused (a failsafe): no longer holding
+                self._paused_now = False
+                self._set_status(state, Status.RUNNING)
         except LinkLost:
             raise
         except VehicleError as exc:
@@ -822,6 +929,9 @@ class Dispatcher:
 
     async def _land_nearest(self, vehicle: Vehicle, state: DispatchState) -> DispatchState:
         s = await vehicle.snapshot()
+        if state.status == Status.PAUSED:  # the landing flies the vehicle out of its pause
+            self._paused_now = False
+            self._set_status(state, Status.RUNNING)
         if s.in_air or s.armed:
             hangar, altitude, via = self._way_down(s)
             what = "diverted" if self._divert else "abort"
@@ -851,7 +961,6 @@ class Dispatcher:
                     f"sortie {k + 1}: {self._divert}; landed at the nearest hangar '{hangar.id}'; "
                     f"{_towers(skipped)} not inspected: plan them again from there",
                 )
-        state.status = Status.ABORTED
-        self.store.save(state)
+        self._set_status(state, Status.ABORTED)
         self._event("dispatch aborted", state.current)
         return state

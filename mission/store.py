@@ -30,22 +30,24 @@ class Step(StrEnum):
 class Status(StrEnum):
     """A dispatch's state: PENDING (accepted by the service, not yet started by its runner; the
     dispatcher never sets it), RUNNING, HELD (a sortie waits on the ground for the weather; the vehicle
-    is still the dispatch's), LINK_LOST (no telemetry: the vehicle flies on by its own failsafe while the
-    dispatcher waits for the link), or ended DONE, FAILED (with the error; it can be resumed) or
-    ABORTED."""
+    is still the dispatch's), PAUSED (an operator's pause: the vehicle holds where it is in the air, or
+    the next sortie waits on the ground, until continued), LINK_LOST (no telemetry: the vehicle flies
+    on by its own failsafe while the dispatcher waits for the link), or ended DONE, FAILED (with the
+    error; it can be resumed) or ABORTED."""
 
     PENDING = "pending"
     RUNNING = "running"
     HELD = "held"
+    PAUSED = "paused"
     LINK_LOST = "link_lost"
     DONE = "done"
     FAILED = "failed"
     ABORTED = "aborted"
 
 
-ACTIVE = (Status.PENDING, Status.RUNNING, Status.HELD, Status.LINK_LOST)
-"""The states of a dispatch that has its vehicle: held waits for the weather, link_lost for the vehicle
-to be heard again."""
+ACTIVE = (Status.PENDING, Status.RUNNING, Status.HELD, Status.PAUSED, Status.LINK_LOST)
+"""The states of a dispatch that has its vehicle: held waits for the weather, paused for an operator's
+continue, link_lost for the vehicle to be heard again."""
 FINAL = (Status.DONE, Status.FAILED, Status.ABORTED)
 """The states of a dispatch that has ended (a failed one may be resumed; a new dispatch of its plan
 continues a failed or aborted one)."""

@@ -440,6 +440,39 @@ class Vehicle:
                 "start mission", "the vehicle did not take the new mission", exc.result.name
             ) from None
 
+    async def hold(self, timeout_s: float = 10.0) -> Snapshot:
+        """Pause the mission: PX4's Hold (AUTO.LOITER), the vehicle stops and hovers where it is; returns
+        once the vehicle reports the mode."""
+        try:
+            await self._native(self.mission.pause_mission())
+        except MissionRawError as exc:
+            raise VehicleError("pause", "the vehicle did not hold", exc.result.name) from None
+        return await self._in_mode(FlightMode.HOLD, "pause", timeout_s)
+
+    async def continue_mission(self, timeout_s: float = 10.0) -> Snapshot:
+        """Fly the paused mission on (DO_SET_MODE AUTO.MISSION again: PX4 keeps the current item);
+        returns once the vehicle reports the mode."""
+        try:
+            await self._native(self.mission.start_mission())
+        except MissionRawError as exc:
+            raise VehicleError(
+                "continue", "the vehicle did not fly its mission on", exc.result.name
+            ) from None
+        return await self._in_mode(FlightMode.MISSION, "continue", timeout_s)
+
+    async def _in_mode(self, mode: FlightMode, step: str, timeout_s: float) -> Snapshot:
+        """The first snapshot in flight mode `mode`; `VehicleError` naming `step` after `timeout_s`."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            s = await self.snapshot()
+            if s.flight_mode == mode.name:
+                return s
+            if time.monotonic() > deadline:
+                raise VehicleError(
+                    step, f"the vehicle is in {s.flight_mode}, not {mode.name}, after {timeout_s:.0f} s"
+                )
+            await asyncio.sleep(0.05)
+
     def _check_takeoff(self, since: float, timed_out: bool, was_armed: bool, s: Snapshot) -> None:
         said = self.texts_since(since)
         refusals = [t.text for t in said if t.severity in _REFUSING]

@@ -1,4 +1,4 @@
-"""/dispatches: fly a done plan on a vehicle, follow it, abort it."""
+"""/dispatches: fly a done plan on a vehicle, follow it, pause and continue it, abort it."""
 
 from __future__ import annotations
 
@@ -78,6 +78,22 @@ def abort_dispatch(
 ) -> DispatchPublic:
     """A flying vehicle lands at the nearest hangar of the plan; no further sortie starts."""
     return DispatchPublic.model_validate(service.abort_dispatch(session, dispatch_id, runner))
+
+
+@router.post("/{dispatch_id}/pause", response_model=DispatchPublic, status_code=202, responses=WRITE_ERRORS)
+def pause_dispatch(session: SessionDep, _key: Dispatcher, dispatch_id: IdPath) -> DispatchPublic:
+    """Hold the flying vehicle where it is (PX4's Hold) until continued; its battery still drains and
+    its failsafes still act (409 unless the vehicle is in the air on a sortie). The dispatch reads
+    paused once the vehicle holds."""
+    return DispatchPublic.model_validate(service.pause_dispatch(session, dispatch_id))
+
+
+@router.post(
+    "/{dispatch_id}/continue", response_model=DispatchPublic, status_code=202, responses=WRITE_ERRORS
+)
+def continue_dispatch(session: SessionDep, _key: Dispatcher, dispatch_id: IdPath) -> DispatchPublic:
+    """Fly a paused dispatch's mission on from where it paused (409 unless it is paused)."""
+    return DispatchPublic.model_validate(service.continue_dispatch(session, dispatch_id))
 
 
 @router.post("/{dispatch_id}/resume", response_model=DispatchPublic, status_code=202, responses=WRITE_ERRORS)

@@ -186,6 +186,7 @@ class InProcessDispatchRunner:
             url, vehicle_id = vehicle.connection_url, vehicle.id
             earlier = None if dispatch.continues_id is None else session.get(Dispatch, dispatch.continues_id)
             continues = None if earlier is None else stored_state(earlier)
+            paused = dispatch.pause_requested_at is not None
             dem = line_dem(session, plan.line_id)  # every leg over the line's terrain, where it has one
         hangars = [(h.id, h.lat_deg, h.lon_deg) for h in mission.hangars]
 
@@ -213,6 +214,7 @@ class InProcessDispatchRunner:
             link_timeout_s=self.link_timeout_s,
             link_wait_s=self.link_wait_s,
             continues=continues,
+            paused=paused,
         )
 
     def _track(
@@ -333,24 +335,38 @@ class InProcessDispatchRunner:
 
     def _abort_asked(self, dispatch_id: int) -> bool:
         """Whether an abort of the dispatch was asked (of any replica: `abort_requested_at`)."""
+        return self._asked(dispatch_id)[0]
+
+    def _asked(self, dispatch_id: int) -> tuple[bool, bool]:
+        """Whether an abort, and whether a pause, of the dispatch is asked (of any replica:
+        `abort_requested_at`, `pause_requested_at`)."""
         with self.sessions() as session:
-            at = session.scalar(select(Dispatch.abort_requested_at).where(Dispatch.id == dispatch_id))
-        return at is not None
+            row = session.execute(
+                select(Dispatch.abort_requested_at, Dispatch.pause_requested_at).where(
+                    Dispatch.id == dispatch_id
+                )
+            ).one_or_none()
+        return (False, False) if row is None else (row[0] is not None, row[1] is not None)
 
     async def _watch_abort(self, dispatch_id: int, dispatcher: Dispatcher) -> None:
         """Tell the dispatcher to abort once an abort is asked through the database, by whichever
-        replica: every `abort_poll_s` (an outage only delays it)."""
+        replica, and to pause or continue as asked there: every `abort_poll_s` (an outage only delays
+        it)."""
         while True:
             await asyncio.sleep(self.abort_poll_s)
             try:
-                asked = await asyncio.to_thread(self._abort_asked, dispatch_id)
+                abort, pause = await asyncio.to_thread(self._asked, dispatch_id)
             except SQLAlchemyError as exc:
                 if not database_unavailable(exc):
                     raise
                 continue
-            if asked:
+            if abort:
                 dispatcher.request_abort()
                 return
+            if pause:
+                dispatcher.request_pause()
+            else:
+                dispatcher.request_continue()
 
     async def _resync(self, store: DbDispatchStore) -> None:
         """While the dispatch flies, write what an outage left pending once the database is back (at

@@ -50,6 +50,9 @@ class Dispatch(Base):
     finish (one continuation each)."""
     abort_requested_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     """When an abort was asked (of any replica): the one flying the dispatch sees it and lands."""
+    pause_requested_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    """When an operator paused the dispatch (None: not paused, or continued since): the replica flying
+    it holds the vehicle while it is set."""
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
 

@@ -57,13 +57,19 @@ class DispatchPublic(Output):
     telemetry: DispatchTelemetry | None
     abort_requested_at: datetime | None
     """When an abort was asked; the replica flying the dispatch lands the vehicle and ends it aborted."""
+    pause_requested_at: datetime | None
+    """When a pause was asked and not continued since; the dispatch reads paused once its vehicle holds."""
     created_at: datetime
     updated_at: datetime
 
     @model_validator(mode="after")
     def _live(self) -> DispatchPublic:
         if self.telemetry is not None:
-            self.telemetry.live = self.status in (DispatchStatus.RUNNING, DispatchStatus.HELD)
+            self.telemetry.live = self.status in (
+                DispatchStatus.RUNNING,
+                DispatchStatus.HELD,
+                DispatchStatus.PAUSED,
+            )
         return self
 
 

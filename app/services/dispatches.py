@@ -1,5 +1,5 @@
-"""Dispatches: turn a done plan into the missions `mission` flies, create, list, show, resume and abort
-them (their state and events are kept by `app.services.dispatch_store`)."""
+"""Dispatches: turn a done plan into the missions `mission` flies, create, list, show, resume, abort,
+pause and continue them (their state and events are kept by `app.services.dispatch_store`)."""
 
 from __future__ import annotations
 
@@ -339,7 +339,15 @@ def resume_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner, 
     except InvalidInput as exc:
         raise Conflict(f"dispatch {dispatch_id} cannot be resumed: {exc.detail}") from None
     # an abort asked before it failed is no abort of the resumed one
-    set_status(session, dispatch.id, DispatchStatus.PENDING, None, replica=replica, abort_requested_at=None)
+    set_status(
+        session,
+        dispatch.id,
+        DispatchStatus.PENDING,
+        None,
+        replica=replica,
+        abort_requested_at=None,
+        pause_requested_at=None,
+    )
     _flush_active(session, dispatch.vehicle_id, f"dispatch {dispatch_id} cannot be resumed now")
     after_commit(session, lambda: runner.start(dispatch_id))
     return dispatch
@@ -357,4 +365,55 @@ def abort_dispatch(session: Session, dispatch_id: int, runner: DispatchRunner) -
         .values(abort_requested_at=utcnow())
     )
     after_commit(session, lambda: runner.abort(dispatch_id))
+    return dispatch
+
+
+def pause_dispatch(session: Session, dispatch_id: int) -> Dispatch:
+    """Ask a flying dispatch to hold its vehicle where it is, through the database
+    (`pause_requested_at`), as an abort: the replica flying it puts the vehicle in Hold and makes the
+    dispatch paused. 409 unless its vehicle is in the air on a sortie, or when a pause is asked already."""
+    dispatch = get_dispatch(session, dispatch_id)
+    if dispatch.status not in (DispatchStatus.RUNNING, DispatchStatus.PAUSED):
+        words = {DispatchStatus.HELD: "held on the ground", DispatchStatus.LINK_LOST: "out of contact"}
+        raise Conflict(
+            f"dispatch {dispatch_id} is {words.get(DispatchStatus(dispatch.status), dispatch.status)}: "
+            "only a flying dispatch can be paused"
+        )
+    if dispatch.pause_requested_at is not None:
+        raise Conflict(
+            f"dispatch {dispatch_id} is paused already: continue it (POST /dispatches/{dispatch_id}/continue)"
+        )
+    if dispatch.status == DispatchStatus.PAUSED:
+        raise Conflict(f"dispatch {dispatch_id} is being continued: pause it again once it flies on")
+    if dispatch.abort_requested_at is not None:
+        raise Conflict(f"dispatch {dispatch_id} is being aborted: it cannot be paused")
+    steps = (dispatch.state or {}).get("steps", [])
+    k = next((k for k, step in enumerate(steps) if step != Step.DONE), None)
+    if k is None or steps[k] != Step.AIRBORNE:
+        where = "between sorties" if k is None or steps[k] in (Step.PENDING, Step.LANDED) else "taking off"
+        raise Conflict(
+            f"dispatch {dispatch_id} is not flying now ({where}): a pause holds a vehicle in the air"
+        )
+    session.execute(
+        update(Dispatch)
+        .where(Dispatch.id == dispatch_id, Dispatch.pause_requested_at.is_(None))
+        .values(pause_requested_at=utcnow())
+    )
+    session.refresh(dispatch)
+    return dispatch
+
+
+def continue_dispatch(session: Session, dispatch_id: int) -> Dispatch:
+    """Ask a paused dispatch to fly its mission on from where it paused (`pause_requested_at` cleared;
+    the replica flying it switches the vehicle back to its mission). 409 unless it is paused, or when
+    it is being aborted."""
+    dispatch = get_dispatch(session, dispatch_id)
+    if dispatch.status not in DISPATCH_ACTIVE or dispatch.pause_requested_at is None:
+        raise Conflict(
+            f"dispatch {dispatch_id} is {dispatch.status}, not paused: there is nothing to continue"
+        )
+    if dispatch.abort_requested_at is not None:
+        raise Conflict(f"dispatch {dispatch_id} is being aborted: it lands at the nearest hangar instead")
+    session.execute(update(Dispatch).where(Dispatch.id == dispatch_id).values(pause_requested_at=None))
+    session.refresh(dispatch)
     return dispatch

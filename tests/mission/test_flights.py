@@ -15,7 +15,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -26,7 +26,7 @@ from mission.items import Land, Takeoff, Waypoint, to_raw
 from mission.mock.faults import Faults
 from mission.plan import MissionPlan, from_evaluation, place_instance
 from mission.store import DispatchEvent, DispatchState, InMemoryStore, JsonFileStore, Status, Step
-from mission.vehicle import Vehicle, VehicleError
+from mission.vehicle import Snapshot, Vehicle, VehicleError
 from planner import evaluate, parse_instance
 from tests.mission.conftest import EXTERNAL_URL, LINARES_B1, start_mock, url_of
 
@@ -70,7 +70,9 @@ class Site:
     """The vehicle the test flies (the mock unless TOWERPATROL_TEST_VEHICLE_URL names one) and the
     short line laid where it stands."""
 
-    def __init__(self, speedup: float = 1000.0, faults: Faults | None = None):
+    def __init__(
+        self, speedup: float = 1000.0, faults: Faults | None = None, params: dict[str, float] | None = None
+    ):
         self.mock = None
         if EXTERNAL_URL:
             self.url = EXTERNAL_URL
@@ -78,7 +80,7 @@ class Site:
         else:
             lat, lon, alt = (*LINARES_B1, GROUND_M)
             probe = short_plan((lat, lon), alt)
-            self.mock = start_mock((lat, lon, alt), probe, faults, speedup=speedup, swap_s=1.0)
+            self.mock = start_mock((lat, lon, alt), probe, faults, speedup=speedup, swap_s=1.0, params=params)
             self.url = url_of(self.mock)
         self.at, self.ground_m = (lat, lon), alt
         self.plan = short_plan(self.at, alt)
@@ -252,3 +254,140 @@ def test_kill_9_mid_sortie_then_restart_resumes_and_flies_each_sortie_once(tmp_p
             assert len(site.mock.log.missions) == 2
     finally:
         site.close()
+
+
+def _pause_at_t1(
+    d: Dispatcher, then: Callable[[Dispatcher], None], after_s: float
+) -> Callable[[DispatchEvent], None]:
+    """An event hook that pauses `d` once tower t1 is inspected and calls `then(d)` `after_s` wall-clock
+    seconds after the vehicle holds."""
+
+    def on_event(event: DispatchEvent) -> None:
+        if event.kind == "tower inspected" and event.detail["tower"] == "t1":
+            d.request_pause()
+        if event.kind == "paused":
+            asyncio.get_running_loop().call_later(after_s, then, d)
+
+    return on_event
+
+
+def test_pause_holds_the_vehicle_where_it_is_and_continue_flies_the_mission_on() -> None:
+    """A pause in flight holds the vehicle (status paused, it stays put while its battery drains); a
+    continue flies the mission on from the item it paused in, to done, and neither is taken for a
+    failsafe."""
+    site = Site(speedup=20.0)
+    store = InMemoryStore()
+    held: list[tuple[float, float, float, float]] = []  # wall clock, lat, lon, battery while paused
+    statuses: list[Status] = []
+
+    async def run() -> DispatchState:
+        d = dispatcher(site, store)
+        d.on_event = _pause_at_t1(d, Dispatcher.request_continue, 3.0)
+
+        def on_telemetry(sortie: int, s: Snapshot) -> None:
+            if store.state is not None and store.state.status == Status.PAUSED:
+                held.append((time.monotonic(), s.latitude_deg, s.longitude_deg, s.battery_fraction))
+                statuses.append(store.state.status)
+
+        d.on_telemetry = on_telemetry
+        return await d.run()
+
+    try:
+        state = asyncio.run(run())
+    finally:
+        site.close()
+    assert state.status == Status.DONE, state.error
+    kinds = [e.kind for e in store.events]
+    assert kinds.count("paused") == 1 and kinds.count("continued") == 1
+    assert kinds.index("paused") < kinds.index("continued")
+    assert "vehicle failsafe" not in kinds
+    paused = next(e for e in store.events if e.kind == "paused")
+    continued = next(e for e in store.events if e.kind == "continued")
+    # on from where it paused, past t1's inspection (item 5), not from the start
+    assert continued.detail["mission_current"] >= paused.detail["mission_current"] > 5
+    assert continued.detail["paused_s"] > 0
+    settled = [h for h in held if h[0] >= held[0][0] + 1.0]  # PX4 brakes first, then holds
+    assert len(settled) > 5
+    lat, lon = settled[0][1:3]
+    assert max(distance_m(lat, lon, h[1], h[2]) for h in settled) < 3.0
+    assert settled[-1][3] < settled[0][3]  # the battery drains while it holds
+    inspected = sorted(e.detail["tower"] for e in store.events if e.kind == "tower inspected")
+    assert inspected == ["t1", "t2", "t3", "t4"]
+
+
+def test_abort_while_paused_lands_at_the_nearest_hangar() -> None:
+    """An abort of a paused dispatch flies the holding vehicle to the nearest hangar and lands it."""
+    site = Site(speedup=20.0)
+    store = InMemoryStore()
+
+    async def run() -> DispatchState:
+        d = dispatcher(site, store)
+        d.on_event = _pause_at_t1(d, Dispatcher.request_abort, 0.5)
+        return await d.run()
+
+    try:
+        state = asyncio.run(run())
+    finally:
+        site.close()
+    assert state.status == Status.ABORTED, state.error
+    kinds = [e.kind for e in store.events]
+    assert "paused" in kinds and "continued" not in kinds
+    landing = kinds.index("abort: landing at the nearest hangar")
+    assert kinds.index("paused") < landing < kinds.index("abort: landed")
+
+
+def _fly_paused_at_t1(site: Site) -> tuple[DispatchState, InMemoryStore]:
+    """Dispatch the short line on `site`, pause it once t1 is inspected and never continue it."""
+    store = InMemoryStore()
+
+    async def run() -> DispatchState:
+        d = dispatcher(site, store)
+        d.on_event = _pause_at_t1(d, lambda _: None, 0.0)
+        return await d.run()
+
+    try:
+        return asyncio.run(run()), store
+    finally:
+        site.close()
+
+
+@pytest.mark.skipif(bool(EXTERNAL_URL), reason="drains a battery in the air: the mock only")
+def test_a_vehicle_paused_and_never_continued_is_diverted_by_the_battery_check() -> None:
+    """While paused the battery drains and the dispatcher's battery check still acts: a pause nobody
+    continues ends with the vehicle diverted to the nearest hangar once the battery no longer covers
+    the rest of the sortie with the reserve (before PX4's own levels), failed, not held until empty."""
+    site = Site(speedup=200.0)
+    state, store = _fly_paused_at_t1(site)
+    assert state.status == Status.FAILED and state.error is not None
+    assert "battery" in state.error and "nearest hangar" in state.error, state.error
+    kinds = [e.kind for e in store.events]
+    assert "continued" not in kinds and "vehicle failsafe" not in kinds
+    assert kinds.index("paused") < kinds.index("diverted: landing at the nearest hangar")
+    assert kinds.index("diverted: landing at the nearest hangar") < kinds.index("diverted: landed")
+    assert site.mock is not None and site.mock.flight.on_ground
+    assert site.mock.log.min_battery_in_air > 0.05  # never near empty (at 200x the way down costs some)
+
+
+@pytest.mark.skipif(
+    bool(EXTERNAL_URL), reason="sets PX4's battery levels and drains a battery: the mock only"
+)
+def test_a_critical_battery_while_paused_is_met_by_px4s_failsafe() -> None:
+    """PX4's battery failsafe acts on a paused vehicle as on one in its mission: with its critical level
+    at 60 % (above what the dispatcher's check waits for) and COM_LOW_BAT_ACT 3, the holding vehicle
+    returns to its launch hangar; the dispatch fails saying PX4's failsafe took over, with the sortie to
+    be flown again."""
+    levels = {"BAT_LOW_THR": 0.7, "BAT_CRIT_THR": 0.6, "BAT_EMERGEN_THR": 0.05, "COM_LOW_BAT_ACT": 3}
+    site = Site(speedup=200.0, params=levels)
+    state, store = _fly_paused_at_t1(site)
+    assert state.status == Status.FAILED and state.error is not None
+    assert "failsafe took over" in state.error and "departure hangar 'A'" in state.error, state.error
+    assert state.steps[0] == Step.PENDING
+    kinds = [e.kind for e in store.events]
+    assert "continued" not in kinds and "diverted: landing at the nearest hangar" not in kinds
+    failsafe = next(e for e in store.events if e.kind == "vehicle failsafe")
+    assert failsafe.detail["mode"] == "RETURN_TO_LAUNCH" and failsafe.detail["was"] == "HOLD"
+    assert kinds.index("paused") < kinds.index("vehicle failsafe")
+    said = [e.detail["text"] for e in store.events if e.kind == "vehicle says"]
+    assert "Critical battery level: switching to RTL" in said
+    assert site.mock is not None and site.mock.flight.on_ground
+    assert distance_m(site.mock.flight.lat, site.mock.flight.lon, *site.at) < 2.0

@@ -361,3 +361,41 @@ def test_the_landed_altitude_is_the_ground_after_two_sorties() -> None:
     texts = [text for _, _, text in mock.log.statustexts]
     assert texts == ["Takeoff detected", "Landing detected", "Mission finished, landed"] * 3
     assert [round(alt, 6) for _, _, alt in mock.log.landings] == [0.0, 40.0, 0.0]
+
+
+def test_hold_stops_the_mission_where_it_is_and_mission_mode_flies_it_on(paper_plan: MissionPlan) -> None:
+    """DO_SET_MODE Hold (4, 3) in flight: the heartbeat reports Hold, the vehicle stops where it is while
+    its battery drains; DO_SET_MODE Mission (4, 4) again flies on from the item it was flying."""
+    h = paper_plan.sorties[0].from_hangar
+    mock = start_mock((h.lat_deg, h.lon_deg, h.elevation_m), paper_plan, speedup=20.0)
+    gcs = Gcs(mock.address[1])
+    flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    try:
+        gcs.send(gcs.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+        gcs.upload(build_plan(paper_plan)[0].raw())
+        gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        gcs.command(mavlink.MAV_CMD_DO_SET_MODE, flag, 4, 4)
+        gcs.wait("MISSION_CURRENT", lambda m: m.seq >= 2, timeout_s=20)  # past the take-off, on a leg
+        assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, flag, 4, 3).result == mavlink.MAV_RESULT_ACCEPTED
+        gcs.wait("HEARTBEAT", lambda m: m.custom_mode == custom_mode("hold"))
+
+        def now(m: MockAutopilot) -> tuple[float, float, float, float, int]:
+            f = m.flight
+            return f.lat, f.lon, f.alt, m.battery.remaining, f.current
+
+        before = mock.locked(now)
+        time.sleep(1.0)  # 20 simulated seconds
+        after = mock.locked(now)
+        assert isinstance(before, tuple) and isinstance(after, tuple)
+        assert after[:3] == before[:3] and after[4] == before[4]
+        assert after[3] < before[3] - 0.005  # about 20 s of a 2280 s battery drained
+        assert not mock.flight.on_ground
+        assert gcs.command(mavlink.MAV_CMD_DO_SET_MODE, flag, 4, 4).result == mavlink.MAV_RESULT_ACCEPTED
+        gcs.wait("HEARTBEAT", lambda m: m.custom_mode == custom_mode("mission"))
+        gcs.wait("MISSION_CURRENT", lambda m: m.seq == before[4] and m.mission_mode == 1)
+        time.sleep(0.5)
+        moved = mock.locked(now)
+        assert isinstance(moved, tuple) and moved[:2] != before[:2]
+        assert moved[4] >= before[4]  # on from the item it paused in, not from the start
+    finally:
+        mock.stop()
