@@ -234,7 +234,9 @@ def mock_cmd(
             "MPC_Z_V_AUTO_DN": descent_mps,
             "MPC_Z_VEL_MAX_DN": descent_mps,
         }
-        fleet = MockFleet(endpoints, uav, speedup=speedup, swap_s=swap_s, faults=faults, params=speeds)
+        # the fault hooks only when a fault flag asks for one: a plain mock flies without them
+        injected = faults if faults != Faults(seed=seed) else None
+        fleet = MockFleet(endpoints, uav, speedup=speedup, swap_s=swap_s, faults=injected, params=speeds)
     except (ValueError, OSError) as exc:
         raise fail(str(exc)) from None
     for mock in fleet.vehicles:

@@ -15,7 +15,10 @@ clock (time_boot_ms, as PX4 SITL's lockstep clock) run `speedup` times faster; a
 once when the mode, arming or landed state changes, so that a ground station sees a failsafe's brief
 Hold even at a high speed-up.
 
-Faults (`Faults`) cut the link (PX4's data-link-loss failsafe answers) or the GNSS signal in flight. A
+Faults (`Faults`) are test-only hooks, off unless the constructor is given them (`faults`; `towerpatrol
+mock-autopilot` only with a fault flag): a mock made without them, as `towerpatrol run` flies, runs none of
+them (its link neither loses nor delays, its link's `drop_for` refuses, uploads and starts are never
+refused). They cut the link (PX4's data-link-loss failsafe answers) or the GNSS signal in flight. A
 vehicle without GNSS reports what PX4 does: SYS_STATUS without the GPS sensor present (PX4 marks GPS
 present only while its estimator fuses it: MAVSDK's health then has no global and no local position),
 GPS_RAW_INT without a fix, and GLOBAL_POSITION_INT on, as PX4 streams its estimator's dead-reckoned
@@ -109,6 +112,7 @@ class MockAutopilot:
     `uav` gives the battery's endurance only: the flight follows the PX4 parameters, whose defaults
     `params` may override (name -> value, e.g. {"MPC_XY_VEL_MAX": 20.0}). `system_id` is its MAVLink
     system id: vehicles that share a ground station need distinct ones, as PX4 SITL instances have.
+    `faults` opts in to the test-only fault hooks (None: none of them is on the vehicle's path).
     """
 
     def __init__(
@@ -130,14 +134,14 @@ class MockAutopilot:
         if not 1 <= system_id <= 255:
             raise ValueError(f"system_id must be in 1..255, got {system_id}")
         self.system_id = system_id
-        self.faults = faults or Faults()
+        self.faults = faults
         self.speedup = speedup
         self.swap_s = swap_s
         self.log = FlightLog()
         self.link = UdpLink(listen, self.faults, system_id, COMPONENT_ID)
         self._mav = self.link.mav
         self.params = Params(params)
-        self.battery = Battery(uav.endurance_s, self.faults.battery_factor)
+        self.battery = Battery(uav.endurance_s, 1.0 if faults is None else faults.battery_factor)
         self.flight = Flight(
             home,
             self.params,
@@ -206,8 +210,10 @@ class MockAutopilot:
             gps_before = self.flight.failsafes.gps_lost
             self._simulate((now - self._last) * self.speedup)
             self._count_flights()
-            self._link_faults()
-            self._gps_faults()
+            if self.faults is not None:
+                self._link_faults(self.faults)
+                self._gps_faults(self.faults)
+            self._link_failsafe_check()
             if self.flight.failsafes.gps_lost != gps_before:  # before any mode the loss leads to
                 self._send_stream(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
                 self._send_stream(mavlink.MAVLINK_MSG_ID_GPS_RAW_INT)
@@ -256,20 +262,21 @@ class MockAutopilot:
             return None
         return self.flight.clock - self._airborne_at
 
-    def _link_faults(self) -> None:
-        """The in-flight link cut of `Faults`, and PX4's data-link-loss failsafe: after `COM_DL_LOSS_T`
-        without the ground station, in the air, `NAV_DLL_ACT` 1 holds, 2 returns, 3 lands (0 does
-        nothing: a mission flies on). That timer runs on the wall clock, whatever the speed-up: a ground
-        station talks in real time (MAVSDK's heartbeat is once a second)."""
-        f = self.flight
-        after = self.faults.cut_link_after_s
-        flown = self._in_flight_for(self.faults.cut_link_flight)
+    def _link_faults(self, faults: Faults) -> None:
+        """The in-flight link cut of `faults`."""
+        after = faults.cut_link_after_s
+        flown = self._in_flight_for(faults.cut_link_flight)
         if after is not None and flown is not None and not self._cut and flown >= after:
             self._cut = True
-            log.warning(
-                "mock autopilot %d: link cut for %.1f s (fault)", self.system_id, self.faults.cut_link_s
-            )
-            self.link.drop_for(self.faults.cut_link_s)
+            log.warning("mock autopilot %d: link cut for %.1f s (fault)", self.system_id, faults.cut_link_s)
+            self.link.drop_for(faults.cut_link_s)
+
+    def _link_failsafe_check(self) -> None:
+        """PX4's data-link-loss failsafe: after `COM_DL_LOSS_T` without the ground station, in the air,
+        `NAV_DLL_ACT` 1 holds, 2 returns, 3 lands (0 does nothing: a mission flies on). That timer runs
+        on the wall clock, whatever the speed-up: a ground station talks in real time (MAVSDK's heartbeat
+        is once a second)."""
+        f = self.flight
         action = int(self.params["NAV_DLL_ACT"])
         lost = time.monotonic() - self._heard_at > self.params["COM_DL_LOSS_T"]
         if lost and not self._link_failsafe and not f.on_ground and action in DLL_MODES:
@@ -277,17 +284,15 @@ class MockAutopilot:
             self._on_status(WARNING, f"Connection to ground station lost, {DLL_MODES[action]}")
             f.set_mode(DLL_MODES[action])
 
-    def _gps_faults(self) -> None:
-        """The in-flight GNSS loss of `Faults`: lost `gps_loss_after_s` simulated seconds after take-off,
+    def _gps_faults(self, faults: Faults) -> None:
+        """The in-flight GNSS loss of `faults`: lost `gps_loss_after_s` simulated seconds after take-off,
         back `gps_loss_s` wall-clock seconds later (on the ground or in the air)."""
-        after = self.faults.gps_loss_after_s
-        flown = self._in_flight_for(self.faults.gps_loss_flight)
+        after = faults.gps_loss_after_s
+        flown = self._in_flight_for(faults.gps_loss_flight)
         if after is not None and flown is not None and not self._gps_cut and flown >= after:
             self._gps_cut = True
-            log.warning(
-                "mock autopilot %d: GNSS lost for %.1f s (fault)", self.system_id, self.faults.gps_loss_s
-            )
-            self._gps_back_at = time.monotonic() + self.faults.gps_loss_s
+            log.warning("mock autopilot %d: GNSS lost for %.1f s (fault)", self.system_id, faults.gps_loss_s)
+            self._gps_back_at = time.monotonic() + faults.gps_loss_s
             self.flight.failsafes.lose_gps(self.flight)
         if self._gps_back_at is not None and time.monotonic() >= self._gps_back_at:
             self._gps_back_at = None
@@ -297,11 +302,9 @@ class MockAutopilot:
         self.log.missions.append(items)
         self.flight.set_mission(items)
 
-    def _on_drop(self) -> None:
-        log.warning(
-            "mock autopilot %d: link dropped for %.1f s (fault)", self.system_id, self.faults.drop_link_s
-        )
-        self.link.drop_for(self.faults.drop_link_s)
+    def _on_drop(self, seconds: float) -> None:
+        log.warning("mock autopilot %d: link dropped for %.1f s (fault)", self.system_id, seconds)
+        self.link.drop_for(seconds)
 
     def _on_reached(self, seq: int) -> None:
         self.log.reached.append((self.flight.mission[seq], self.battery.remaining))
@@ -440,7 +443,8 @@ class MockAutopilot:
     def _to_mode(self, name: str) -> bool:
         """Switch the flight's mode; a start of the mission on the ground may be refused (fault)."""
         f = self.flight
-        if name == "mission" and f.on_ground and self._starts_refused < self.faults.refuse_starts:
+        refused = 0 if self.faults is None else self.faults.refuse_starts
+        if name == "mission" and f.on_ground and self._starts_refused < refused:
             self._starts_refused += 1
             self._on_status(mavlink.MAV_SEVERITY_ERROR, MISSION_NOT_POSSIBLE)
             return True  # acknowledged, as PX4 was seen to (MAVSDK's start_mission succeeds)

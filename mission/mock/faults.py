@@ -1,4 +1,5 @@
-"""Faults the mock autopilot can inject, chosen by command-line flags."""
+"""Faults the mock autopilot can inject, chosen by command-line flags: test-only hooks, on a mock only when
+it is made with them."""
 
 from __future__ import annotations
 

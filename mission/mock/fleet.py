@@ -31,11 +31,10 @@ class MockFleet:
     ):
         if not endpoints:
             raise ValueError("a fleet needs at least one vehicle")
-        faults = faults or Faults()
         self.vehicles: list[MockAutopilot] = []
         try:
             for k, (listen, home) in enumerate(endpoints, start=1):
-                own = dataclasses.replace(faults, seed=faults.seed + k - 1)
+                own = None if faults is None else dataclasses.replace(faults, seed=faults.seed + k - 1)
                 self.vehicles.append(
                     MockAutopilot(
                         listen,

@@ -1,4 +1,5 @@
-"""The mock's UDP MAVLink link, with loss, delay and drop-outs injected as `Faults` say.
+"""The mock's UDP MAVLink link, with loss, delay and drop-outs injected as `Faults` say (only a link made
+with them: without, it sends at once and loses nothing).
 
 `udpin://HOST:PORT` binds HOST:PORT and answers whoever sent last (the ground station then connects with
 `udpout://HOST:PORT`; port 0 picks a free port, see `UdpLink.address`). `udpout://HOST:PORT` sends to a
@@ -36,9 +37,10 @@ def parse_url(url: str) -> tuple[str, str, int]:
 
 
 class UdpLink:
-    """Encodes, decodes, loses and delays MAVLink messages over one UDP socket."""
+    """Encodes and decodes MAVLink messages over one UDP socket; with `faults`, loses and delays them and
+    can drop out (`drop_for`)."""
 
-    def __init__(self, url: str, faults: Faults, system_id: int = 1, component_id: int = 1):
+    def __init__(self, url: str, faults: Faults | None = None, system_id: int = 1, component_id: int = 1):
         scheme, host, port = parse_url(url)
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._peer: tuple[str, int] | None = None
@@ -53,7 +55,7 @@ class UdpLink:
         self._mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self._mav.robust_parsing = True
         self._faults = faults
-        self._rng = random.Random(faults.seed)
+        self._rng = random.Random(None if faults is None else faults.seed)
         self._queue: list[tuple[float, int, bytes]] = []
         self._order = itertools.count()
         self._dead_until = 0.0
@@ -70,7 +72,10 @@ class UdpLink:
         return self._sock.fileno()
 
     def drop_for(self, seconds: float) -> None:
-        """Lose everything both ways for `seconds` (wall clock), and what is queued to be sent."""
+        """Lose everything both ways for `seconds` (wall clock), and what is queued to be sent: a fault
+        hook, refused (RuntimeError) by a link made without `faults`."""
+        if self._faults is None:
+            raise RuntimeError("this mock link was made without faults: drop-outs are a test-only fault hook")
         self._dead_until = time.monotonic() + seconds
         self._queue.clear()
 
@@ -95,7 +100,8 @@ class UdpLink:
             for msg in self._mav.parse_buffer(data) or []:
                 if msg.get_type() == "BAD_DATA":
                     continue
-                if self._faults.loss_in and self._rng.random() < self._faults.loss_in:
+                loss = 0.0 if self._faults is None else self._faults.loss_in
+                if loss and self._rng.random() < loss:
                     continue
                 out.append(msg)
 
@@ -103,9 +109,13 @@ class UdpLink:
         """Queue `msg` for the ground station, unless the injected loss takes it."""
         if self.is_dead() or self._peer is None:
             return
+        data = msg.pack(self._mav)
+        if self._faults is None:
+            with contextlib.suppress(OSError):  # nobody listening yet: like UDP, lose it
+                self._sock.sendto(data, self._peer)
+            return
         if self._faults.loss_out and self._rng.random() < self._faults.loss_out:
             return
-        data = msg.pack(self._mav)
         heapq.heappush(self._queue, (time.monotonic() + self._faults.delay_s, next(self._order), data))
         self.flush()
 

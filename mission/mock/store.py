@@ -46,9 +46,9 @@ class MissionStore:
         self,
         mav: mavlink.MAVLink,
         send: Send,
-        faults: Faults,
+        faults: Faults | None,
         on_mission: Callable[[list[RawItem]], None],
-        on_link_drop: Callable[[], None],
+        on_link_drop: Callable[[float], None],
     ):
         self._mav = mav
         self._send = send
@@ -124,7 +124,8 @@ class MissionStore:
         if msg.mission_type != 0 or msg.seq != len(up.received):
             self._request(up)
             return
-        if self._faults.refuse_item == msg.seq:
+        faults = self._faults
+        if faults is not None and faults.refuse_item == msg.seq:
             self._upload = None
             self._ack(partner, mavlink.MAV_MISSION_DENIED)
             return
@@ -146,8 +147,8 @@ class MissionStore:
             )
         )
         up.last_progress = time.monotonic()
-        if self._faults.drop_link_at_item == msg.seq and self.uploads_started == 1:
-            self._on_link_drop()
+        if faults is not None and faults.drop_link_at_item == msg.seq and self.uploads_started == 1:
+            self._on_link_drop(faults.drop_link_s)
         if len(up.received) == up.count:
             self._upload = None
             self._acked_last = (partner, msg.seq)

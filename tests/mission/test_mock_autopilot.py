@@ -19,6 +19,7 @@ from mission.build import build_plan
 from mission.items import Land, RawItem, Takeoff, Waypoint, same_mission, to_raw
 from mission.mock.autopilot import MockAutopilot
 from mission.mock.faults import Faults
+from mission.mock.fleet import MockFleet
 from mission.mock.kinematics import TAKEOFF_BELOW_HOME, custom_mode, mode_named
 from mission.mock.link import parse_url
 from mission.mock.params import PX4_FLOATS, PX4_INTS, bytewise_to_int
@@ -208,6 +209,35 @@ def test_link_urls_are_validated() -> None:
             parse_url(bad)
     with pytest.raises(ValueError, match="loss_in"):
         Faults(loss_in=1.5)
+
+
+def test_the_fault_hooks_are_off_unless_the_mock_is_made_with_faults(paper_plan: MissionPlan) -> None:
+    """A mock made without faults (as `towerpatrol run` flies one) has none of the test-only hooks: its
+    link refuses a drop-out, and a fleet made without faults gives none to its vehicles; with faults,
+    each vehicle has them (its own seed) and a drop-out cuts its link."""
+    h = paper_plan.sorties[0].from_hangar
+    plain = MockAutopilot("udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, 0.0), paper_plan.uav)
+    faulty = MockAutopilot(
+        "udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, 0.0), paper_plan.uav, faults=Faults(loss_in=0.1)
+    )
+    try:
+        assert plain.faults is None
+        with pytest.raises(RuntimeError, match="test-only fault hook"):
+            plain.link.drop_for(1.0)
+        assert not plain.link.is_dead()
+        faulty.link.drop_for(1.0)
+        assert faulty.link.is_dead()
+    finally:
+        plain.link.close()
+        faulty.link.close()
+    homes = [("udpin://127.0.0.1:0", (h.lat_deg, h.lon_deg, 0.0))] * 2
+    with MockFleet(homes, paper_plan.uav) as fleet:
+        assert [v.faults for v in fleet.vehicles] == [None, None]
+    with MockFleet(homes, paper_plan.uav, faults=Faults(loss_in=0.1, seed=7)) as fleet:
+        assert [v.faults for v in fleet.vehicles] == [
+            Faults(loss_in=0.1, seed=7),
+            Faults(loss_in=0.1, seed=8),
+        ]
 
 
 # --- parameters, clock, STATUSTEXT, refusal, ground --------------------------------------------------
