@@ -310,7 +310,9 @@ def test_pause_holds_the_vehicle_where_it_is_and_continue_flies_the_mission_on()
     assert len(settled) > 5
     lat, lon = settled[0][1:3]
     assert max(distance_m(lat, lon, h[1], h[2]) for h in settled) < 3.0
-    assert settled[-1][3] < settled[0][3]  # the battery drains while it holds
+    assert settled[-1][3] <= settled[0][3]  # never recharged in the air
+    if site.mock is not None:  # PX4 SIH's battery stops draining at SIM_BAT_MIN_PCT (50 %), long since
+        assert settled[-1][3] < settled[0][3]  # the battery drains while it holds
     inspected = sorted(e.detail["tower"] for e in store.events if e.kind == "tower inspected")
     assert inspected == ["t1", "t2", "t3", "t4"]
 
