@@ -77,7 +77,8 @@ def test_abort_while_paused_lands_and_ends_aborted(api: Api, slow_vehicle: MockA
 
 
 def test_a_dispatch_not_in_the_air_cannot_be_paused(api: Api, slow_vehicle: MockAutopilot) -> None:
-    """Pause is 409 naming why for a dispatch whose vehicle is not in the air, and 404 for none."""
+    """Pause is 409 naming why for a dispatch whose vehicle is not in the air (taking off, or ended:
+    the message names its state), continue is 409 for one not paused, and both are 404 for none."""
     _, plan_id, vehicle_id = fly_setup(api, slow_vehicle, towers=2)
     dispatch_id, _ = dispatch_until(api, plan_id, vehicle_id, "uploaded")
     early = api.post(f"/dispatches/{dispatch_id}/pause", "dispatcher")
@@ -85,4 +86,10 @@ def test_a_dispatch_not_in_the_air_cannot_be_paused(api: Api, slow_vehicle: Mock
         assert "not flying now" in early.json()["detail"]
     assert api.post("/dispatches/9999/pause", "dispatcher").status_code == 404
     api.post(f"/dispatches/{dispatch_id}/abort", "dispatcher")
-    wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})
+    ended = wait_dispatch(api, dispatch_id, {"done", "failed", "aborted"})["status"]
+    late = api.post(f"/dispatches/{dispatch_id}/pause", "dispatcher")
+    assert late.status_code == 409
+    assert late.json()["detail"] == f"dispatch {dispatch_id} is {ended}: only a flying dispatch can be paused"
+    on = api.post(f"/dispatches/{dispatch_id}/continue", "dispatcher")
+    assert on.status_code == 409 and f"is {ended}, not paused" in on.json()["detail"]
+    assert api.post("/dispatches/9999/continue", "dispatcher").status_code == 404
