@@ -62,6 +62,11 @@ class Settings(BaseSettings):
     # Requests a minute each API key, and each client address, may make (0: no limit); counted in each
     # process. 1200 leaves a dashboard polling a plan every 300 ms six times the room it needs.
     rate_limit_per_minute: int = Field(default=1200, ge=0)
+    # The dashboard map's basemap (GET /dashboard/config.json): an XYZ raster tile URL template with
+    # {z}, {x} and {y} (or {-y}), and the credit its provider asks for. Unset, the map draws the bundled
+    # Natural Earth country outlines only, which need no network.
+    basemap_url: str | None = None
+    basemap_attribution: str = ""
 
     @model_validator(mode="after")
     def _engine_on_postgresql(self) -> Settings:
@@ -69,6 +74,20 @@ class Settings(BaseSettings):
             raise ValueError(
                 "TOWERPATROL_JOB_ENGINE=procrastinate needs a PostgreSQL TOWERPATROL_DATABASE_URL "
                 "(postgresql+psycopg://...); on SQLite jobs run in the service (job_engine local)"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _basemap_a_tile_template(self) -> Settings:
+        url = self.basemap_url
+        if not url:
+            self.basemap_url = None  # TOWERPATROL_BASEMAP_URL= (empty) is unset too
+            return self
+        placed = "{z}" in url and "{x}" in url and ("{y}" in url or "{-y}" in url)
+        if not placed or not url.startswith(("http://", "https://", "/")):
+            raise ValueError(
+                f"TOWERPATROL_BASEMAP_URL {url!r} is no XYZ tile template: it needs an http(s) URL or a "
+                "path on this service, with {z}, {x} and {y} (or {-y}) in it"
             )
         return self
 

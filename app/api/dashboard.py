@@ -16,7 +16,7 @@ from pydantic import BaseModel
 from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.api.deps import IdPath, SessionDep, StreamViewer, Viewer
+from app.api.deps import IdPath, SessionDep, SettingsDep, StreamViewer, Viewer
 from app.api.feeds import Feeds
 from app.api.problems import READ_ERRORS
 from app.errors import NotFound
@@ -30,10 +30,34 @@ from mission.export import to_qgc_plan, to_wpl
 router = APIRouter(tags=["dashboard"])
 
 ASSETS = Path(__file__).resolve().parents[1] / "dashboard"
-MEDIA = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".svg": "image/svg+xml"}
-FILES = {p.name: p for p in ASSETS.iterdir() if p.suffix in MEDIA}
+MEDIA = {
+    ".html": "text/html",
+    ".js": "text/javascript",
+    ".css": "text/css",
+    ".svg": "image/svg+xml",
+    ".json": "application/json",
+    ".png": "image/png",
+}
+FILES = {p.relative_to(ASSETS).as_posix(): p for p in sorted(ASSETS.rglob("*")) if p.suffix in MEDIA}
+"""Every file the page may load, by its path under the dashboard folder (`vendor/ol/ol.js`): a fixed set
+made at import, so no other file on disk can be named."""
+VENDOR_CACHE = "public, max-age=86400"  # vendored files change only with a release
 POLL_S = 0.25
 KEEPALIVE_S = 15.0
+
+
+class Basemap(BaseModel):
+    """An XYZ raster tile source: its URL template ({z}, {x}, {y}) and the credit its provider asks for."""
+
+    url: str
+    attribution: str
+
+
+class DashboardConfig(BaseModel):
+    """What the page needs of the service's settings before sign-in: the map's basemap (null: only the
+    bundled world outlines, which need no network)."""
+
+    basemap: Basemap | None
 
 
 class Me(BaseModel):
@@ -49,13 +73,23 @@ def index() -> FileResponse:
     return FileResponse(FILES["index.html"], media_type=MEDIA[".html"], headers={"Cache-Control": "no-cache"})
 
 
-@router.get("/dashboard/{name}", include_in_schema=False)
+@router.get("/dashboard/config.json", response_model=DashboardConfig, include_in_schema=False)
+def config(settings: SettingsDep) -> DashboardConfig:
+    """The map's basemap from `TOWERPATROL_BASEMAP_URL` and `TOWERPATROL_BASEMAP_ATTRIBUTION`; no key is
+    needed (the page draws the map before sign-in, and a tile URL is no secret from the browser)."""
+    url = settings.basemap_url
+    return DashboardConfig(basemap=Basemap(url=url, attribution=settings.basemap_attribution) if url else None)
+
+
+@router.get("/dashboard/{name:path}", include_in_schema=False)
 def asset(name: str) -> FileResponse:
-    """One of the dashboard's own files (a fixed set: nothing else on disk can be named)."""
+    """One of the dashboard's own files or its vendored libraries (a fixed set: nothing else on disk can
+    be named); the vendored ones may be cached for a day."""
     path = FILES.get(name)
     if path is None:
         raise NotFound(f"dashboard asset '{name}' does not exist")
-    return FileResponse(path, media_type=MEDIA[path.suffix], headers={"Cache-Control": "no-cache"})
+    cache = VENDOR_CACHE if name.startswith("vendor/") else "no-cache"
+    return FileResponse(path, media_type=MEDIA[path.suffix], headers={"Cache-Control": cache})
 
 
 @router.get("/me", response_model=Me, responses=READ_ERRORS)

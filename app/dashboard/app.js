@@ -14,7 +14,7 @@ const state = {
   hangars: [], hangarsById: {}, dispatches: [], plansInfo: {}, tracks: {}, picked: new Set(),
   fleetPlan: null, fleetFlown: null, campaign: null, confirmAction: null, ticks: 0,
 };
-const map = new LineMap($("map-svg"), $("scale-bar"), $("scale-text"));
+const map = new LineMap($("map"));
 window.tpMap = map;  // what the map draws, for tests and scripts (LineMap.counts)
 
 class ApiError extends Error {}
@@ -441,7 +441,9 @@ function onStream(kind, data) {
       const k = steps.findIndex((s) => s !== "done");
       $("dispatch-sortie").textContent = k < 0 ? `all ${steps.length} done` : `${k + 1} of ${steps.length} · ${steps[k]}`;
     }
+    if (ACTIVE.includes(data.status)) addToTrack(data.id, data.telemetry);
     if (data.telemetry) showTelemetry(data.telemetry);
+    else if (!map.vehicle) showReported(data.vehicle_id);
     return;
   }
   const li = document.createElement("li");
@@ -510,18 +512,26 @@ function showTelemetry(t) {
   if (t.battery_fraction !== null) showBattery(t.battery_fraction);
 }
 
-// The vehicle's last reported place, from the events: the tower it inspected or the hangar it is at.
+// Where the events say the vehicle was, never where the plan would have it: the point an abort left from,
+// the tower it reported inspecting, the hangar it landed in; null for any other event ("dispatch started"
+// and "pre-flight ok" say nothing of where it is: its telemetry does).
 function positionOf(event) {
-  const sorties = state.plan?.result?.sorties || [];
-  const sortie = event.sortie ? sorties[event.sortie - 1] : null;
+  const from = event.detail.from_lat_lon;
+  if (Array.isArray(from)) return { lat: from[0], lon: from[1], label: `${event.kind} from here` };
   let id = null, label = null;
-  if (event.detail.tower !== undefined) { id = event.detail.tower; label = `at tower ${id}`; }
-  else if (event.detail.hangar !== undefined) { id = event.detail.hangar; label = `hangar ${id}`; }
-  else if (sortie && ["pre-flight ok", "uploaded", "started", "dispatch started", "dispatch resumed"].includes(event.kind)) {
-    id = sortie.from; label = `hangar ${id}`;
-  }
+  if (event.kind === "tower inspected") { id = event.detail.tower; label = `at tower ${id}`; }
+  else if (/(^|: )landed$/.test(event.kind) && event.detail.hangar !== undefined) { id = event.detail.hangar; label = `hangar ${id}`; }
   const node = id !== null ? state.nodes[id] : null;
-  return node ? { ...node, label } : null;
+  return node ? { lat: node.lat, lon: node.lon, label } : null;
+}
+
+// The followed vehicle's place when neither its telemetry nor the events say it: where the service last
+// had it (whereIs), shown by its fleet marker, not by a marker of the followed dispatch.
+function showReported(vehicleId) {
+  const v = state.vehicles.find((x) => x.id === vehicleId);
+  const where = v && whereIs(v, null);
+  $("dispatch-position").textContent = where ? where.label : "not reported";
+  $("dispatch-position").className = "stale";
 }
 
 // --- schedules ------------------------------------------------------------------------------------
@@ -616,12 +626,7 @@ async function pollFleet() {
       if (!d) continue;
       const info = await planInfo(d.plan_id);
       if (ACTIVE.includes(d.status) && state.line && info.line_id === state.line.id) await planRoute(d.plan_id);
-      const t = d.telemetry;
-      if (t && ACTIVE.includes(d.status)) {
-        const track = (state.tracks[d.id] ||= []);
-        const last = track[track.length - 1];
-        if (!last || last[0] !== t.longitude_deg || last[1] !== t.latitude_deg) track.push([t.longitude_deg, t.latitude_deg]);
-      }
+      if (ACTIVE.includes(d.status)) addToTrack(d.id, d.telemetry);
     }
     renderFleet();
     if (state.line && ++state.ticks % CAMPAIGN_EVERY === 0) await loadCampaigns();
@@ -630,6 +635,14 @@ async function pollFleet() {
   } finally {
     state.fleetTimer = setTimeout(pollFleet, FLEET_POLL_MS);
   }
+}
+
+// A flying dispatch's track as the page sees its telemetry (polled, and streamed for the one followed).
+function addToTrack(dispatchId, t) {
+  if (!t) return;
+  const track = (state.tracks[dispatchId] ||= []);
+  const last = track[track.length - 1];
+  if (!last || last[0] !== t.longitude_deg || last[1] !== t.latitude_deg) track.push([t.longitude_deg, t.latitude_deg]);
 }
 
 // Where a vehicle is, as reported, never guessed: its flying dispatch's live telemetry, else its last
@@ -718,7 +731,7 @@ function renderFleet() {
       if (route) tracks.push({ id: `p${part.plan_id}`, colour: colourOf(part.vehicle_id), route, flown: [] });
     }
   }
-  map.fleet = markers;
+  map.setFleet(markers);
   map.setTracks(tracks);
 }
 

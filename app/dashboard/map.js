@@ -1,8 +1,9 @@
-// The map: an SVG drawn from lat/lon (equirectangular around the line's centre, metres, y down),
-// with pan (drag) and zoom (wheel) on the viewBox; symbols keep their size on screen.
+// The map: OpenLayers (vendor/ol/ol.js, the global `ol`, loaded before this module) drawing on a 2-D
+// canvas in Web Mercator, over the bundled Natural Earth countries and, if /dashboard/config.json names
+// one, an XYZ tile basemap. Every setter changes the features it owns in place (a telemetry update moves
+// one feature); only a new line makes the tower and hangar features anew.
 
-const NS = "http://www.w3.org/2000/svg";
-const R = 6371008.8;
+const ol = window.ol;
 export const SORTIE_COLOURS = ["#1f6feb", "#e8590c", "#2f9e44", "#9c36b5", "#0c8599", "#c2255c",
   "#7950f2", "#b08900", "#495057", "#66a80f"];
 
@@ -11,210 +12,500 @@ export function riskClass(p) {
   return p < 0.3 ? "risk-low" : p <= 0.7 ? "risk-mid" : "risk-high";
 }
 
-function el(name, attrs = {}, parent = null) {
-  const node = document.createElementNS(NS, name);
-  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, v);
-  if (parent) parent.appendChild(node);
-  return node;
+const RISK_COLOURS = { "risk-low": "#2f9e44", "risk-mid": "#f59f00", "risk-high": "#e03131", "risk-none": "#adb5bd" };
+const STATE_COLOURS = { docked: "#2f9e44", flying: "#1f6feb", charging: "#f59f00", unavailable: "#868e96" };
+const INK = "#141b24", WHITE = "#ffffff", FOLLOWED = "#d6336c", CONDUCTOR = "#8a949e";
+const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif';
+const WORLD_URL = "/dashboard/vendor/world-atlas/countries-50m.json";
+const WORLD_CREDIT = "Natural Earth";
+const ARROW_MIN_PX = 24;       // a leg shorter than this on screen gets no direction arrow
+const TOWER_LABELS_MAX = 60;   // a line of more towers labels them only zoomed in, below ...
+const TOWER_LABEL_RES = 30;    // ... this many map metres a pixel
+const LABEL_PAD_PX = 4;        // a label's padding, left and right together, in which nothing else is placed
+const EDGE_PX = 8;             // labels keep this far inside the map's edge
+const MIN_FIT_M = 400;         // fitting one point shows at least this much around it
+const CLEAR_PX = 12;           // a fitted feature keeps this far from the controls over the map
+const VEHICLE_R = 7;           // a fleet marker's radius
+const FOLLOWED_R = 13;         // the followed vehicle's halo ...
+const HANGAR_LABEL_DX = FOLLOWED_R + 4;  // ... which a hangar's label starts clear of
+const SCALE_MIN_PX = 64, SCALE_MAX_PX = 160;  // the scale bar's width range ...
+const SCALE_CHROME_PX = 16;    // ... and its padding and border (style.css .ol-scale-line)
+const WORLD_M = 2 * 20037508.342789244;  // Web Mercator's width
+
+const point = (lat, lon) => new ol.geom.Point(ol.proj.fromLonLat([lon, lat]));
+const projected = (coords) => coords.map((c) => ol.proj.fromLonLat(c));
+const stroke = (color, width, lineDash) => new ol.style.Stroke({ color, width, lineDash, lineCap: "round", lineJoin: "round" });
+const fill = (color) => new ol.style.Fill({ color });
+
+// Made once and shared by every feature that looks alike (OpenLayers draws a style's image once).
+const TOWER_DOTS = Object.fromEntries(Object.entries(RISK_COLOURS).map(([k, c]) => [k,
+  new ol.style.Style({ image: new ol.style.Circle({ radius: 5, fill: fill(c), stroke: stroke(WHITE, 1.2),
+    declutterMode: "obstacle" }) })]));
+const HANGAR_SQUARES = Object.fromEntries(["active", "maintenance", "offline"].map((s) => [s,
+  new ol.style.Style({ image: new ol.style.RegularShape({ points: 4, radius: 8.5, angle: Math.PI / 4,
+    fill: fill(s === "active" ? INK : "#868e96"), stroke: stroke(WHITE, 1.5), declutterMode: "obstacle" }) })]));
+const VEHICLE_DOTS = Object.fromEntries(Object.entries(STATE_COLOURS).map(([k, c]) => [k,
+  new ol.style.Style({ image: new ol.style.Circle({ radius: VEHICLE_R, fill: fill(c), stroke: stroke(WHITE, 2),
+    declutterMode: "none" }) })]));
+const FOLLOWED_MARK = [
+  new ol.style.Style({ image: new ol.style.Circle({ radius: FOLLOWED_R, fill: fill("rgba(214, 51, 108, 0.25)"),
+    stroke: stroke(FOLLOWED, 1.5), declutterMode: "none" }) }),
+  new ol.style.Style({ image: new ol.style.RegularShape({ points: 3, radius: 8, fill: fill(WHITE),
+    stroke: stroke(FOLLOWED, 2), declutterMode: "none" }) }),
+];
+const CONDUCTOR_STYLE = new ol.style.Style({ stroke: stroke("rgba(138, 148, 158, 0.8)", 1.5, [6, 4]) });
+const WORLD_STYLE = new ol.style.Style({ fill: fill("#eef1e8"), stroke: stroke("#b9c1b3", 0.8) });
+// A ring across the antimeridian (Fiji, Chukotka) made continuous: its points past 180° lie beyond
+// the world's edge instead of joining the two ends by a line across the whole map.
+function unwrapped(ring) {
+  let shift = 0;
+  return ring.map(([x, y], k) => {
+    const jump = k ? x - ring[k - 1][0] : 0;
+    if (jump > WORLD_M / 2) shift -= WORLD_M; else if (jump < -WORLD_M / 2) shift += WORLD_M;
+    return [x + shift, y];
+  });
 }
 
+function unwrapWorld(features) {
+  for (const f of features) {
+    const g = f.getGeometry();
+    if (ol.extent.getWidth(g.getExtent()) < WORLD_M / 2) continue;
+    const polygons = g.getType() === "Polygon" ? [g.getCoordinates()] : g.getCoordinates();
+    const fixed = polygons.map((rings) => rings.map(unwrapped));
+    g.setCoordinates(g.getType() === "Polygon" ? fixed[0] : fixed);
+  }
+}
+
+const arrows = new Map();  // colour and angle (5° steps) -> the arrowhead drawn so
+
+function arrowHead(colour, angle) {
+  const step = Math.round(angle / (Math.PI / 36));
+  const key = `${colour}/${step}`;
+  if (!arrows.has(key)) {
+    arrows.set(key, new ol.style.RegularShape({ points: 3, radius: 5, rotation: step * (Math.PI / 36),
+      fill: fill(colour), stroke: stroke(WHITE, 1), declutterMode: "none" }));
+  }
+  return arrows.get(key);
+}
+
+const TOWER_FONT = `400 10px ${FONT}`, NAME_FONT = `700 11px ${FONT}`;
+const widths = new Map();  // font and text -> its width on screen (px)
+let measurer = null;
+
+function textWidth(text, font) {
+  const key = `${font}/${text}`;
+  if (!widths.has(key)) {
+    measurer ||= document.createElement("canvas").getContext("2d");
+    measurer.font = font;
+    widths.set(key, measurer.measureText(text).width + LABEL_PAD_PX);
+  }
+  return widths.get(key);
+}
+
+function label(text, { bold = false, colour = "#4a5561", align = "left", dx = 0, dy = 0 } = {}) {
+  return new ol.style.Text({ text, font: bold ? NAME_FONT : TOWER_FONT, fill: fill(colour),
+    stroke: stroke(WHITE, 3), textAlign: align, textBaseline: "middle", offsetX: dx, offsetY: dy,
+    padding: [1, LABEL_PAD_PX / 2, 1, LABEL_PAD_PX / 2] });
+}
+
+// Layers bottom to top. The point layers declutter together; the higher one wins a collision, so a
+// hangar's label is never hidden by a vehicle's, and a tower's label never covers either.
+const LAYERS = ["world", "tiles", "conductor", "sorties", "tracks", "towers", "hangars", "vehicles", "hangarLabels"];
+const DECLUTTERED = new Set(["towers", "hangars", "vehicles", "hangarLabels"]);
+
 export class LineMap {
-  constructor(svg, scaleBar, scaleText) {
-    this.svg = svg;
-    this.scaleBar = scaleBar;
-    this.scaleText = scaleText;
-    this.line = null;       // {towers: [{id, number, lat, lon, p_high}], hangars: [...]}
-    this.sorties = [];      // [{seq, coords: [[lon, lat], ...]}]
-    this.vehicle = null;    // {lat, lon, label}: the one dispatch the Live panel follows
-    this.fleet = [];        // [{id, name, lat, lon, state, label}]: every vehicle shown, at its reported place
-    this.tracks = [];       // [{id, colour, route: [[[lon, lat], ...], ...], flown: [[lon, lat], ...]}]
-    this.view = null;       // {x, y, w, h} in metres
-    this.installPanZoom();
-    new ResizeObserver(() => this.render()).observe(svg);
+  constructor(container) {
+    this.container = container;
+    this.line = null;        // {towers: [{id, number, lat, lon, p_high}], hangars: [...]}
+    this.vehicle = null;     // {lat, lon, label}: the one dispatch the Live panel follows
+    this.towerFeatures = [];
+    this.hangarFeatures = [];
+    this.sortieFeatures = new Map();  // seq -> its leg
+    this.trackFeatures = new Map();   // id -> {planned, flown, flownPoints}
+    this.fleetFeatures = new Map();   // vehicle id -> its marker
+    this.sources = {};
+    this.layers = {};
+    const canvas = document.createElement("div");
+    canvas.className = "map-canvas";
+    container.prepend(canvas);  // under the legend, north arrow and credits
+    for (const [z, name] of LAYERS.entries()) {
+      if (name === "tiles") continue;  // added once the config names a basemap
+      this.sources[name] = name === "world"
+        ? new ol.source.Vector({ url: WORLD_URL, format: new ol.format.TopoJSON({ layers: ["countries"] }), overlaps: false })
+        : new ol.source.Vector();
+      this.layers[name] = new ol.layer.Vector({ source: this.sources[name], zIndex: z, declutter: DECLUTTERED.has(name),
+        style: this.styleOf(name), properties: { name } });
+    }
+    this.sources.world.on("featuresloadend", (ev) => unwrapWorld(ev.features));
+    this.followed = new ol.Feature({ geometry: new ol.geom.Point([0, 0]), kind: "followed" });
+    this.conductor = new ol.Feature({ geometry: new ol.geom.LineString([]), kind: "conductor" });
+    this.olMap = new ol.Map({
+      target: canvas,
+      layers: LAYERS.filter((n) => this.layers[n]).map((n) => this.layers[n]),
+      view: new ol.View({ center: [0, 0], zoom: 2, enableRotation: false, maxZoom: 19 }),
+      controls: [new ol.control.ScaleLine({ units: "metric", minWidth: SCALE_MIN_PX, maxWidth: SCALE_MAX_PX })],
+      interactions: ol.interaction.defaults.defaults({ doubleClickZoom: false, altShiftDragRotate: false,
+        pinchRotate: false }),
+    });
+    // labels are placed from where their point is on screen: place them again once the view stops
+    this.olMap.on("moveend", () => { for (const n of ["towers", "hangarLabels"]) this.layers[n].changed(); });
+    this.olMap.on("dblclick", (ev) => {
+      ev.preventDefault();
+      if (this.line) this.fit([...this.line.towers, ...this.line.hangars]);
+    });
+    this.olMap.on("pointermove", (ev) => {
+      if (ev.dragging) return;
+      const hit = this.olMap.forEachFeatureAtPixel(ev.pixel, (f) => f.get("title") && f, { hitTolerance: 3 });
+      canvas.title = hit ? hit.get("title") : "";
+    });
+    this.legend = container.querySelector(".legend");
+    this.credit = container.querySelector("[data-basemap-credit]");
+    this.setCredit(WORLD_CREDIT);
+    this.showLegend();
+    fetch("/dashboard/config.json").then((r) => (r.ok ? r.json() : null)).then((c) => {
+      if (c?.basemap) this.setBasemap(c.basemap);
+    }).catch((e) => console.warn("no basemap config", e));
   }
 
-  project(lat, lon) {
-    const k = Math.PI / 180;
-    return [(lon - this.lon0) * k * R * Math.cos(this.lat0 * k), -(lat - this.lat0) * k * R];
+  setCredit(text) {
+    if (this.credit) this.credit.textContent = text;
+  }
+
+  // An XYZ raster basemap over the world outlines (which show where a tile is missing).
+  setBasemap({ url, attribution }) {
+    if (this.layers.tiles) this.olMap.removeLayer(this.layers.tiles);
+    this.layers.tiles = new ol.layer.Tile({ source: new ol.source.XYZ({ url, maxZoom: 19 }), zIndex: LAYERS.indexOf("tiles"),
+      properties: { name: "tiles" } });
+    this.olMap.addLayer(this.layers.tiles);
+    this.setCredit([attribution, WORLD_CREDIT].filter(Boolean).join(" · "));
+  }
+
+  styleOf(name) {
+    switch (name) {
+      case "world": return WORLD_STYLE;
+      case "conductor": return CONDUCTOR_STYLE;
+      case "sorties": return (f, res) => this.sortieStyle(f, res);
+      case "tracks": return (f) => f.get("style");
+      case "towers": return (f, res) => this.towerStyle(f, res);
+      case "hangars": return (f) => HANGAR_SQUARES[f.get("status")] || HANGAR_SQUARES.active;
+      case "vehicles": return (f) => this.vehicleStyle(f);
+      case "hangarLabels": return (f) => this.hangarLabel(f);
+      default: throw new Error(`no style for layer ${name}`);
+    }
+  }
+
+  // Which side of its point a label goes, so that it stays inside the map: right unless that runs off.
+  side(f, widthPx) {
+    const size = this.olMap.getSize();
+    const px = size && this.olMap.getPixelFromCoordinate(f.getGeometry().getCoordinates());
+    if (!px) return { right: true, below: false };
+    return { right: px[0] + widthPx + EDGE_PX < size[0], below: px[1] < 14 + EDGE_PX };
+  }
+
+  towerStyle(f, res) {
+    const dot = TOWER_DOTS[f.get("risk")];
+    if (this.towerFeatures.length > TOWER_LABELS_MAX && res > TOWER_LABEL_RES) return dot;
+    const { right, below } = this.side(f, textWidth(f.get("label"), TOWER_FONT) + 7);
+    const key = `${right}${below}`;
+    const cache = (f.labels ||= {});
+    cache[key] ||= new ol.style.Style({ text: label(f.get("label"), { align: right ? "left" : "right",
+      dx: right ? 7 : -7, dy: below ? 9 : -7 }) });
+    return [dot, cache[key]];
+  }
+
+  hangarLabel(f) {
+    const text = f.get("label");
+    const { right } = this.side(f, textWidth(text, NAME_FONT) + HANGAR_LABEL_DX);
+    const key = `${right}`;
+    const cache = (f.labels ||= {});
+    cache[key] ||= new ol.style.Style({ text: label(text, { bold: true, colour: INK,
+      align: right ? "left" : "right", dx: right ? HANGAR_LABEL_DX : -HANGAR_LABEL_DX }) });
+    return cache[key];
+  }
+
+  vehicleStyle(f) {
+    if (f.get("kind") === "followed") return FOLLOWED_MARK;
+    const cache = (f.labels ||= {});
+    const key = `${f.get("state")}/${f.get("name")}`;
+    // its name above left: the hangar's label is on the right of the hangar it stands in
+    cache[key] ||= [VEHICLE_DOTS[f.get("state")] || VEHICLE_DOTS.unavailable, new ol.style.Style({
+      text: label(f.get("name"), { bold: true, colour: INK, align: "right", dx: -9, dy: -11 }) })];
+    return cache[key];
+  }
+
+  // A sortie's legs in its colour, with an arrowhead halfway along each leg long enough on screen.
+  sortieStyle(f, res) {
+    const colour = f.get("colour");
+    const styles = [f.get("lineStyle")];
+    for (const [mid, angle] of this.arrowsOf(f, res)) {
+      styles.push(new ol.style.Style({ geometry: new ol.geom.Point(mid), image: arrowHead(colour, angle) }));
+    }
+    return styles;
+  }
+
+  arrowsOf(f, res) {
+    const xy = f.getGeometry().getCoordinates();
+    const out = [];
+    for (let k = 1; k < xy.length; k++) {
+      const [a, b] = [xy[k - 1], xy[k]];
+      const dx = b[0] - a[0], dy = b[1] - a[1];
+      if (Math.hypot(dx, dy) / res < ARROW_MIN_PX) continue;
+      out.push([[(a[0] + b[0]) / 2, (a[1] + b[1]) / 2], Math.PI / 2 - Math.atan2(dy, dx)]);
+    }
+    return out;
   }
 
   setLine(line) {
     this.line = line;
-    this.sorties = [];
-    this.vehicle = null;
-    this.fleet = [];
-    this.tracks = [];
+    this.setSorties([]);
+    this.setVehicle(null);
+    this.setFleet([]);
+    this.setTracks([]);
+    this.towerFeatures = line.towers.map((t) => new ol.Feature({
+      geometry: point(t.lat, t.lon), kind: "tower", id: t.number, risk: riskClass(t.p_high), label: String(t.number),
+      title: `tower ${t.number}${t.name && t.name !== String(t.number) ? ` (${t.name})` : ""} · risk ${t.p_high ?? "not assessed"}`,
+    }));
+    this.hangarFeatures = line.hangars.map((h) => new ol.Feature({
+      geometry: point(h.lat, h.lon), kind: "hangar", id: h.id, status: h.status, label: `${h.name} · ${h.battery_sets} sets`,
+      title: `hangar ${h.name} · ${h.battery_sets} battery sets · ${h.status}`,
+    }));
+    this.sources.towers.clear(true);
+    this.sources.towers.addFeatures(this.towerFeatures);
+    for (const name of ["hangars", "hangarLabels"]) {
+      this.sources[name].clear(true);
+      this.sources[name].addFeatures(this.hangarFeatures);  // one feature, drawn by both layers
+    }
+    this.conductor.getGeometry().setCoordinates(projected(line.towers.map((t) => [t.lon, t.lat])));
+    this.sources.conductor.clear(true);
+    if (line.towers.length > 1) this.sources.conductor.addFeature(this.conductor);
+    this.showLegend();
     const pts = [...line.towers, ...line.hangars];
-    if (!pts.length) { this.view = null; this.render(); return; }
-    const lats = pts.map((p) => p.lat), lons = pts.map((p) => p.lon);
-    this.lat0 = (Math.min(...lats) + Math.max(...lats)) / 2;
-    this.lon0 = (Math.min(...lons) + Math.max(...lons)) / 2;
-    this.fit(pts);
+    if (pts.length) this.fit(pts);
+  }
+
+  // The padding that keeps every fitted feature clear of the legend, north arrow, scale bar and credits:
+  // each one is cleared on the side that costs the map the smaller share of its width or height. The
+  // scale bar grows with the zoom up to its largest width, which is cleared.
+  padding() {
+    this.legend?.classList.add("full");  // measured with every entry, so that one shown later covers nothing
+    const box = this.container.getBoundingClientRect();
+    const pad = [16, 16, 16, 16];  // top, right, bottom, left
+    for (const el of this.container.querySelectorAll(".legend, .north, .credits, .ol-scale-line")) {
+      const r = el.getBoundingClientRect().toJSON();
+      if (!r.width || !r.height) continue;
+      if (el.matches(".ol-scale-line")) r.right = r.left + SCALE_MAX_PX + SCALE_CHROME_PX;
+      const [left, right] = [r.right - box.left, box.right - r.left].map((d) => d + CLEAR_PX);
+      const [top, bottom] = [r.bottom - box.top, box.bottom - r.top].map((d) => d + CLEAR_PX);
+      const across = Math.min(left, right) / box.width, down = Math.min(top, bottom) / box.height;
+      if (across < down) {
+        if (left < right) pad[3] = Math.max(pad[3], left); else pad[1] = Math.max(pad[1], right);
+      } else if (top < bottom) pad[0] = Math.max(pad[0], top);
+      else pad[2] = Math.max(pad[2], bottom);
+    }
+    this.legend?.classList.remove("full");
+    return pad;
   }
 
   fit(pts) {
-    const xy = pts.map((p) => this.project(p.lat, p.lon));
-    const xs = xy.map((p) => p[0]), ys = xy.map((p) => p[1]);
-    const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
-    const pad = Math.max(x1 - x0, y1 - y0, 200) * 0.06;  // and more on the right, for the labels
-    this.view = { x: x0 - pad, y: y0 - pad, w: x1 - x0 + 3.5 * pad, h: y1 - y0 + 2 * pad };
-    this.render();
+    if (!pts.length) return;
+    this.olMap.updateSize();
+    const size = this.olMap.getSize();
+    if (!size || !size[0] || !size[1]) {  // hidden: fit once it has a size
+      this.olMap.once("change:size", () => this.fit(pts));
+      return;
+    }
+    const xy = pts.map((p) => ol.proj.fromLonLat([p.lon, p.lat]));
+    let extent = ol.extent.boundingExtent(xy);
+    const grow = MIN_FIT_M - Math.min(ol.extent.getWidth(extent), ol.extent.getHeight(extent));
+    if (grow > 0) extent = ol.extent.buffer(extent, grow / 2);
+    this.olMap.getView().fit(extent, { padding: this.padding(), size, maxZoom: 18 });
   }
 
-  setSorties(sorties) { this.sorties = sorties; this.render(); }
+  setSorties(sorties) {
+    const seen = new Set();
+    for (const s of sorties) {
+      seen.add(s.seq);
+      const coords = projected(s.coords);
+      const f = this.sortieFeatures.get(s.seq);
+      if (f) { f.getGeometry().setCoordinates(coords); continue; }
+      const colour = SORTIE_COLOURS[(s.seq - 1) % SORTIE_COLOURS.length];
+      const made = new ol.Feature({ geometry: new ol.geom.LineString(coords), kind: "sortie", seq: s.seq, colour,
+        lineStyle: new ol.style.Style({ stroke: stroke(colour, 2.5) }), title: `sortie ${s.seq}` });
+      this.sortieFeatures.set(s.seq, made);
+      this.sources.sorties.addFeature(made);
+    }
+    this.drop(this.sortieFeatures, seen, this.sources.sorties);
+    this.showLegend();
+  }
 
-  setVehicle(vehicle) { this.vehicle = vehicle; this.render(); }
+  setVehicle(vehicle) {
+    this.vehicle = vehicle;
+    const src = this.sources.vehicles;
+    if (!vehicle) {
+      if (src.hasFeature(this.followed)) src.removeFeature(this.followed);
+    } else {
+      this.followed.getGeometry().setCoordinates(ol.proj.fromLonLat([vehicle.lon, vehicle.lat]));
+      this.followed.set("title", vehicle.label);
+      if (!src.hasFeature(this.followed)) src.addFeature(this.followed);
+    }
+    this.showLegend();
+  }
 
   // Several vehicles at once, each marker coloured by its state (docked, flying, charging, unavailable).
-  setFleet(vehicles) { this.fleet = vehicles; this.render(); }
+  setFleet(vehicles) {
+    const seen = new Set();
+    for (const v of vehicles) {
+      seen.add(v.id);
+      const at = ol.proj.fromLonLat([v.lon, v.lat]);
+      const props = { name: v.name, state: v.state, lat: v.lat, lon: v.lon, title: v.label };
+      const f = this.fleetFeatures.get(v.id);
+      if (f) {
+        f.getGeometry().setCoordinates(at);
+        f.setProperties(props);
+        continue;
+      }
+      const made = new ol.Feature({ geometry: new ol.geom.Point(at), kind: "vehicle", id: v.id, ...props });
+      this.fleetFeatures.set(v.id, made);
+      this.sources.vehicles.addFeature(made);
+    }
+    this.drop(this.fleetFeatures, seen, this.sources.vehicles);
+    this.showLegend();
+  }
 
   // Several dispatches at once: each one's planned route (dashed) and the track it has flown (solid).
-  setTracks(tracks) { this.tracks = tracks; this.render(); }
-
-  path(coords) {
-    return coords.map(([lon, lat], k) => `${k ? "L" : "M"}${this.project(lat, lon).join(" ")}`).join("");
-  }
-
-  // metres per screen pixel, and the viewBox that keeps the aspect of the element
-  frame() {
-    const { width, height } = this.svg.getBoundingClientRect();
-    if (!this.view || !width || !height) return null;
-    const mpp = Math.max(this.view.w / width, this.view.h / height);
-    const w = width * mpp, h = height * mpp;
-    const cx = this.view.x + this.view.w / 2, cy = this.view.y + this.view.h / 2;
-    return { mpp, box: [cx - w / 2, cy - h / 2, w, h], width };
-  }
-
-  render() {
-    const svg = this.svg;
-    svg.replaceChildren();
-    const f = this.frame();
-    if (!f || !this.line) return;
-    const { mpp, box } = f;
-    svg.setAttribute("viewBox", box.join(" "));
-    const defs = el("defs", {}, svg);
-    SORTIE_COLOURS.forEach((c, i) => {
-      const m = el("marker", { id: `arrow-${i}`, viewBox: "0 0 10 10", refX: "5", refY: "5",
-        markerWidth: "4", markerHeight: "4", orient: "auto", markerUnits: "strokeWidth" }, defs);
-      el("path", { d: "M0 0 L10 5 L0 10 Z", fill: c }, m);
-    });
-
-    const line = this.line;
-    if (line.towers.length > 1) {
-      const d = line.towers.map((t, i) => `${i ? "L" : "M"}${this.project(t.lat, t.lon).join(" ")}`).join("");
-      el("path", { d, class: "conductor", "stroke-width": 1.5 * mpp }, svg);
-    }
-    const route = el("g", { id: "route" }, svg);
-    for (const s of this.sorties) {
-      const i = (s.seq - 1) % SORTIE_COLOURS.length;
-      const xy = s.coords.map(([lon, lat]) => this.project(lat, lon));
-      const g = el("g", { class: "sortie", "data-seq": s.seq }, route);
-      el("path", { d: xy.map((p, k) => `${k ? "L" : "M"}${p.join(" ")}`).join(""), stroke: SORTIE_COLOURS[i],
-        "stroke-width": 2.5 * mpp, class: "leg" }, g);
-      for (let k = 1; k < xy.length; k++) {
-        const [a, b] = [xy[k - 1], xy[k]];
-        if (Math.hypot(b[0] - a[0], b[1] - a[1]) < 24 * mpp) continue;  // too short for an arrow
-        const mid = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2];
-        el("path", { d: `M${a.join(" ")}L${mid.join(" ")}L${b.join(" ")}`, class: "arrow",
-          "stroke-width": 2.5 * mpp, "marker-mid": `url(#arrow-${i})` }, g);
+  setTracks(tracks) {
+    const seen = new Set();
+    for (const t of tracks) {
+      seen.add(t.id);
+      let parts = this.trackFeatures.get(t.id);
+      if (!parts) {
+        parts = {
+          planned: new ol.Feature({ geometry: new ol.geom.MultiLineString([]), kind: "planned", title: "planned route",
+            style: new ol.style.Style({ stroke: stroke(t.colour + "8c", 2, [6, 4]) }) }),
+          flown: new ol.Feature({ geometry: new ol.geom.LineString([]), kind: "flown", title: "flown track",
+            style: new ol.style.Style({ stroke: stroke(t.colour, 3.5) }) }),
+        };
+        this.trackFeatures.set(t.id, parts);
+        this.sources.tracks.addFeatures([parts.planned, parts.flown]);
       }
+      parts.flownPoints = t.flown.length;
+      parts.plannedParts = t.route.length;
+      parts.planned.getGeometry().setCoordinates(t.route.map(projected));
+      parts.flown.getGeometry().setCoordinates(t.flown.length > 1 ? projected(t.flown) : []);
     }
-    const tracks = el("g", { id: "tracks" }, svg);
-    for (const t of this.tracks) {
-      const g = el("g", { class: "track", "data-id": t.id }, tracks);
-      for (const part of t.route) {
-        el("path", { d: this.path(part), stroke: t.colour, "stroke-width": 2 * mpp,
-          "stroke-dasharray": `${6 * mpp} ${4 * mpp}`, class: "planned" }, g);
-      }
-      if (t.flown.length > 1) el("path", { d: this.path(t.flown), stroke: t.colour, "stroke-width": 3.5 * mpp, class: "flown" }, g);
+    for (const [id, parts] of this.trackFeatures) {
+      if (seen.has(id)) continue;
+      this.sources.tracks.removeFeature(parts.planned);
+      this.sources.tracks.removeFeature(parts.flown);
+      this.trackFeatures.delete(id);
     }
-    const towers = el("g", { id: "towers" }, svg);
-    const showLabels = line.towers.length <= 60 || mpp < 15;
-    for (const t of line.towers) {
-      const [x, y] = this.project(t.lat, t.lon);
-      const c = el("circle", { cx: x, cy: y, r: 5 * mpp, "stroke-width": 1.2 * mpp,
-        class: `tower ${riskClass(t.p_high)}`, "data-id": t.number }, towers);
-      el("title", {}, c).textContent =
-        `tower ${t.number}${t.name && t.name !== String(t.number) ? ` (${t.name})` : ""} · risk ${t.p_high ?? "not assessed"}`;
-      if (showLabels) el("text", { x: x + 7 * mpp, y: y - 6 * mpp, "font-size": 10 * mpp, class: "tlabel" },
-        towers).textContent = t.number;
-    }
-    const hangars = el("g", { id: "hangars" }, svg);
-    for (const h of line.hangars) {
-      const [x, y] = this.project(h.lat, h.lon);
-      const s = 12 * mpp;
-      el("rect", { x: x - s / 2, y: y - s / 2, width: s, height: s, rx: 2 * mpp, "stroke-width": 1.5 * mpp,
-        class: `hangar ${h.status}` }, hangars);
-      const label = el("text", { x: x + 10 * mpp, y: y + 4 * mpp, "font-size": 11 * mpp, class: "hlabel" }, hangars);
-      label.textContent = `${h.name} · ${h.battery_sets} sets`;
-    }
-    const fleet = el("g", { id: "fleet-markers" }, svg);
-    for (const v of this.fleet) {
-      const [x, y] = this.project(v.lat, v.lon);
-      const g = el("g", { class: `vehicle-marker state-${v.state}`, "data-id": v.id, "data-name": v.name,
-        "data-lat": v.lat, "data-lon": v.lon, transform: `translate(${x} ${y}) scale(${mpp})` }, fleet);
-      el("circle", { r: 7, class: "vbody" }, g);
-      el("text", { x: 10, y: -8, class: "vlabel" }, g).textContent = v.name;
-      el("title", {}, g).textContent = v.label;
-    }
-    if (this.vehicle) {
-      const [x, y] = this.project(this.vehicle.lat, this.vehicle.lon);
-      const g = el("g", { id: "uav-marker", transform: `translate(${x} ${y}) scale(${mpp})` }, svg);
-      el("circle", { r: 13, class: "uav-halo" }, g);
-      el("path", { d: "M0 -8 L7 7 L0 3 L-7 7 Z", class: "uav" }, g);
-    }
-    this.renderScale(mpp);
+    this.showLegend();
   }
 
-  renderScale(mpp) {
-    const target = 120 * mpp;  // about 120 px
-    const p = 10 ** Math.floor(Math.log10(target));
-    const metres = [1, 2, 5, 10].map((m) => m * p).filter((m) => m <= target).pop();
-    this.scaleBar.style.width = `${metres / mpp}px`;
-    this.scaleText.textContent = metres >= 1000 ? `${metres / 1000} km` : `${metres} m`;
+  drop(features, seen, source) {
+    for (const [key, f] of features) {
+      if (seen.has(key)) continue;
+      source.removeFeature(f);
+      features.delete(key);
+    }
+  }
+
+  // Show the legend's entry of each symbol drawn now and hide the others: it names all that the map
+  // shows and takes no room for what it does not.
+  showLegend() {
+    if (!this.legend) return;
+    const drawn = new Set(this.symbols());
+    for (const el of this.legend.querySelectorAll("[data-symbol]")) el.hidden = !drawn.has(el.dataset.symbol);
+  }
+
+  // Each label the map places at this view whose point is on screen (towers while labelled, hangars,
+  // vehicles; a label declutter drops is counted too), with its box on screen in CSS pixels from the
+  // map's top left ([left, top, right, bottom]).
+  labels() {
+    const size = this.olMap.getSize();
+    if (!size || !this.line) return [];
+    const res = this.olMap.getView().getResolution();
+    const out = [];
+    const add = (kind, f, styles) => {
+      const px = this.olMap.getPixelFromCoordinate(f.getGeometry().getCoordinates());
+      if (!px || px[0] < 0 || px[1] < 0 || px[0] > size[0] || px[1] > size[1]) return;
+      for (const style of [styles].flat()) {
+        const t = style.getText();
+        if (!t) continue;
+        const w = textWidth(t.getText(), t.getFont()), h = parseFloat(/(\d+)px/.exec(t.getFont())[1]) + 2;
+        const x = px[0] + t.getOffsetX(), y = px[1] + t.getOffsetY();
+        const left = t.getTextAlign() === "right" ? x - w : x;
+        out.push({ kind, text: t.getText(), box: [left, y - h / 2, left + w, y + h / 2] });
+      }
+    };
+    for (const f of this.towerFeatures) add("tower", f, this.towerStyle(f, res));
+    for (const f of this.hangarFeatures) add("hangar", f, this.hangarLabel(f));
+    for (const f of this.fleetFeatures.values()) add("vehicle", f, this.vehicleStyle(f));
+    return out;
+  }
+
+  // Each vehicle marker's box on screen (the followed one with its halo), as labels() has them.
+  marks() {
+    const out = [];
+    const add = (id, f, r) => {
+      const px = this.olMap.getPixelFromCoordinate(f.getGeometry().getCoordinates());
+      if (px) out.push({ id, box: [px[0] - r, px[1] - r, px[0] + r, px[1] + r] });
+    };
+    for (const [id, f] of this.fleetFeatures) add(id, f, VEHICLE_R + 2);
+    if (this.vehicle) add("followed", this.followed, FOLLOWED_R + 1.5);
+    return out;
   }
 
   // What is drawn, for tests and scripts (window.tpMap.counts()): the towers, the hangars and their
-  // labels, the plan's sorties, the vehicle markers, the dispatches' tracks and those with a flown part.
+  // labels, the plan's sorties, the vehicle markers, the dispatches' tracks and those with a flown part,
+  // and the labels placed at this view.
   counts() {
+    const tracks = [...this.trackFeatures.values()];
     return {
-      towers: this.line ? this.line.towers.length : 0,
-      hangars: this.line ? this.line.hangars.length : 0,
-      hangarLabels: this.line ? this.line.hangars.map((h) => `${h.name} · ${h.battery_sets} sets`) : [],
-      sorties: this.sorties.length,
-      vehicles: this.fleet.length + (this.vehicle ? 1 : 0),
-      tracks: this.tracks.length,
-      flown: this.tracks.filter((t) => t.flown.length > 1).length,
+      labels: this.labels().length,
+      towers: this.towerFeatures.length,
+      hangars: this.hangarFeatures.length,
+      hangarLabels: this.hangarFeatures.map((f) => f.get("label")),
+      sorties: this.sortieFeatures.size,
+      vehicles: this.fleetFeatures.size + (this.vehicle ? 1 : 0),
+      tracks: tracks.length,
+      flown: tracks.filter((t) => t.flownPoints > 1).length,
     };
   }
 
-  installPanZoom() {
-    let drag = null;
-    this.svg.addEventListener("wheel", (ev) => {
-      if (!this.view) return;
-      ev.preventDefault();
-      const f = this.frame();
-      const r = this.svg.getBoundingClientRect();
-      const px = f.box[0] + ((ev.clientX - r.left) / r.width) * f.box[2];
-      const py = f.box[1] + ((ev.clientY - r.top) / r.height) * f.box[3];
-      const k = ev.deltaY > 0 ? 1.2 : 1 / 1.2;
-      this.view = { x: px - (px - f.box[0]) * k, y: py - (py - f.box[1]) * k, w: f.box[2] * k, h: f.box[3] * k };
-      this.render();
-    }, { passive: false });
-    this.svg.addEventListener("pointerdown", (ev) => {
-      if (!this.view) return;
-      drag = { x: ev.clientX, y: ev.clientY, view: { ...this.view }, mpp: this.frame().mpp };
-      this.svg.setPointerCapture(ev.pointerId);
-    });
-    this.svg.addEventListener("pointermove", (ev) => {
-      if (!drag) return;
-      this.view = { ...drag.view, x: drag.view.x - (ev.clientX - drag.x) * drag.mpp,
-        y: drag.view.y - (ev.clientY - drag.y) * drag.mpp };
-      this.render();
-    });
-    const end = () => { drag = null; };
-    this.svg.addEventListener("pointerup", end);
-    this.svg.addEventListener("pointercancel", end);
-    this.svg.addEventListener("dblclick", () => this.line && this.fit([...this.line.towers, ...this.line.hangars]));
+  // Each feature of one kind as plain data, for tests and scripts: "towers" (id, risk), "hangars" (id,
+  // label, status), "sorties" (seq, colour, arrows at the current zoom), "tracks" (id, planned parts,
+  // flown points), "vehicles" (id, name, state, lat, lon; the followed one with id "followed").
+  drawn(kind) {
+    const res = this.olMap.getView().getResolution();
+    switch (kind) {
+      case "towers": return this.towerFeatures.map((f) => ({ id: f.get("id"), risk: f.get("risk") }));
+      case "hangars": return this.hangarFeatures.map((f) => ({ id: f.get("id"), label: f.get("label"), status: f.get("status") }));
+      case "sorties": return [...this.sortieFeatures.values()].map((f) => ({ seq: f.get("seq"), colour: f.get("colour"),
+        arrows: this.arrowsOf(f, res).length }));
+      case "tracks": return [...this.trackFeatures].map(([id, t]) => ({ id, planned: t.plannedParts, flown: t.flownPoints }));
+      case "vehicles": return [
+        ...[...this.fleetFeatures.values()].map((f) => ({ id: f.get("id"), name: f.get("name"), state: f.get("state"),
+          lat: f.get("lat"), lon: f.get("lon") })),
+        ...(this.vehicle ? [{ id: "followed", lat: this.vehicle.lat, lon: this.vehicle.lon, label: this.vehicle.label }] : []),
+      ];
+      default: throw new Error(`no features of kind ${kind}`);
+    }
+  }
+
+  // The legend's keys of every symbol drawn now (index.html #legend [data-symbol]).
+  symbols() {
+    const out = new Set(["world"]);
+    for (const f of this.towerFeatures) out.add(f.get("risk"));
+    if (this.hangarFeatures.length) out.add("hangar");
+    if (this.towerFeatures.length > 1) out.add("conductor");
+    if (this.sortieFeatures.size) out.add("sortie").add("arrow");
+    for (const t of this.trackFeatures.values()) {
+      if (t.plannedParts) out.add("planned");
+      if (t.flownPoints > 1) out.add("flown");
+    }
+    for (const f of this.fleetFeatures.values()) out.add(`state-${f.get("state")}`);
+    if (this.vehicle) out.add("followed");
+    return [...out];
   }
 }
