@@ -78,7 +78,8 @@ def config(settings: SettingsDep) -> DashboardConfig:
     """The map's basemap from `TOWERPATROL_BASEMAP_URL` and `TOWERPATROL_BASEMAP_ATTRIBUTION`; no key is
     needed (the page draws the map before sign-in, and a tile URL is no secret from the browser)."""
     url = settings.basemap_url
-    return DashboardConfig(basemap=Basemap(url=url, attribution=settings.basemap_attribution) if url else None)
+    basemap = Basemap(url=url, attribution=settings.basemap_attribution) if url else None
+    return DashboardConfig(basemap=basemap)
 
 
 @router.get("/dashboard/{name:path}", include_in_schema=False)

@@ -22,12 +22,19 @@ const ARROW_MIN_PX = 24;       // a leg shorter than this on screen gets no dire
 const TOWER_LABELS_MAX = 60;   // a line of more towers labels them only zoomed in, below ...
 const TOWER_LABEL_RES = 30;    // ... this many map metres a pixel
 const LABEL_PAD_PX = 4;        // a label's padding, left and right together, in which nothing else is placed
+const HALO_PX = 3;             // the white halo round a label's text, which OpenLayers counts in its box
+const LABEL_INSET_PX = LABEL_PAD_PX / 2 + HALO_PX;  // how far a label's box reaches before its anchor
 const EDGE_PX = 8;             // labels keep this far inside the map's edge
 const MIN_FIT_M = 400;         // fitting one point shows at least this much around it
 const CLEAR_PX = 12;           // a fitted feature keeps this far from the controls over the map
 const VEHICLE_R = 7;           // a fleet marker's radius
-const FOLLOWED_R = 13;         // the followed vehicle's halo ...
-const HANGAR_LABEL_DX = FOLLOWED_R + 4;  // ... which a hangar's label starts clear of
+const FOLLOWED_R = 13;         // the followed vehicle's halo (its stroke reaches 1 px further) ...
+const HANGAR_LABEL_DX = FOLLOWED_R + 2 + LABEL_INSET_PX;  // ... which a hangar's label keeps clear of beside it
+const HANGAR_LABEL_DY = FOLLOWED_R + 2 + 10;  // ... and above or below it (half a label's box is 9 px high)
+const HANGAR_SIDES = [["left", HANGAR_LABEL_DX, 0], ["right", -HANGAR_LABEL_DX, 0], ["center", 0, -HANGAR_LABEL_DY],
+  ["center", 0, HANGAR_LABEL_DY]];  // a hangar label's text alignment and offset: right, left, above, below
+const MARK_R_PX = 9;           // the half width of a tower dot's or hangar square's box, with its stroke
+const TOWER_LABEL_DX = 6 + LABEL_INSET_PX + 1;  // a tower's label clear of its own dot's box (6 px)
 const SCALE_MIN_PX = 64, SCALE_MAX_PX = 160;  // the scale bar's width range ...
 const SCALE_CHROME_PX = 16;    // ... and its padding and border (style.css .ol-scale-line)
 const WORLD_M = 2 * 20037508.342789244;  // Web Mercator's width
@@ -102,9 +109,23 @@ function textWidth(text, font) {
   return widths.get(key);
 }
 
+const FONT_PX = /(\d+)px/;
+
+// The box on screen ([left, top, right, bottom], CSS pixels) of a label whose point is at `px`, as
+// OpenLayers declutters it (a pixel or two larger): its padding and halo lie before its anchor on the side
+// the text starts from.
+function labelBox(px, t) {
+  const w = textWidth(t.getText(), t.getFont()) + 2 * HALO_PX;
+  const h = 1.2 * parseFloat(FONT_PX.exec(t.getFont())[1]) + 2 + 2 * HALO_PX;
+  const x = px[0] + t.getOffsetX(), y = px[1] + t.getOffsetY(), pad = LABEL_INSET_PX;
+  const align = t.getTextAlign();
+  const left = align === "right" ? x - w + pad : align === "center" ? x - w / 2 : x - pad;
+  return [left, y - h / 2, left + w, y + h / 2];
+}
+
 function label(text, { bold = false, colour = "#4a5561", align = "left", dx = 0, dy = 0 } = {}) {
   return new ol.style.Text({ text, font: bold ? NAME_FONT : TOWER_FONT, fill: fill(colour),
-    stroke: stroke(WHITE, 3), textAlign: align, textBaseline: "middle", offsetX: dx, offsetY: dy,
+    stroke: stroke(WHITE, HALO_PX), textAlign: align, textBaseline: "middle", offsetX: dx, offsetY: dy,
     padding: [1, LABEL_PAD_PX / 2, 1, LABEL_PAD_PX / 2] });
 }
 
@@ -205,22 +226,40 @@ export class LineMap {
   towerStyle(f, res) {
     const dot = TOWER_DOTS[f.get("risk")];
     if (this.towerFeatures.length > TOWER_LABELS_MAX && res > TOWER_LABEL_RES) return dot;
-    const { right, below } = this.side(f, textWidth(f.get("label"), TOWER_FONT) + 7);
+    const { right, below } = this.side(f, textWidth(f.get("label"), TOWER_FONT) + TOWER_LABEL_DX);
     const key = `${right}${below}`;
     const cache = (f.labels ||= {});
     cache[key] ||= new ol.style.Style({ text: label(f.get("label"), { align: right ? "left" : "right",
-      dx: right ? 7 : -7, dy: below ? 9 : -7 }) });
+      dx: right ? TOWER_LABEL_DX : -TOWER_LABEL_DX, dy: below ? 9 : -7 }) });
     return [dot, cache[key]];
   }
 
+  // A hangar's label on the first side of it (right, left, above, below) that stays inside the map and
+  // covers no tower dot or other hangar: it is placed before them (the top layer wins), so it keeps
+  // clear of them itself. Where every side covers one, the first side inside the map.
   hangarLabel(f) {
     const text = f.get("label");
-    const { right } = this.side(f, textWidth(text, NAME_FONT) + HANGAR_LABEL_DX);
-    const key = `${right}`;
     const cache = (f.labels ||= {});
-    cache[key] ||= new ol.style.Style({ text: label(text, { bold: true, colour: INK,
-      align: right ? "left" : "right", dx: right ? HANGAR_LABEL_DX : -HANGAR_LABEL_DX }) });
-    return cache[key];
+    const sides = HANGAR_SIDES.map(([align, dx, dy], k) => (cache[k] ||= new ol.style.Style({
+      text: label(text, { bold: true, colour: INK, align, dx, dy }) })));
+    const size = this.olMap.getSize();
+    const px = size && this.olMap.getPixelFromCoordinate(f.getGeometry().getCoordinates());
+    if (!px) return sides[0];
+    const inside = sides.filter((s) => {
+      const [left, top, right, bottom] = labelBox(px, s.getText());
+      return left >= EDGE_PX && top >= EDGE_PX && right <= size[0] - EDGE_PX && bottom <= size[1] - EDGE_PX;
+    });
+    return inside.find((s) => !this.covers(labelBox(px, s.getText()), f)) || inside[0] || sides[0];
+  }
+
+  // Whether a box on screen covers a tower dot or a hangar square other than `self`'s.
+  covers([left, top, right, bottom], self) {
+    const r = MARK_R_PX;
+    const a = this.olMap.getCoordinateFromPixel([left - r, bottom + r]);
+    const b = this.olMap.getCoordinateFromPixel([right + r, top - r]);
+    const extent = ol.extent.boundingExtent([a, b]);
+    return this.sources.towers.getFeaturesInExtent(extent).length > 0
+      || this.sources.hangars.getFeaturesInExtent(extent).some((h) => h !== self);
   }
 
   vehicleStyle(f) {
@@ -432,10 +471,7 @@ export class LineMap {
       for (const style of [styles].flat()) {
         const t = style.getText();
         if (!t) continue;
-        const w = textWidth(t.getText(), t.getFont()), h = parseFloat(/(\d+)px/.exec(t.getFont())[1]) + 2;
-        const x = px[0] + t.getOffsetX(), y = px[1] + t.getOffsetY();
-        const left = t.getTextAlign() === "right" ? x - w : x;
-        out.push({ kind, text: t.getText(), box: [left, y - h / 2, left + w, y + h / 2] });
+        out.push({ kind, text: t.getText(), box: labelBox(px, t) });
       }
     };
     for (const f of this.towerFeatures) add("tower", f, this.towerStyle(f, res));

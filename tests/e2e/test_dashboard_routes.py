@@ -50,7 +50,8 @@ def test_the_page_and_every_asset_it_names_are_served_here(api: Api) -> None:
     assert api.client.get("/dashboard/app.js").headers["content-type"].startswith("text/javascript")
     assert api.client.get("/dashboard/app.js").headers["cache-control"] == "no-cache"
     ol = api.client.get("/dashboard/vendor/ol/ol.js")
-    assert ol.headers["content-type"].startswith("text/javascript") and "max-age" in ol.headers["cache-control"]
+    assert ol.headers["content-type"].startswith("text/javascript")
+    assert "max-age" in ol.headers["cache-control"]
     atlas = api.client.get("/dashboard/vendor/world-atlas/countries-50m.json")
     assert atlas.headers["content-type"] == "application/json" and atlas.json()["type"] == "Topology"
 
