@@ -21,6 +21,7 @@ from mission.plan import UavProfile
 from tests.app.conftest import LINE_CSV, REPO, make_keys
 from tests.app.test_restart import Service
 from tests.app.test_risk_and_siting import decision_table
+from tests.e2e.conftest import map_counts
 
 ARTIFACTS = REPO / "artifacts" / "dashboard"
 OSM = "© OpenStreetMap contributors"
@@ -130,7 +131,7 @@ def sign_in(browser: Any, demo: Demo, role: str) -> Any:
     page.click("#login-btn")
     page.wait_for_selector("#console", state="visible")
     page.click(f'.line-item[data-id="{demo.line_id}"]')
-    page.wait_for_function(f"document.querySelectorAll('#towers circle').length === {TOWERS}")
+    page.wait_for_function(f"window.tpMap.counts().towers === {TOWERS}")
     return page
 
 
@@ -158,9 +159,9 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     page = sign_in(browser, demo, "dispatcher")
     assert page.inner_text("#role") == "dispatcher"
     assert page.inner_text("#attribution") == OSM
-    assert page.locator("#hangars text").all_text_contents() == ["Alpha · 6 sets", "Bravo · 8 sets"]
-    risk_classes = {page.locator("#towers circle").nth(k).get_attribute("class") for k in range(TOWERS)}
-    assert "tower risk-none" not in risk_classes  # every tower was assessed, so coloured by its risk
+    assert map_counts(page)["hangarLabels"] == ["Alpha · 6 sets", "Bravo · 8 sets"]
+    risks = {t["risk"] for t in page.evaluate("window.tpMap.drawn('towers')")}
+    assert "risk-none" not in risks  # every tower was assessed, so coloured by its risk
     page.fill("#time-limit", "2")
     shot(page, "1-line")
 
@@ -180,10 +181,10 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     gap = f"{100 * plan['result']['gap']:.1f} %"  # the plan's distance against the planner's lower bound
     assert f"gap to bound\n{gap}" in page.inner_text("#compare").lower()
     sorties = plan["result"]["sorties"]
-    assert page.locator("#route .sortie").count() == len(sorties) >= 2
+    assert map_counts(page)["sorties"] == len(sorties) >= 2
     assert page.locator("#sorties tbody tr").count() == len(sorties)
     assert page.locator("#sorties tbody tr td").nth(2).inner_text() == " · ".join(sorties[0]["towers"])
-    assert page.locator("#route path[marker-mid]").count() > 0  # direction arrows
+    assert sum(s["arrows"] for s in page.evaluate("window.tpMap.drawn('sorties')")) > 0  # direction arrows
     shot(page, "2-planned")
 
     page.fill("#cron", "30 1 * * *")
@@ -215,7 +216,7 @@ def test_plan_upload_and_follow_a_dispatch_to_done(browser: Any, demo: Demo) -> 
     kinds = page.locator("#events .kind").all_inner_texts()
     assert kinds[0] == "dispatch done"
     assert kinds.count("tower inspected") == TOWERS
-    assert page.locator("#uav-marker").count() == 1
+    assert [v["id"] for v in page.evaluate("window.tpMap.drawn('vehicles')")].count("followed") == 1
     last = page.inner_text("#dispatch-position")  # the dispatch ended: the vehicle's last report
     assert re.fullmatch(rf"last report \d\d:\d\d:\d\d · on ground · hangar {sorties[-1]['to']}", last), last
     assert page.locator("#flown tbody tr").count() == len(sorties)  # planned against flown, per sortie

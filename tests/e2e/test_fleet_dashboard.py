@@ -20,6 +20,7 @@ from mission.mock.fleet import MockFleet
 from mission.plan import UavProfile
 from tests.app.conftest import make_keys
 from tests.app.test_restart import Service
+from tests.e2e.conftest import map_counts
 from tests.e2e.test_dashboard import TOWERS, UAV, WAIT_MS, load_demo_data, shot
 
 pytestmark = pytest.mark.slow
@@ -81,7 +82,7 @@ def sign_in(browser: Any, fleet: Fleet, role: str) -> Any:
     page.click("#login-btn")
     page.wait_for_selector("#console", state="visible")
     page.click(f'.line-item[data-id="{fleet.line_id}"]')
-    page.wait_for_function(f"document.querySelectorAll('#towers circle').length === {TOWERS}")
+    page.wait_for_function(f"window.tpMap.counts().towers === {TOWERS}")
     page.wait_for_function("document.querySelectorAll('#fleet .vehicle-row').length === 2")
     return page
 
@@ -90,8 +91,8 @@ def sign_in(browser: Any, fleet: Fleet, role: str) -> Any:
 # were flying at once.
 SEEN = """names => {
   const seen = (window.__seen ||= {});
-  const flying = [...document.querySelectorAll('#fleet-markers .vehicle-marker.state-flying')];
-  for (const m of flying) (seen[m.dataset.name] ||= new Set()).add(`${m.dataset.lat},${m.dataset.lon}`);
+  const flying = window.tpMap.drawn('vehicles').filter((v) => v.state === 'flying');
+  for (const v of flying) (seen[v.name] ||= new Set()).add(`${v.lat},${v.lon}`);
   if (flying.length === names.length) window.__together = true;
   return window.__together === true && names.every((n) => (seen[n]?.size || 0) >= 3);
 }"""
@@ -107,8 +108,8 @@ def test_two_vehicles_planned_and_flown_as_a_fleet_from_the_page(browser: Any, f
     assert rows.locator(".v-name").all_inner_texts() == ["quad A", "quad B"]
     assert rows.locator(".v-state").all_inner_texts() == ["docked", "docked"]
     assert rows.locator(".v-hangar").all_inner_texts() == ["hangar Alpha", "hangar Bravo"]
-    docked = "#fleet-markers .vehicle-marker.state-docked"
-    page.wait_for_function(f"document.querySelectorAll('{docked}').length === 2")  # at their hangars
+    docked = "window.tpMap.drawn('vehicles').filter((v) => v.state === 'docked').length === 2"
+    page.wait_for_function(docked)  # at their hangars
     assert page.is_disabled("#fleet-plan-btn")
     for k in range(2):
         rows.nth(k).locator(".pick").check()
@@ -130,7 +131,7 @@ def test_two_vehicles_planned_and_flown_as_a_fleet_from_the_page(browser: Any, f
         assert cells[0].strip() == part["vehicle"] and cells[1] == part["start"]
         assert (int(cells[2]), int(cells[3])) == (part["sorties"], part["towers"])
     assert "makespan" in page.inner_text("#fleet-title")
-    assert page.locator("#tracks .track").count() == 2  # each vehicle's planned route
+    assert map_counts(page)["tracks"] == 2  # each vehicle's planned route
     shot(page, "fleet-1-planned")
 
     page.click("#fly-fleet-btn")
@@ -139,7 +140,7 @@ def test_two_vehicles_planned_and_flown_as_a_fleet_from_the_page(browser: Any, f
     assert "quad A" in page.inner_text("#confirm-text") and "quad B" in page.inner_text("#confirm-text")
     page.click("#confirm-ok")
     page.wait_for_function(SEEN, arg=["quad A", "quad B"], timeout=WAIT_MS, polling="raf")
-    assert page.locator("#tracks .track").count() == 2
+    assert map_counts(page)["tracks"] == 2
     shot(page, "fleet-2-flying")
     page.wait_for_function(
         "document.querySelectorAll('#fleet .v-dispatch').length === 2 && [...document.querySelectorAll("
@@ -158,7 +159,7 @@ def test_two_vehicles_planned_and_flown_as_a_fleet_from_the_page(browser: Any, f
     assert sum(len(d["state"]["inspected"]) for d in dispatches) == TOWERS
     states = "[...document.querySelectorAll('#fleet .v-state')].map((e) => e.textContent).join()"
     page.wait_for_function(f"{states} == 'docked,docked'")
-    assert page.locator("#tracks .flown").count() == 2  # the tracks they flew stay drawn
+    assert map_counts(page)["flown"] == 2  # the tracks they flew stay drawn
     assert [len(m.log.missions) for m in fleet.mocks.vehicles] == [p["sorties"] for p in parts]
     shot(page, "fleet-3-done")
 

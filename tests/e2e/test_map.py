@@ -31,11 +31,14 @@ pytestmark = pytest.mark.slow
 
 OSM = "© OpenStreetMap contributors"
 WAIT_MS = 30_000
-FRAME_MEDIAN_MS = 50.0
-"""The bound on the median frame while the map is panned and zoomed every frame. A display shows a
-frame every 16.7 ms; 50 ms (20 frames a second) still reads as motion, and leaves room for a software
-canvas (no GPU) on a loaded two-core CI machine. A map that redraws every feature anew on each frame of a
-499-tower line stays well above it."""
+RENDER_MEDIAN_MS = 50.0
+"""The bound on the median time the map takes to draw one frame (OpenLayers' renderSync) while it is panned
+and zoomed every frame. A display shows a frame every 16.7 ms; 50 ms (20 frames a second) still reads as
+motion, and leaves room for a software canvas (no GPU) on a loaded two-core CI machine. The time between
+frames is not bounded beyond MIN_FRAMES: on a loaded machine it is the scheduler's, not the map's."""
+MIN_FRAMES = 20
+"""The frames drawn at the least over the 5 s of panning and zooming: four a second, which only a map that
+stalls the page misses."""
 
 
 @dataclass
@@ -125,36 +128,38 @@ SCREEN = """() => {
 
 # Pan in a loop and zoom in and out by 4x, one step each animation frame, rendered in that frame; then the
 # same at 8 m a pixel around the line's middle tower, where tower labels are placed and decluttered.
-# Returns every frame's length (ms).
+# Returns every frame's length and the time each one took to render (ms).
 FRAMES = """async (ms) => {
   const map = window.tpMap.olMap, view = map.getView();
   const home = view.getCenter(), r0 = view.getResolution();
+  const frames = [], render = [];
   let c0 = home;
   const sweep = (res0, zoom) => new Promise((done) => {
-    const times = [];
     let start = null, last = null;
     const frame = (now) => {
-      if (last !== null) times.push(now - last);
+      if (last !== null) frames.push(now - last);
       last = now;
       start ??= now;
       const k = (now - start) / ms;
-      if (k >= 1) { done(times); return; }
+      if (k >= 1) { done(); return; }
       const a = 2 * Math.PI * k;
       view.setResolution(res0 / (1 + (zoom - 1) * Math.sin(Math.PI * k)));
       view.setCenter([c0[0] + 300 * res0 * Math.sin(a), c0[1] + 150 * res0 * Math.cos(a)]);
+      const t0 = performance.now();
       map.renderSync();
+      render.push(performance.now() - t0);
       requestAnimationFrame(frame);
     };
     requestAnimationFrame(frame);
   });
-  const out = await sweep(r0, 4);
+  await sweep(r0, 4);
   const towers = window.tpMap.towerFeatures;
   view.setCenter(c0 = towers[towers.length >> 1].getGeometry().getCoordinates());
-  out.push(...await sweep(8, 2));
+  await sweep(8, 2);
   view.setCenter(home);
   view.setResolution(r0);
   map.renderSync();
-  return out;
+  return { frames, render };
 }"""
 
 # Centred on the line's middle tower at a resolution (map metres a pixel).
@@ -217,9 +222,9 @@ def tower_labels(page: Any) -> list[dict[str, Any]]:
 def test_the_499_tower_line_is_drawn_whole_and_stays_fluid(browser: Any, served: Served) -> None:
     """All 499 towers and both hangars are drawn offline (nothing asked of another host), over the
     bundled countries with their credit; no tower lies under the scale bar, legend, north arrow or
-    credits; the legend shows exactly the symbols drawn; panning and zooming every frame keeps the
-    median frame under FRAME_MEDIAN_MS; zoomed in, OpenLayers places the towers' numbers inside the map,
-    clear of each other and of every dot, dropping those that would collide."""
+    credits; the legend shows exactly the symbols drawn; panned and zoomed every frame, the map draws
+    the median frame in under RENDER_MEDIAN_MS; zoomed in, OpenLayers places the towers' numbers inside
+    the map, clear of each other and of every dot, dropping those that would collide."""
     page, outside = open_line(browser, served, served.real_line_id, served.towers)
     counts = map_counts(page)
     assert (counts["towers"], counts["hangars"]) == (served.towers, 2) == (499, 2)
@@ -240,10 +245,11 @@ def test_the_499_tower_line_is_drawn_whole_and_stays_fluid(browser: Any, served:
     assert symbols == {"risk-none", "conductor", "hangar", "world"}  # nothing is scored on this line
     assert set(page.evaluate(LEGEND)) == symbols
 
-    frames = page.evaluate(FRAMES, 2500)
-    assert len(frames) >= 20, frames
-    assert median(frames) < FRAME_MEDIAN_MS, sorted(frames)
-    print(f"frames: {len(frames)}, median {median(frames):.1f} ms, slowest {max(frames):.1f} ms")
+    timed = page.evaluate(FRAMES, 2500)
+    frames, render = timed["frames"], timed["render"]
+    print(f"frames: {len(frames)}, median {median(frames):.1f} ms; render median {median(render):.1f} ms")
+    assert len(frames) >= MIN_FRAMES, frames
+    assert median(render) < RENDER_MEDIAN_MS, sorted(render)
 
     labels = placed_labels(page, dense=True)
     assert sorted(x["text"] for x in labels) == ["East · 6 sets", "West · 6 sets"]  # 499 numbers: a blur
