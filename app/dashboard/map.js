@@ -27,7 +27,8 @@ const LABEL_INSET_PX = LABEL_PAD_PX / 2 + HALO_PX;  // how far a label's box rea
 const EDGE_PX = 8;             // labels keep this far inside the map's edge
 const MIN_FIT_M = 400;         // fitting one point shows at least this much around it
 const CLEAR_PX = 12;           // a fitted feature keeps this far from the controls over the map
-const VEHICLE_R = 7;           // a fleet marker's radius
+const VEHICLE_R = 7;           // a fleet marker's radius ...
+const VEHICLE_LABEL_DX = 9;    // ... and how far beside it its name starts
 const FOLLOWED_R = 13;         // the followed vehicle's halo (its stroke reaches 1 px further) ...
 const HANGAR_LABEL_DX = FOLLOWED_R + 2 + LABEL_INSET_PX;  // ... which a hangar's label keeps clear of beside it
 const HANGAR_LABEL_DY = FOLLOWED_R + 2 + 10;  // ... and above or below it (half a label's box is 9 px high)
@@ -169,7 +170,7 @@ export class LineMap {
         pinchRotate: false }),
     });
     // labels are placed from where their point is on screen: place them again once the view stops
-    this.olMap.on("moveend", () => { for (const n of ["towers", "hangarLabels"]) this.layers[n].changed(); });
+    this.olMap.on("moveend", () => { for (const n of ["towers", "vehicles", "hangarLabels"]) this.layers[n].changed(); });
     this.olMap.on("dblclick", (ev) => {
       ev.preventDefault();
       if (this.line) this.fit([...this.line.towers, ...this.line.hangars]);
@@ -262,13 +263,19 @@ export class LineMap {
       || this.sources.hangars.getFeaturesInExtent(extent).some((h) => h !== self);
   }
 
+  // A fleet marker with its name above left (the hangar's label is on the right of the hangar it stands
+  // in), or above right where the left would run off the map.
   vehicleStyle(f) {
     if (f.get("kind") === "followed") return FOLLOWED_MARK;
+    const name = f.get("name");
+    const size = this.olMap.getSize();
+    const px = size && this.olMap.getPixelFromCoordinate(f.getGeometry().getCoordinates());
+    const left = !px || px[0] - VEHICLE_LABEL_DX - textWidth(name, NAME_FONT) - HALO_PX >= EDGE_PX;
     const cache = (f.labels ||= {});
-    const key = `${f.get("state")}/${f.get("name")}`;
-    // its name above left: the hangar's label is on the right of the hangar it stands in
+    const key = `${f.get("state")}/${name}/${left}`;
     cache[key] ||= [VEHICLE_DOTS[f.get("state")] || VEHICLE_DOTS.unavailable, new ol.style.Style({
-      text: label(f.get("name"), { bold: true, colour: INK, align: "right", dx: -9, dy: -11 }) })];
+      text: label(name, { bold: true, colour: INK, align: left ? "right" : "left",
+        dx: left ? -VEHICLE_LABEL_DX : VEHICLE_LABEL_DX, dy: -11 }) })];
     return cache[key];
   }
 

@@ -188,6 +188,15 @@ LEGEND = """() => [...document.querySelectorAll('#legend [data-symbol]')]
   .filter((e) => !e.hidden).map((e) => e.dataset.symbol)"""
 
 
+# A fleet vehicle 12 px from the map's left edge, half way down, drawn at once.
+AT_LEFT_EDGE = """() => {
+  const m = window.tpMap, map = m.olMap;
+  const [lon, lat] = ol.proj.toLonLat(map.getCoordinateFromPixel([12, map.getSize()[1] / 2]));
+  m.setFleet([{ id: 99, name: "quad far west", state: "docked", lat, lon, label: "quad far west" }]);
+  map.renderSync();
+}"""
+
+
 def overlaps(a: list[float], b: list[float]) -> bool:
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
@@ -370,6 +379,10 @@ def test_a_dispatch_is_drawn_where_its_telemetry_says_with_its_flown_track(
     assert len(hangar_labels) == 2
     for mark in page.evaluate("window.tpMap.marks()"):
         assert not any(overlaps(mark["box"], box) for box in hangar_labels), mark
+
+    # a fleet marker at the map's left edge: its name goes right of it, inside the map
+    page.evaluate(AT_LEFT_EDGE)
+    assert [x["kind"] for x in placed_labels(page)].count("vehicle") == 1
     assert outside == []
 
 
