@@ -3,8 +3,10 @@ needs beyond the resource routers: who the key is, a live stream of a dispatch, 
 
 from __future__ import annotations
 
+import io
 import json
 import threading
+import zipfile
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -19,13 +21,15 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.api.deps import IdPath, SessionDep, StreamViewer, Viewer
 from app.api.feeds import Feeds
 from app.api.problems import READ_ERRORS
-from app.errors import NotFound
-from app.models import DispatchEvent
+from app.errors import Conflict, NotFound
+from app.models import DispatchEvent, Plan
+from app.models.status import PlanStatus
 from app.schemas.dispatch import DispatchEventPublic, DispatchPublic
 from app.services import dispatches as dispatch_service
 from app.services import plans as plan_service
-from mission.build import MissionOptions, build_plan
+from mission.build import MissionOptions, SortieMission, build_plan
 from mission.export import to_qgc_plan, to_wpl
+from mission.plan import MissionPlan
 
 router = APIRouter(tags=["dashboard"])
 
@@ -151,27 +155,71 @@ MISSION_FILES: dict[int | str, dict[str, Any]] = {
 }
 
 
+MissionFormat = Annotated[Literal["plan", "wpl"], Query(description="plan (QGroundControl) or wpl (WPL 110)")]
+
+
+def _missions(plan: Plan) -> tuple[MissionPlan, list[SortieMission]]:
+    """A done plan's flyable plan and its missions: the ones a dispatch uploads."""
+    flyable = dispatch_service.flyable(plan)
+    return flyable, build_plan(flyable, MissionOptions())
+
+
+def _mission_file(
+    plan_id: int, sortie: int, mission: SortieMission, speed_mps: float, format: str
+) -> tuple[str, str]:
+    """One sortie's mission file: its name and text."""
+    if format == "plan":
+        return f"plan-{plan_id}-sortie-{sortie}.plan", json.dumps(to_qgc_plan(mission, speed_mps), indent=1)
+    return f"plan-{plan_id}-sortie-{sortie}.waypoints", to_wpl(mission)
+
+
 @router.get("/plans/{plan_id}/missions/{sortie}", responses=READ_ERRORS | MISSION_FILES, tags=["plans"])
 def mission_file(
     session: SessionDep,
     _key: Viewer,
     plan_id: IdPath,
     sortie: Annotated[int, PathParam(ge=1, le=100_000)],
-    format: Annotated[
-        Literal["plan", "wpl"], Query(description="plan (QGroundControl) or wpl (WPL 110)")
-    ] = "plan",
+    format: MissionFormat = "plan",
 ) -> Response:
     """One sortie of a done plan as the mission file a dispatch would upload: QGroundControl `.plan` or
     WPL 110 `.waypoints`."""
-    plan = plan_service.get_plan(session, plan_id)
-    flyable = dispatch_service.flyable(plan)
-    missions = build_plan(flyable, MissionOptions())
+    flyable, missions = _missions(plan_service.get_plan(session, plan_id))
     if sortie > len(missions):
         raise NotFound(f"plan {plan_id} has {len(missions)} sorties, not {sortie}")
-    mission = missions[sortie - 1]
-    if format == "plan":
-        body = json.dumps(to_qgc_plan(mission, flyable.uav.cruise_speed_mps), indent=1)
-        name, media = f"plan-{plan_id}-sortie-{sortie}.plan", "application/json"
-    else:
-        body, name, media = to_wpl(mission), f"plan-{plan_id}-sortie-{sortie}.waypoints", "text/plain"
+    name, body = _mission_file(plan_id, sortie, missions[sortie - 1], flyable.uav.cruise_speed_mps, format)
+    media = "application/json" if format == "plan" else "text/plain"
     return Response(body, media_type=media, headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+
+MISSION_ZIP: dict[int | str, dict[str, Any]] = {
+    200: {
+        "description": "every sortie's mission file, one zip",
+        "content": {"application/zip": {"schema": {"type": "string", "format": "binary"}}},
+    }
+}
+ZIP_CHUNK = 64 * 1024
+
+
+@router.get("/plans/{plan_id}/missions.zip", responses=READ_ERRORS | MISSION_ZIP, tags=["plans"])
+def mission_zip(
+    session: SessionDep, _key: Viewer, plan_id: IdPath, format: MissionFormat = "plan"
+) -> StreamingResponse:
+    """Every sortie of a done plan as mission files (`plan-{id}-sortie-{k}.plan` or `.waypoints`, as
+    `/plans/{id}/missions/{k}` gives each) in one zip, built in memory: 404 for an unknown plan, 409 for a
+    plan not done."""
+    plan = plan_service.get_plan(session, plan_id)
+    if plan.status != PlanStatus.DONE:
+        raise Conflict(f"plan {plan_id} is {plan.status}: only a done plan has mission files")
+    flyable, missions = _missions(plan)
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for k, mission in enumerate(missions, start=1):
+            archive.writestr(*_mission_file(plan_id, k, mission, flyable.uav.cruise_speed_mps, format))
+    data = buffer.getvalue()
+    name = f"plan-{plan_id}-missions-{format}.zip"
+    chunks = (data[i : i + ZIP_CHUNK] for i in range(0, len(data), ZIP_CHUNK))
+    return StreamingResponse(
+        chunks,
+        media_type="application/zip",
+        headers={"Content-Disposition": f'attachment; filename="{name}"', "Content-Length": str(len(data))},
+    )

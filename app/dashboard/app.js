@@ -3,6 +3,8 @@
 // campaign's calendar. Everything goes through the service's REST API with the key in X-API-Key.
 
 import { LineMap, SORTIE_COLOURS } from "/dashboard/map.js";
+import { compareSelect, missionPicker, planRow, previousOf } from "/dashboard/plans.js";
+import { ACTIVE as DISPATCH_ACTIVE, departure, dispatchRow, distanceText, sortieText } from "/dashboard/dispatches.js";
 
 const ROLES = ["viewer", "planner", "dispatcher", "admin"];
 const KEY = "towerpatrol-key";
@@ -13,6 +15,7 @@ const state = {
   plan: null, nodes: {}, streamAbort: null, live: false, dispatch: null, followVehicle: null,
   hangars: [], hangarsById: {}, dispatches: [], plansInfo: {}, tracks: {}, picked: new Set(),
   fleetPlan: null, fleetFlown: null, campaign: null, confirmAction: null, ticks: 0,
+  planList: [], planCount: 0, compareWith: null, newestSeen: {}, dispatchRows: "",
 };
 const map = new LineMap($("map-svg"), $("scale-bar"), $("scale-text"));
 window.tpMap = map;  // what the map draws, for tests and scripts (LineMap.counts)
@@ -148,10 +151,9 @@ function fillSelect(select, rows, label) {
   }));
 }
 
-// --- a line: map, latest plan, schedules ----------------------------------------------------------
+// --- a line: map, its plans, schedules -----------------------------------------------------------
 
 async function selectLine(id) {
-  stopStream();
   state.line = state.lines.find((l) => l.id === id);
   for (const li of document.querySelectorAll(".line-item")) li.classList.toggle("active", Number(li.dataset.id) === id);
   const doc = await api(`/lines/${id}/geojson`);
@@ -166,31 +168,93 @@ async function selectLine(id) {
   $("attribution").hidden = !doc.attribution;
   map.setLine({ towers, hangars });
   state.tracks = {};
-  const vehicleProfile = state.vehicles[0] && state.vehicles[0].uav_profile_id;
-  if (vehicleProfile) $("profile").value = vehicleProfile;
   await loadHangars();
-  const done = await api(`/plans?line_id=${id}&status=done&limit=1000`);
+  chooseVehicleAt(id);
+  const vehicle = selectedVehicle();
+  if (vehicle) $("profile").value = vehicle.uav_profile_id;
+  fillHangarPicks();
+  fillStartHangar();
+  await loadPlans();
   // the line's newest plan, and its newest fleet plan (no route of its own: its vehicles' plans have them)
-  let latest = null, fleet = null;
-  for (const summary of done.data.sort((a, b) => b.id - a.id).slice(0, 8)) {
-    const plan = await api(`/plans/${summary.id}`);
-    if (plan.result?.fleet) fleet ||= plan; else latest ||= plan;
-    if (latest && fleet) break;
-  }
-  if (latest) await showPlan(latest); else clearPlan();
-  await showFleetPlan(fleet);
+  const done = state.planList.filter((p) => p.status === "done");
+  const latest = done.find((p) => !p.fleet), fleet = done.find((p) => p.fleet);
+  state.compareWith = null;
+  if (latest) await showPlan(await api(`/plans/${latest.id}`)); else clearPlan();
+  await showFleetPlan(fleet ? await api(`/plans/${fleet.id}`) : null);
   await loadSchedules();
   await loadCampaigns();
   renderFleet();
   updateButtons();
-  if (latest) {
-    const flown = (await api(`/dispatches?plan_id=${latest.id}&limit=1`)).data[0];
-    if (flown) follow(flown.id);  // the plan's newest dispatch: replayed, and followed if still flying
-  }
+  await followSelectedVehicle();  // the Live panel follows the vehicle chosen, whatever plan is shown
+}
+
+// The vehicle chosen for a line: the one chosen already if it stands at the line or flies, else the
+// first standing in one of its hangars.
+function chooseVehicleAt(lineId) {
+  const at = (v) => state.hangarsById[v.hangar_id]?.line_id === lineId;
+  const v = selectedVehicle();
+  if (v && (at(v) || v.state === "flying")) return;
+  const here = state.vehicles.find(at);
+  if (here) $("vehicle").value = here.id;
+}
+
+const selectedVehicle = () => state.vehicles.find((v) => v.id === Number($("vehicle").value)) || null;
+const vehicleName = (id) => state.vehicles.find((v) => v.id === id)?.name || `vehicle #${id}`;
+
+// The plans of the line, newest first, every status: the history a dispatcher opens, compares, deletes.
+async function loadPlans() {
+  const page = await api(`/plans?line_id=${state.line.id}&limit=200`);
+  state.planList = page.data;
+  state.planCount = page.count;
+  renderPlans();
+}
+
+function renderPlans() {
+  const shown = state.plan?.id ?? null;
+  const ul = $("plan-list");
+  ul.replaceChildren(...state.planList.map((p) => planRow(p, { shown: p.fleet ? state.fleetPlan?.id ?? null : shown,
+    vehicleName, canDelete: can("planner"), onOpen: openPlan, onCompare: (q) => compareWith(q.id), onDelete: deletePlan })));
+  if (!state.planList.length) ul.append(text("li", "No plans of this line yet.", "note"));
+  $("plans-count").textContent = String(state.planCount);
+}
+
+async function openPlan(summary) {
+  try {
+    const plan = await api(`/plans/${summary.id}`);
+    if (plan.result?.fleet) await showFleetPlan(plan);
+    else {
+      state.compareWith = null;
+      await showPlan(plan);
+    }
+    renderPlans();
+  } catch (e) { toast(e.message, true); }
+}
+
+function compareWith(planId) {
+  state.compareWith = planId;
+  if (state.plan) showComparison(state.plan);
+}
+
+function deletePlan(p) {
+  const figures = p.metrics.sorties === null ? "" : `, ${p.metrics.sorties} sorties, ${km(p.metrics.distance_m)}`;
+  confirmThen("Delete the plan?", `Delete plan #${p.id} (${p.status}${figures}) of line “${state.line.name}”? `
+    + "It cannot be undone.", "Delete", async () => {
+    await api(`/plans/${p.id}`, { method: "DELETE" });
+    toast(`Plan #${p.id} deleted`);
+    if (state.compareWith === p.id) state.compareWith = null;
+    await loadPlans();
+    if (state.plan?.id === p.id) {
+      const next = state.planList.find((q) => q.status === "done" && !q.fleet);
+      if (next) await showPlan(await api(`/plans/${next.id}`)); else clearPlan();
+    } else if (state.fleetPlan?.id === p.id) await showFleetPlan(null);
+    else if (state.plan) showComparison(state.plan);
+    renderPlans();
+  });
 }
 
 function clearPlan() {
   state.plan = null;
+  state.nodes = {};
   $("plan-title").textContent = "No plan for this line yet";
   $("compare").replaceChildren();
   $("downloads").replaceChildren();
@@ -210,14 +274,83 @@ $("weight").addEventListener("input", () => {
   $("weight-out").textContent = `α ${w.alpha.toFixed(2)} · β ${w.beta.toFixed(2)}`;
 });
 
-$("plan-btn").addEventListener("click", async () => {
+const lineHangars = () => state.hangars.filter((h) => h.line_id === state.line?.id);
+
+// The hangars a plan may use, ticked: the line's active ones unless the dispatcher says otherwise.
+function fillHangarPicks() {
+  $("plan-hangars").replaceChildren(...lineHangars().map((h) => {
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.value = h.id;
+    box.checked = h.status === "active";
+    box.addEventListener("change", updateFerry);
+    const label = document.createElement("label");
+    label.title = h.status === "active" ? `${h.battery_sets} battery sets` : `${h.status}: not used unless ticked`;
+    label.append(box, ` ${h.name}`);
+    return label;
+  }));
+}
+
+// Where the plan starts: by default where the chosen vehicle stands (the service starts a vehicle's
+// plan there), else the hangar nearest the line's first tower; or any hangar of the line.
+function fillStartHangar() {
+  const v = selectedVehicle();
+  const hangars = lineHangars();
+  const stands = v && hangars.find((h) => h.id === v.hangar_id);
+  const select = $("start-hangar");
+  const before = select.value;
+  const auto = text("option", stands ? `where ${v.name} stands (${stands.name})` : "nearest the line's first tower");
+  auto.value = "";
+  select.replaceChildren(auto, ...hangars.map((h) => {
+    const o = text("option", h.name + (h.id === stands?.id ? ` · ${v.name} here` : "") + (h.status === "active" ? "" : ` · ${h.status}`));
+    o.value = h.id;
+    return o;
+  }));
+  select.value = hangars.some((h) => String(h.id) === before) ? before : "";
+  updateFerry();
+}
+
+$("start-hangar").addEventListener("change", updateFerry);
+
+const pickedHangars = () => [...document.querySelectorAll("#plan-hangars input")].filter((b) => b.checked).map((b) => Number(b.value));
+
+// The vehicle a plan is made for: the chosen one, if it flies the profile and stands in a hangar the plan uses.
+function planVehicle() {
+  const v = selectedVehicle();
+  const ok = v && v.uav_profile_id === Number($("profile").value) && pickedHangars().includes(v.hangar_id);
+  return ok ? v : null;
+}
+
+// A start away from where the vehicle stands may fly it there first (ferry).
+function updateFerry() {
+  const v = planVehicle();
+  const start = Number($("start-hangar").value);
+  $("ferry-row").hidden = !(v && start && start !== v.hangar_id);
+  if (v) $("ferry-text").textContent = `fly ${v.name} from ${state.hangarsById[v.hangar_id]?.name} there first (ferry)`;
+}
+
+function planBody() {
   const body = { line_id: state.line.id, uav_profile_id: Number($("profile").value), ...weights(),
     time_limit_s: Number($("time-limit").value) };
+  const start = Number($("start-hangar").value);
+  if (start) body.start_hangar_id = start;
+  const picked = pickedHangars();
+  const usual = lineHangars().filter((h) => h.status === "active").map((h) => h.id);
+  if (picked.join() !== usual.join()) body.hangar_ids = picked;
+  const v = planVehicle();
+  if (v) body.vehicle_id = v.id;
+  if (v && start && !$("ferry-row").hidden && $("ferry").checked) body.ferry = true;
+  return body;
+}
+
+$("plan-btn").addEventListener("click", async () => {
+  const body = planBody();
   $("plan-btn").disabled = true;
   $("plan-note").textContent = "";
   setProgress(0, "queued");
   try {
     const accepted = await api("/plans", { method: "POST", body });
+    $("plan-note").textContent = accepted.warnings.join(" ");
     let plan = await api(`/plans/${accepted.id}`);
     while (plan.status === "queued" || plan.status === "running") {
       setProgress(plan.progress, plan.status === "queued" ? "queued" : `${pct(plan.progress)}`
@@ -227,7 +360,10 @@ $("plan-btn").addEventListener("click", async () => {
     }
     if (plan.status !== "done") throw new ApiError(`plan ${plan.id} ${plan.status}: ${plan.status_reason || ""}`);
     setProgress(1, "done");
+    state.compareWith = null;
+    await loadPlans();
     await showPlan(plan);
+    renderPlans();
   } catch (e) {
     $("plan-progress").hidden = true;
     $("plan-note").textContent = e.message;
@@ -268,27 +404,21 @@ async function showPlan(plan) {
       text("td", minutes(s.energy_s) + used), text("td", minutes(s.reserve_left_s) + left));
     return tr;
   }));
-  const links = $("downloads");
-  links.replaceChildren(text("span", "Mission files:", "meta"));
-  result.sorties.forEach((_, k) => {
-    for (const [fmt, label] of [["plan", ".plan"], ["wpl", "WPL"]]) {
-      const a = text("a", `${k + 1} ${label}`, "download");
-      a.href = "#";
-      a.addEventListener("click", (ev) => { ev.preventDefault(); download(plan.id, k + 1, fmt); });
-      links.append(a);
-    }
-  });
-  await showComparison(plan);
+  $("downloads").replaceChildren(...missionPicker(result.sorties.length, {
+    zip: (fmt) => download(`/plans/${plan.id}/missions.zip?format=${fmt}`, `plan-${plan.id}-missions.zip`),
+    one: (k, fmt) => download(`/plans/${plan.id}/missions/${k}?format=${fmt}`, `plan-${plan.id}-sortie-${k}`),
+  }));
+  showComparison(plan);
   // the title last: once it names the plan, everything of the plan is shown
   $("plan-title").textContent = `Plan #${plan.id} · ${result.sorties.length} sorties · ${km(result.distance_m)}`
     + ` · α ${plan.alpha} β ${plan.beta}` + (result.feasible ? "" : " · NOT FEASIBLE");
   updateButtons();
 }
 
-async function download(planId, sortie, fmt) {
+async function download(path, fallback) {
   try {
-    const r = await api(`/plans/${planId}/missions/${sortie}?format=${fmt}`, { raw: true });
-    const name = /filename="([^"]+)"/.exec(r.headers.get("Content-Disposition") || "")?.[1] || `sortie-${sortie}`;
+    const r = await api(path, { raw: true });
+    const name = /filename="([^"]+)"/.exec(r.headers.get("Content-Disposition") || "")?.[1] || fallback;
     const a = document.createElement("a");
     a.href = URL.createObjectURL(await r.blob());
     a.download = name;
@@ -297,23 +427,30 @@ async function download(planId, sortie, fmt) {
   } catch (e) { toast(e.message, true); }
 }
 
-async function showComparison(plan) {
+// The plan's figures against another plan's: the previous plan of the line unless the dispatcher picks one.
+function showComparison(plan) {
   const box = $("compare");
   box.replaceChildren();
-  const done = await api(`/plans?line_id=${plan.line_id}&status=done&limit=1000`);
-  const previous = done.data.filter((p) => p.id < plan.id).sort((a, b) => b.id - a.id)[0];
+  const previous = previousOf(plan, state.planList);
+  const other = state.compareWith ? state.planList.find((p) => p.id === state.compareWith) || null : previous;
   const now = plan.result;
-  const rows = [["Distance", now.distance_m, previous?.metrics?.distance_m, km],
-    ["Risk ratio sum", now.risk_ratio_sum, previous?.metrics?.risk_ratio_sum, (v) => v.toFixed(3)],
-    ["Objective", now.objective, previous?.metrics?.objective, (v) => v.toFixed(4)],
-    ["Sorties", now.sorties.length, previous?.metrics?.sorties, (v) => String(v)]];
+  const rows = [["Distance", now.distance_m, other?.metrics?.distance_m, km],
+    ["Risk ratio sum", now.risk_ratio_sum, other?.metrics?.risk_ratio_sum, (v) => v.toFixed(3)],
+    ["Objective", now.objective, other?.metrics?.objective, (v) => v.toFixed(4)],
+    ["Sorties", now.sorties.length, other?.metrics?.sorties, (v) => String(v)]];
   // how far from optimal the plan can at most be: its distance against a lower bound for any plan
   if (now.gap !== undefined && now.gap !== null) {
-    rows.push(["Gap to bound", 100 * now.gap, previous?.metrics?.gap == null ? null : 100 * previous.metrics.gap,
+    rows.push(["Gap to bound", 100 * now.gap, other?.metrics?.gap == null ? null : 100 * other.metrics.gap,
       (v) => `${v.toFixed(1)} %`]);
   }
-  box.append(text("span", previous ? `vs. previous plan #${previous.id} (α ${previous.alpha} β ${previous.beta})`
-    : "no previous plan of this line to compare with", "meta"));
+  const which = other && other.id === previous?.id ? "previous plan" : "plan";
+  const against = text("span", other ? `vs. ${which} #${other.id} (α ${other.alpha} β ${other.beta})`
+    : "no previous plan of this line to compare with", "meta");
+  against.id = "compare-label";
+  box.append(against);
+  if (state.planList.some((p) => p.id !== plan.id && p.status === "done" && !p.fleet)) {
+    box.append(compareSelect(plan, state.planList, state.compareWith, compareWith));
+  }
   for (const [label, value, before, fmt] of rows) {
     const cell = document.createElement("div");
     cell.className = "metric";
@@ -325,7 +462,7 @@ async function showComparison(plan) {
       const delta = value - before;
       const d = text("span", `${delta > 0 ? "+" : delta < 0 ? "−" : "±"}${fmt(Math.abs(delta))}`,
         delta > 0 ? "delta up" : delta < 0 ? "delta down" : "delta");
-      d.title = `previous: ${fmt(before)}`;
+      d.title = `plan #${other.id}: ${fmt(before)}`;
       cell.append(d);
     }
     box.append(cell);
@@ -334,8 +471,12 @@ async function showComparison(plan) {
 
 // --- dispatch -------------------------------------------------------------------------------------
 
-$("vehicle").addEventListener("change", updateButtons);
-$("profile").addEventListener("change", updateButtons);
+$("vehicle").addEventListener("change", () => {
+  updateButtons();
+  fillStartHangar();
+  followSelectedVehicle().catch((e) => toast(e.message, true));
+});
+$("profile").addEventListener("change", () => { updateButtons(); updateFerry(); });
 
 // The one confirmation dialog: what is about to fly, and the action once confirmed.
 function confirmThen(title, message, ok, action) {
@@ -347,15 +488,79 @@ function confirmThen(title, message, ok, action) {
   $("confirm").showModal();
 }
 
+// Upload and start the plan shown on the vehicle chosen; one that does not stand where the plan starts
+// is named with how far away it is, before anything is uploaded (the service refuses it too, saying so).
 $("upload-btn").addEventListener("click", () => {
-  const vehicle = state.vehicles.find((v) => v.id === Number($("vehicle").value));
+  const vehicle = selectedVehicle();
   const plan = state.plan;
-  const vehicleId = Number($("vehicle").value);
-  confirmThen("Upload and start?", `Upload plan #${plan.id} (${plan.result.sorties.length} sorties, `
-    + `${km(plan.result.distance_m)}, line “${state.line.name}”) to vehicle “${vehicle.name}” and start it?`,
-  "Upload and start", async () => {
-    const dispatch = await api("/dispatches", { method: "POST", body: { plan_id: plan.id, vehicle_id: vehicleId } });
+  const what = `plan #${plan.id} (${plan.result.sorties.length} sorties, ${km(plan.result.distance_m)}, line “${state.line.name}”)`;
+  const go = async () => {
+    const dispatch = await api("/dispatches", { method: "POST", body: { plan_id: plan.id, vehicle_id: vehicle.id } });
+    state.newestSeen[vehicle.id] = dispatch.id;
     follow(dispatch.id);
+  };
+  const start = departure(vehicle, plan, state.hangars);
+  if (!start.away) {
+    confirmThen("Upload and start?", `Upload ${what} to vehicle “${vehicle.name}” and start it?`, "Upload and start", go);
+    return;
+  }
+  const where = start.metres === null ? `${vehicle.name} stands in no known place, not in hangar ${start.hangar.name}`
+    : `${vehicle.name} stands ${distanceText(start.metres)} from hangar ${start.hangar.name}`;
+  confirmThen("Not where the plan starts", `${where}, where plan #${plan.id} starts. A plan flies only from `
+    + "where its vehicle stands: plan again from there, or with a ferry. Upload " + what + ` to “${vehicle.name}” anyway?`,
+  "Upload anyway", go);
+});
+
+// The Live panel follows the vehicle chosen: its newest dispatch, and each newer one once it starts.
+async function followSelectedVehicle() {
+  const v = selectedVehicle();
+  $("live-vehicle").textContent = v ? v.name : "";
+  if (!v) return;
+  const newest = (await api(`/dispatches?vehicle_id=${v.id}&limit=1`)).data[0];
+  state.newestSeen[v.id] = Math.max(state.newestSeen[v.id] || 0, newest?.id || 0);
+  if (!newest) resetLive(null);
+  else if (newest.id !== state.dispatch) follow(newest.id);
+  renderDispatches();
+}
+
+// The dispatches, newest first; a dispatch of the vehicle chosen that started since is followed.
+function renderDispatches() {
+  const rows = state.dispatches.slice(0, 40);
+  const key = JSON.stringify([state.dispatch, rows.map((d) => [d.id, d.status, d.state?.steps, d.vehicle_id])]);
+  if (key !== state.dispatchRows) {
+    state.dispatchRows = key;
+    $("dispatch-list").replaceChildren(...rows.map((d) => dispatchRow(d, { followed: state.dispatch, vehicleName, onOpen: openDispatch })));
+    if (!rows.length) $("dispatch-list").append(text("li", "No dispatches yet.", "note"));
+  }
+  const v = selectedVehicle();
+  const newest = v && state.line && state.dispatches.find((d) => d.vehicle_id === v.id);
+  if (newest && v.id in state.newestSeen && newest.id > state.newestSeen[v.id]) {
+    state.newestSeen[v.id] = newest.id;
+    if (newest.id !== state.dispatch) follow(newest.id);
+  }
+}
+
+function openDispatch(d) {
+  const mine = state.dispatches.filter((x) => x.vehicle_id === d.vehicle_id).map((x) => x.id);
+  state.newestSeen[d.vehicle_id] = Math.max(state.newestSeen[d.vehicle_id] || 0, ...mine);  // no newer one to follow
+  if (Number($("vehicle").value) !== d.vehicle_id) {
+    $("vehicle").value = d.vehicle_id;
+    $("live-vehicle").textContent = vehicleName(d.vehicle_id);
+    fillStartHangar();
+    updateButtons();
+  }
+  if (d.id !== state.dispatch || !state.streamAbort) follow(d.id);
+}
+
+// Abort the dispatch followed: the vehicle stops its sortie and lands at the nearest hangar.
+$("abort-btn").addEventListener("click", () => {
+  const id = state.dispatch;
+  const name = state.followVehicle ? vehicleName(state.followVehicle) : "its vehicle";
+  confirmThen("Abort the dispatch?", `Abort dispatch #${id}? ${name} stops its sortie and lands at the nearest `
+    + "hangar; the towers it has not inspected are left for another plan.", "Abort", async () => {
+    await api(`/dispatches/${id}/abort`, { method: "POST" });
+    $("abort-btn").disabled = true;
+    toast(`Dispatch #${id}: abort asked, landing at the nearest hangar`);
   });
 });
 
@@ -371,12 +576,9 @@ function stopStream() {
   state.streamAbort = null;
 }
 
-// Server-sent events read with fetch, so the key travels in a header rather than in the URL.
-async function follow(dispatchId) {
+// The Live panel emptied, for the dispatch `dispatchId` about to be followed (null: none, idle).
+function resetLive(dispatchId) {
   stopStream();
-  const abort = new AbortController();
-  state.streamAbort = abort;
-  updateButtons();
   $("events").replaceChildren();
   $("dispatch-error").textContent = "";
   $("resume-btn").hidden = true;
@@ -387,9 +589,20 @@ async function follow(dispatchId) {
   map.setVehicle(null);
   state.followVehicle = null;
   state.live = false;
-  $("dispatch-id").textContent = `#${dispatchId}`;
+  $("abort-btn").hidden = true;
+  $("abort-btn").disabled = false;
+  $("dispatch-id").textContent = dispatchId === null ? "–" : `#${dispatchId}`;
   state.dispatch = dispatchId;
-  setStatus("pending");
+  setStatus(dispatchId === null ? "idle" : "pending");
+  renderDispatches();
+}
+
+// Server-sent events read with fetch, so the key travels in a header rather than in the URL.
+async function follow(dispatchId) {
+  resetLive(dispatchId);
+  const abort = new AbortController();
+  state.streamAbort = abort;
+  updateButtons();
   try {
     const r = await fetch(`/dispatches/${dispatchId}/stream`, { headers: { "X-API-Key": state.key }, signal: abort.signal });
     if (!r.ok) throw new ApiError(`stream: ${r.status}`);
@@ -436,11 +649,9 @@ function onStream(kind, data) {
     setStatus(data.status);
     $("dispatch-error").textContent = data.error || "";
     $("resume-btn").hidden = !(data.status === "failed" && can("dispatcher"));
-    const steps = data.state?.steps;
-    if (steps) {
-      const k = steps.findIndex((s) => s !== "done");
-      $("dispatch-sortie").textContent = k < 0 ? `all ${steps.length} done` : `${k + 1} of ${steps.length} · ${steps[k]}`;
-    }
+    $("abort-btn").hidden = !(DISPATCH_ACTIVE.includes(data.status) && can("dispatcher"));
+    if (data.abort_requested_at) $("abort-btn").disabled = true;
+    if (data.state?.steps) $("dispatch-sortie").textContent = sortieText(data);
     if (data.telemetry) showTelemetry(data.telemetry);
     return;
   }
@@ -624,6 +835,7 @@ async function pollFleet() {
       }
     }
     renderFleet();
+    renderDispatches();
     if (state.line && ++state.ticks % CAMPAIGN_EVERY === 0) await loadCampaigns();
   } catch (e) {
     if (!(e instanceof ApiError)) console.warn(e);  // shown again once the service answers

@@ -57,6 +57,7 @@ class Plan(Base):
     runtime_s: Mapped[float | None] = mapped_column(Float)
     search_s: Mapped[float | None] = mapped_column(Float)
     sortie_count: Mapped[int | None] = mapped_column(Integer)
+    tower_count: Mapped[int | None] = mapped_column(Integer)
     fleet_plan_id: Mapped[int | None] = mapped_column(ForeignKey("plans.id", ondelete="CASCADE"), index=True)
     """The fleet plan this plan is one vehicle's part of (`app.services.fleet_plans`): made by that
     plan's job, never queued itself."""

@@ -3,7 +3,7 @@ when written and read), and the plan as the API shows it."""
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import date, datetime
 from enum import StrEnum
 from typing import TYPE_CHECKING, Annotated, get_args
 
@@ -193,6 +193,7 @@ class PlanMetrics(Output):
     runtime_s: float | None = None
     search_s: float | None = None
     sorties: int | None = None
+    towers: int | None = None
     unassessed_towers: int | None = None
     after_dispatch_id: int | None = None
 
@@ -219,6 +220,15 @@ class PlanSummary(Output):
     warnings: list[str]
     """What to know before flying it (a vehicle standing elsewhere than its start); stored in the plan's
     request."""
+    fleet: bool
+    """A fleet plan (`POST /fleet-plans`): no route of its own, its vehicles' plans have theirs."""
+    vehicle_id: int | None
+    """The vehicle it was planned for (`PlanCreate.vehicle_id`, or its share of a fleet plan), if any."""
+    fleet_plan_id: int | None
+    """The fleet plan it is one vehicle's part of."""
+    campaign_id: int | None
+    campaign_day: date | None
+    """The campaign (and its day) a fleet plan, or a fleet plan's part, was planned for."""
     metrics: PlanMetrics
     created_at: datetime
     started_at: datetime | None

@@ -168,23 +168,55 @@ def check_departure(session: Session, vehicle: Vehicle, plan: Plan, mission: Mis
             f"hangar): once it stands in a hangar, ready, say so (PATCH /vehicles/{v} with state docked and "
             "its hangar_id)"
         )
-    departs = mission.sorties[first].from_hangar.id
+    departs = mission.sorties[first].from_hangar
+    start = session.scalar(select(Hangar.id).where(Hangar.name == departs.id))
     stands = None if vehicle.hangar_id is None else session.get(Hangar, vehicle.hangar_id)
-    if stands is not None and stands.name == departs:
+    if stands is not None and stands.id == start:
         return
-    start = session.scalar(select(Hangar.id).where(Hangar.name == departs))
     sortie = "" if first == 0 else f" (its sortie {first + 1}, where the last dispatch stopped)"
     where = "in no hangar" if stands is None else f"in hangar {stands.id} ('{stands.name}')"
-    fixes = (
-        f"plan again from there (POST /plans with vehicle_id {v}), or plan with ferry (POST /plans with "
-        f"vehicle_id {v}, start_hangar_id {start} and ferry true) to fly it to hangar {start} first"
-        if stands is not None
-        else f"place it (PATCH /vehicles/{v} with hangar_id)"
-    )
+    away = _away_m(vehicle, stands, departs)
+    if away is not None and away > FERRY_MAX_M:
+        fixes = (
+            f"no battery flies that far: dispatch a vehicle standing on the plan's line, or bring this one "
+            f"to hangar {start} and say so (PATCH /vehicles/{v} with hangar_id {start})"
+        )
+    elif stands is not None:
+        fixes = (
+            f"plan again from there (POST /plans with vehicle_id {v}), or plan with ferry (POST /plans with "
+            f"vehicle_id {v}, start_hangar_id {start} and ferry true) to fly it to hangar {start} first"
+        )
+    else:
+        fixes = f"place it (PATCH /vehicles/{v} with hangar_id)"
+    distance = "" if away is None else f", {distance_text(away)} away"
     raise Conflict(
         f"vehicle_id: vehicle {v} stands {where}, but plan {plan.id} starts{sortie} from hangar {start} "
-        f"('{departs}'): {fixes}"
+        f"('{departs.id}'){distance}: {fixes}"
     )
+
+
+FERRY_MAX_M = 100_000.0
+"""Farther than this from a plan's start a vehicle is told that no ferry can bring it there: no
+inspection quadrotor flies 100 km on one battery."""
+
+
+def _away_m(vehicle: Vehicle, stands: Hangar | None, departs: GeoHangar) -> float | None:
+    """How far from the plan's start the vehicle is, in metres (from its hangar, else its last reported
+    position); None when nothing says where it is."""
+    if stands is not None:
+        lat, lon = stands.lat, stands.lon
+    elif vehicle.position is not None:
+        lat, lon = vehicle.position["lat_deg"], vehicle.position["lon_deg"]
+    else:
+        return None
+    return distance_m(lat, lon, departs.lat_deg, departs.lon_deg)
+
+
+def distance_text(metres: float) -> str:
+    """A distance as a dispatcher reads it: "850 m", "12.4 km", "9,412 km"."""
+    if metres < 1000:
+        return f"{metres:.0f} m"
+    return f"{metres / 1000:.1f} km" if metres < 100_000 else f"{metres / 1000:,.0f} km"
 
 
 def _flush_active(session: Session, vehicle_id: int, otherwise: str) -> None:

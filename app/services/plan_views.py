@@ -25,11 +25,12 @@ FIGURES = (
 
 
 def stored_result(result: PlanResult) -> tuple[dict[str, Any], dict[str, Any]]:
-    """What a result is stored as: the values of its columns (its figures and how many sorties it has)
-    and the JSON of the rest."""
+    """What a result is stored as: the values of its columns (its figures, how many sorties it has and
+    how many towers they inspect) and the JSON of the rest."""
     data = result.model_dump(mode="json")
     columns = {name: data.pop(name) for name in FIGURES}
     columns["sortie_count"] = len(result.sorties)
+    columns["tower_count"] = sum(len(s.towers) for s in result.sorties)
     return columns, data
 
 
@@ -44,6 +45,7 @@ def metrics_of(plan: Plan) -> PlanMetrics:
     return PlanMetrics(
         **{name: getattr(plan, name) for name in FIGURES},
         sorties=plan.sortie_count,
+        towers=plan.tower_count,
         unassessed_towers=plan.unassessed_towers,
         after_dispatch_id=(plan.request or {}).get("after_dispatch_id"),
     )
@@ -54,8 +56,15 @@ def warnings_of(plan: Plan) -> list[str]:
 
 
 def _fields(plan: Plan, model: type[PlanSummary]) -> dict[str, Any]:
-    fields = {n: getattr(plan, n) for n in model.model_fields if n not in ("metrics", "result", "warnings")}
-    return {**fields, "warnings": warnings_of(plan)}
+    own = ("metrics", "result", "warnings", "vehicle_id", "fleet")
+    fields = {n: getattr(plan, n) for n in model.model_fields if n not in own}
+    request = plan.request or {}
+    return {
+        **fields,
+        "warnings": warnings_of(plan),
+        "vehicle_id": request.get("vehicle_id"),
+        "fleet": "fleet" in request,
+    }
 
 
 def summaries(plans: Sequence[Plan]) -> list[PlanSummary]:
