@@ -48,10 +48,47 @@ async def _domain(request: Request, exc: Exception) -> JSONResponse:
     return response
 
 
+PLACES = {"body": "the body", "query": "query parameter", "path": "path parameter", "header": "header"}
+
+
+def _message(error: dict[str, Any]) -> str:
+    """A validation error as a person reads it: pydantic's "Value error, " prefix dropped; a body that
+    is not JSON said so, with where it breaks (pydantic names that place "body.13", the character)."""
+    if error["type"] == "json_invalid":
+        reason = str(error.get("ctx", {}).get("error", "it does not parse")).rstrip(".")
+        at = error["loc"][1] if len(error["loc"]) > 1 else None
+        return f"the body is not valid JSON: {reason}" + ("" if at is None else f" at character {at}")
+    if error["type"] == "extra_forbidden":
+        return "unknown field: not one this request takes"
+    if error["type"] == "missing":
+        return "required, and missing"
+    return str(error["msg"]).removeprefix("Value error, ")
+
+
+def _named(loc: tuple[int | str, ...]) -> str:
+    """Where a validation error is, for the detail: a body field by its own name ("cron"), a query or
+    path parameter said as one ("query parameter limit")."""
+    where, *rest = loc or ("body",)
+    name = ".".join(str(p) for p in rest)
+    if where == "body":
+        return name or "body"
+    return f"{PLACES.get(str(where), str(where))} {name}".strip()
+
+
 async def _validation(request: Request, exc: Exception) -> JSONResponse:
+    """422 whose `errors` name each field by its place (`body.cron`) and whose `detail` reads for a
+    person: "cron: '61 * * * *' is not …", "the body is not valid JSON: …"."""
     assert isinstance(exc, RequestValidationError)
-    errors = [{"field": _field(tuple(e["loc"])), "message": str(e["msg"])} for e in exc.errors()]
-    detail = "; ".join(f"{e['field']}: {e['message']}" for e in errors[:5])
+    found = list(exc.errors())
+    if any(e["type"] == "json_invalid" for e in found):
+        found = [e for e in found if e["type"] == "json_invalid"][:1]
+        errors = [{"field": "body", "message": _message(found[0])}]
+        return problem(422, "Invalid input", errors[0]["message"], request, errors=errors)
+    errors = [{"field": _field(tuple(e["loc"])), "message": _message(e)} for e in found]
+    said = [(_named(tuple(e["loc"])), _message(e)) for e in found]
+    detail = "; ".join(m if n == "body" else f"{n}: {m}" for n, m in said[:5])
+    if len(said) > 5:
+        detail += f"; and {len(said) - 5} more (see errors)"
     return problem(422, "Invalid input", detail, request, errors=errors)
 
 

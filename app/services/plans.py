@@ -18,7 +18,7 @@ from sqlalchemy.orm import Session, defer
 from app.db import after_commit
 from app.errors import Conflict, InvalidInput
 from app.jobs.queue import JobQueue
-from app.models import Hangar, Line, Plan, Tower, UavProfile, Vehicle
+from app.models import Dispatch, Hangar, Line, Plan, Tower, UavProfile, Vehicle
 from app.models.base import utcnow
 from app.models.status import PLAN_FINISHED, PlanStatus
 from app.schemas.fleet_plan import FleetPlanCreate
@@ -436,6 +436,14 @@ def delete_plan(session: Session, plan_id: int) -> None:
     plan = get_plan(session, plan_id)
     if plan.status not in PLAN_FINISHED:
         raise Conflict(f"plan {plan_id} is {plan.status}: cancel it first")
+    flown = session.scalars(
+        select(Dispatch.id).where(Dispatch.plan_id == plan_id).order_by(Dispatch.id)
+    ).all()
+    if flown:
+        raise Conflict(
+            f"plan {plan_id} was dispatched ({', '.join(f'dispatch {d}' for d in flown)}): it stays, as the "
+            "record of what was flown"
+        )
     crud.delete(session, plan, f"plan {plan_id}")
 
 

@@ -343,7 +343,7 @@ def test_unknown_solver_is_422(api: Api) -> None:
     assert response.status_code == 422 and response.headers["content-type"] == "application/problem+json"
     [error] = response.json()["errors"]
     assert error["field"] == "body.solver" and all(f"'{name}'" in error["message"] for name in SOLVERS)
-    assert response.json()["detail"].startswith("body.solver: Input should be 'hgs', 'exact'")
+    assert response.json()["detail"].startswith("solver: Input should be 'hgs', 'exact'")
     risk = post_plan(api, made, risk_term="worst")
     assert risk.status_code == 422
     assert risk.json()["errors"] == [

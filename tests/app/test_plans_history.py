@@ -1,11 +1,15 @@
 """What a plan list shows of each plan (the vehicle, fleet plan and campaign it belongs to, its towers),
-the hangars a plan may be restricted to (`hangar_ids`), and a dispatch to a vehicle standing far from a
-plan's start refused naming the distance."""
+the hangars a plan may be restricted to (`hangar_ids`), a plan deleted from the list, and a dispatch to a
+vehicle standing far from a plan's start refused naming the distance."""
 
 from __future__ import annotations
 
 from typing import Any
 
+from sqlalchemy import insert, select, update
+
+from app import db
+from app.models import Dispatch, Plan
 from tests.app.conftest import BOTH, Api, small_line
 from tests.app.test_fleet_plans import fleet_setup, post_fleet_plan
 from tests.app.test_plans import post_plan, wait_for
@@ -81,3 +85,36 @@ def test_a_dispatch_far_from_the_start_is_refused_naming_the_distance(api: Api) 
     refused = api.post("/dispatches", "dispatcher", json={"plan_id": plan["id"], "vehicle_id": near["id"]})
     assert refused.status_code == 409, refused.text
     assert "('test line H1'), 299 m away: plan again from there" in refused.json()["detail"]
+
+
+def test_a_plan_is_deleted_from_the_list_unless_running_or_flown(api: Api, db_url: str) -> None:
+    """DELETE of a done plan is 204 and the list no longer has it; a running plan is 409 (cancel it
+    first), a dispatched one 409 naming its dispatch (the record of what was flown stays)."""
+    made = small_line(api, towers=2)
+    kept, gone, busy = (
+        wait_for(api, post_plan(api, made).json()["id"], {"done", "failed"}) for _ in range(3)
+    )
+    assert api.delete(f"/plans/{gone['id']}", "viewer").status_code == 403
+    assert api.delete(f"/plans/{gone['id']}", "planner").status_code == 204
+    assert set(listed(api, made["line_id"])) == {kept["id"], busy["id"]}
+    assert api.get(f"/plans/{gone['id']}").status_code == 404
+    v = add_vehicle(api, made, home=made["hangar_ids"][0])
+    engine = db.make_engine(db_url)
+    with engine.begin() as conn:
+        conn.execute(
+            insert(Dispatch).values(plan_id=kept["id"], vehicle_id=v["id"], status="done", replica="r")
+        )
+        dispatch_id = conn.execute(select(Dispatch.id)).scalar_one()
+        conn.execute(update(Plan).where(Plan.id == busy["id"]).values(status="running"))
+    engine.dispose()
+    flown = api.delete(f"/plans/{kept['id']}", "planner")
+    assert flown.status_code == 409, flown.text
+    assert flown.json()["detail"] == (
+        f"plan {kept['id']} was dispatched (dispatch {dispatch_id}): "
+        "it stays, as the record of what was flown"
+    )
+    running = api.delete(f"/plans/{busy['id']}", "planner")
+    assert (
+        running.status_code == 409
+        and running.json()["detail"] == f"plan {busy['id']} is running: cancel it first"
+    )
