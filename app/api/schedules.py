@@ -24,25 +24,29 @@ def list_schedules(
     session: SessionDep, _key: Viewer, page: PageDep, line_id: IdFilter = None
 ) -> SchedulesPublic:
     rows, count = service.list_schedules(session, page.offset, page.limit, line_id)
-    return SchedulesPublic(data=[SchedulePublic.model_validate(r) for r in rows], count=count)
+    return SchedulesPublic(data=service.public(session, rows), count=count)
 
 
 @router.post("", response_model=SchedulePublic, status_code=status.HTTP_201_CREATED, responses=WRITE_ERRORS)
 def create_schedule(session: SessionDep, _key: Planner, body: ScheduleCreate) -> SchedulePublic:
-    """Plan a line on a cron schedule (UTC, five fields); the first run is the first slot after now."""
-    return SchedulePublic.model_validate(service.create_schedule(session, body))
+    """Plan a line on a cron schedule (five fields, read in `time_zone`, UTC unless said); the first run
+    is the first slot after now."""
+    [made] = service.public(session, [service.create_schedule(session, body)])
+    return made
 
 
 @router.get("/{schedule_id}", response_model=SchedulePublic, responses=READ_ERRORS)
 def get_schedule(session: SessionDep, _key: Viewer, schedule_id: IdPath) -> SchedulePublic:
-    return SchedulePublic.model_validate(service.get_schedule(session, schedule_id))
+    [schedule] = service.public(session, [service.get_schedule(session, schedule_id)])
+    return schedule
 
 
 @router.patch("/{schedule_id}", response_model=SchedulePublic, responses=WRITE_ERRORS)
 def update_schedule(
     session: SessionDep, _key: Planner, schedule_id: IdPath, body: ScheduleUpdate
 ) -> SchedulePublic:
-    return SchedulePublic.model_validate(service.update_schedule(session, schedule_id, body))
+    [schedule] = service.public(session, [service.update_schedule(session, schedule_id, body)])
+    return schedule
 
 
 @router.delete("/{schedule_id}", status_code=status.HTTP_204_NO_CONTENT, responses=WRITE_ERRORS)

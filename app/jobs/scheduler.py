@@ -11,6 +11,7 @@ import logging
 import threading
 from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
+from zoneinfo import ZoneInfo
 
 from croniter import croniter
 from sqlalchemy import select
@@ -34,10 +35,16 @@ def system_clock() -> datetime:
     return datetime.now(UTC)
 
 
-def latest_slot(cron: str, now: datetime) -> datetime:
-    """The newest cron time at or before `now` (UTC)."""
-    base = now.astimezone(UTC) + timedelta(microseconds=1)
+def latest_slot(cron: str, now: datetime, zone: str = "UTC") -> datetime:
+    """The newest cron time at or before `now`, the cron read in the time zone `zone`; in UTC."""
+    base = now.astimezone(ZoneInfo(zone)) + timedelta(microseconds=1)
     slot: datetime = croniter(cron, base).get_prev(datetime)
+    return slot.astimezone(UTC)
+
+
+def next_slot(cron: str, after: datetime, zone: str = "UTC") -> datetime:
+    """The first cron time after `after`, the cron read in the time zone `zone`; in UTC."""
+    slot: datetime = croniter(cron, after.astimezone(ZoneInfo(zone))).get_next(datetime)
     return slot.astimezone(UTC)
 
 
@@ -131,7 +138,7 @@ def run_due(
     with sessions() as session:
         schedules = list(session.scalars(select(Schedule).where(Schedule.enabled).order_by(Schedule.id)))
         for schedule in schedules:
-            slot = latest_slot(schedule.cron, now)
+            slot = latest_slot(schedule.cron, now, schedule.time_zone)
             if slot < schedule.created_at:
                 continue
             taken = session.scalar(

@@ -20,6 +20,8 @@ class Schedule(Base):
     uav_profile_id: Mapped[int] = mapped_column(ForeignKey("uav_profiles.id", ondelete="RESTRICT"))
     start_hangar_id: Mapped[int | None] = mapped_column(ForeignKey("hangars.id", ondelete="SET NULL"))
     cron: Mapped[str] = mapped_column(String(100))
+    time_zone: Mapped[str] = mapped_column(String(64), default="UTC", server_default="UTC")
+    """The IANA zone `cron` is read in: "0 2 * * *" in Europe/Madrid is 02:00 there, summer or winter."""
     alpha: Mapped[float] = mapped_column(Float)
     beta: Mapped[float] = mapped_column(Float)
     risk_term: Mapped[str] = mapped_column(String(20))

@@ -4,21 +4,15 @@ from __future__ import annotations
 
 from datetime import date, datetime
 from typing import Annotated
-from zoneinfo import ZoneInfo, available_timezones
+from zoneinfo import ZoneInfo
 
 from pydantic import AfterValidator, Field, model_validator
 
-from app.schemas.common import Id, Input, Name, NotBool, Output, Page, Storable
+from app.schemas.common import Id, Input, Name, NotBool, Output, Page, TimeZone
 from app.schemas.fleet_plan import VehicleIds
 from app.schemas.plan import RiskTerm, Weight
 from app.schemas.schedule import Cron, TimeLimit
 from planner.fleet.campaign import REVISIT
-
-
-def _zone(name: str) -> str:
-    if name not in available_timezones():
-        raise ValueError(f"'{name}' is not an IANA time zone (e.g. America/La_Paz, Europe/Madrid, UTC)")
-    return name
 
 
 def _clock(text: str) -> str:
@@ -30,7 +24,6 @@ def _clock(text: str) -> str:
     return text
 
 
-TimeZone = Annotated[str, Field(min_length=1, max_length=64), Storable, AfterValidator(_zone)]
 ClockTime = Annotated[str, Field(max_length=20), AfterValidator(_clock)]
 RevisitStep = tuple[
     Annotated[float, Field(ge=0, le=1), NotBool], Annotated[int, Field(ge=1, le=3650), NotBool]

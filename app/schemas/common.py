@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from typing import Annotated, Any, ClassVar, Generic, TypeVar
+from zoneinfo import available_timezones
 
 from pydantic import (
     AfterValidator,
@@ -36,12 +37,20 @@ def not_bool(value: object) -> object:
     return value
 
 
+def time_zone(name: str) -> str:
+    """An IANA time zone name, or a message that says what one looks like."""
+    if name not in available_timezones():
+        raise ValueError(f"'{name}' is not an IANA time zone (e.g. America/La_Paz, Europe/Madrid, UTC)")
+    return name
+
+
 Storable = AfterValidator(storable)
 NotBool = BeforeValidator(not_bool)
 Name = Annotated[str, Field(min_length=1, max_length=200), Storable]
 Lat = Annotated[float, Field(ge=-90, le=90), NotBool]
 Lon = Annotated[float, Field(ge=-180, le=180), NotBool]
 Id = Annotated[int, Field(ge=1, le=2**31 - 1), NotBool]
+TimeZone = Annotated[str, Field(min_length=1, max_length=64), Storable, AfterValidator(time_zone)]
 
 
 class Input(BaseModel):

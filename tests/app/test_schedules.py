@@ -8,11 +8,12 @@ import time
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
+import pytest
 from sqlalchemy import func, select
 
 from app import db
 from app.jobs.local import LocalJobQueue
-from app.jobs.scheduler import Scheduler, latest_slot, run_due
+from app.jobs.scheduler import Scheduler, latest_slot, next_slot, run_due
 from app.models import Plan, ScheduleRun
 from tests.app.conftest import BOTH, Api, small_line
 from tests.app.solvers import sortie_per_tower
@@ -190,3 +191,71 @@ def test_a_run_refreshes_risk_before_planning(api: Api, db_url: str) -> None:
     instance = api.get(f"/plans/{plan['id']}/instance").json()
     risks = sorted(t["risk"] for t in instance["towers"])
     assert risks == sorted(a["p_high"] for a in assessed["data"])
+
+
+def test_a_slot_is_read_in_the_schedule_time_zone() -> None:
+    """ "0 2 * * *" in Europe/Madrid is 00:00 UTC in summer and 01:00 UTC in winter; the next slot after
+    one is the next night's."""
+    summer = datetime(2026, 7, 1, 1, 30, tzinfo=UTC)
+    assert latest_slot("0 2 * * *", summer, "Europe/Madrid") == datetime(2026, 7, 1, 0, 0, tzinfo=UTC)
+    winter = datetime(2026, 1, 10, 1, 30, tzinfo=UTC)
+    assert latest_slot("0 2 * * *", winter, "Europe/Madrid") == datetime(2026, 1, 10, 1, 0, tzinfo=UTC)
+    assert next_slot("0 2 * * *", winter, "Europe/Madrid") == datetime(2026, 1, 11, 1, 0, tzinfo=UTC)
+    assert next_slot("0 2 * * *", winter) == datetime(2026, 1, 10, 2, 0, tzinfo=UTC)
+
+
+@pytest.mark.parametrize(
+    ("cron", "said"),
+    [
+        ("61 * * * *", "'61 * * * *': the minute '61' is not in 0-59"),
+        (
+            "0 25 * * 9",
+            "'0 25 * * 9': the hour '25' is not in 0-23; the weekday '9' is not in 0-6 or sun-sat",
+        ),
+        ("0 2 31 2 *", "'0 2 31 2 *' names a day that never comes (such as 31 February)"),
+        ("every night", "'every night' is not a five-field cron expression (minute hour day month weekday)"),
+    ],
+)
+def test_a_bad_cron_names_each_field_out_of_range(api: Api, cron: str, said: str) -> None:
+    """A cron with fields out of range is 422 naming each such field and its range, in plain words."""
+    made = small_line(api, towers=1)
+    body = {"line_id": made["line_id"], "uav_profile_id": made["uav_profile_id"], "cron": cron}
+    refused = api.post("/schedules", "planner", json=body)
+    assert refused.status_code == 422 and refused.json()["detail"] == f"cron: {said}", refused.text
+
+
+def test_a_schedule_shows_its_zone_next_run_and_last_run(api: Api, db_url: str) -> None:
+    """A schedule in America/La_Paz shows its next slot (02:00 there, 06:00 UTC); after a run its last
+    run names the plan and its status; disabled it has no next run; an unknown zone is 422; deleted it is
+    gone."""
+    made = small_line(api, towers=2)
+    body = {"line_id": made["line_id"], "uav_profile_id": made["uav_profile_id"], "time_limit_s": 1}
+    zone = api.post("/schedules", "planner", json=body | {"time_zone": "Mars/Olympus"})
+    assert zone.status_code == 422 and zone.json()["detail"] == (
+        "time_zone: 'Mars/Olympus' is not an IANA time zone (e.g. America/La_Paz, Europe/Madrid, UTC)"
+    )
+    created = api.post("/schedules", "planner", json=body | {"time_zone": "America/La_Paz"})
+    assert created.status_code == 201, created.text
+    schedule = created.json()
+    made_at = datetime.fromisoformat(schedule["created_at"])
+    first = datetime.fromisoformat(schedule["next_run_at"])
+    assert schedule["time_zone"] == "America/La_Paz" and schedule["last_run"] is None
+    assert (first.hour, first.minute) == (6, 0) and made_at < first <= made_at + timedelta(days=1)
+    sessions = db.session_factory(db.make_engine(db_url))
+    queue = LocalJobQueue(sessions, db_url, "replica-a", solve=sortie_per_tower, progress_interval_s=0)
+    (run_id,) = run_due(sessions, queue, first + timedelta(minutes=1), "replica-a")
+    with sessions() as session:
+        run = session.get(ScheduleRun, run_id)
+        assert run is not None and run.plan_id is not None
+    wait_for(api, run.plan_id, {"done", "failed"})
+    queue.shutdown()
+    last = api.get(f"/schedules/{schedule['id']}").json()["last_run"]
+    assert datetime.fromisoformat(last.pop("slot_time")) == first
+    assert last == {"plan_id": run.plan_id, "plan_status": "done", "error": None}
+    listed = api.get("/schedules", params={"line_id": made["line_id"]}).json()["data"]
+    assert [s["last_run"]["plan_id"] for s in listed] == [run.plan_id]
+    off = api.patch(f"/schedules/{schedule['id']}", "planner", json={"enabled": False, "cron": "30 3 * * 1"})
+    assert off.status_code == 200 and off.json()["next_run_at"] is None and off.json()["cron"] == "30 3 * * 1"
+    assert api.delete(f"/schedules/{schedule['id']}", "viewer").status_code == 403
+    assert api.delete(f"/schedules/{schedule['id']}", "planner").status_code == 204
+    assert api.get(f"/schedules/{schedule['id']}").status_code == 404
