@@ -4,7 +4,8 @@
 
 import { LineMap, SORTIE_COLOURS } from "/dashboard/map.js";
 import { compareSelect, missionPicker, planRow, previousOf } from "/dashboard/plans.js";
-import { ACTIVE as DISPATCH_ACTIVE, departure, dispatchRow, distanceText, sortieText } from "/dashboard/dispatches.js";
+import { HERE, scheduleEditor, scheduleRow } from "/dashboard/schedules.js";
+import { ACTIVE, departure, dispatchRow, distanceText, eventText, foldedError, sortieText } from "/dashboard/dispatches.js";
 
 const ROLES = ["viewer", "planner", "dispatcher", "admin"];
 const KEY = "towerpatrol-key";
@@ -36,7 +37,7 @@ async function api(path, { method = "GET", body, raw = false } = {}) {
 
 function toast(message, error = false) {
   const t = $("toast");
-  t.textContent = message;
+  t.textContent = message.length > 300 ? `${message.slice(0, 280)}…` : message;
   t.className = `toast show${error ? " error" : ""}`;
   clearTimeout(toast.timer);
   toast.timer = setTimeout(() => { t.className = "toast"; }, 5000);
@@ -366,7 +367,7 @@ $("plan-btn").addEventListener("click", async () => {
     renderPlans();
   } catch (e) {
     $("plan-progress").hidden = true;
-    $("plan-note").textContent = e.message;
+    foldedError($("plan-note"), e.message);
     toast(e.message, true);
   } finally {
     updateButtons();
@@ -564,6 +565,22 @@ $("abort-btn").addEventListener("click", () => {
   });
 });
 
+// Pause the dispatch followed (the vehicle holds where it is, its battery draining), or continue it.
+for (const [button, verb, title, said] of [
+  ["pause-btn", "pause", "Pause the dispatch?", "holds where it is (in the air, its battery draining) until continued"],
+  ["continue-btn", "continue", "Continue the dispatch?", "flies its mission on from where it paused"]]) {
+  $(button).addEventListener("click", () => {
+    const id = state.dispatch;
+    const name = state.followVehicle ? vehicleName(state.followVehicle) : "its vehicle";
+    confirmThen(title, `${verb === "pause" ? "Pause" : "Continue"} dispatch #${id}? ${name} ${said}.`,
+      verb === "pause" ? "Pause" : "Continue", async () => {
+        $(button).disabled = true;
+        await api(`/dispatches/${id}/${verb}`, { method: "POST" });
+        toast(`Dispatch #${id}: ${verb} asked`);
+      });
+  });
+}
+
 $("confirm").addEventListener("close", async () => {
   const action = state.confirmAction;
   state.confirmAction = null;
@@ -589,8 +606,10 @@ function resetLive(dispatchId) {
   map.setVehicle(null);
   state.followVehicle = null;
   state.live = false;
-  $("abort-btn").hidden = true;
-  $("abort-btn").disabled = false;
+  for (const id of ["abort-btn", "pause-btn", "continue-btn"]) {
+    $(id).hidden = true;
+    $(id).disabled = false;
+  }
   $("dispatch-id").textContent = dispatchId === null ? "–" : `#${dispatchId}`;
   state.dispatch = dispatchId;
   setStatus(dispatchId === null ? "idle" : "pending");
@@ -647,20 +666,23 @@ function onStream(kind, data) {
   if (kind === "dispatch") {
     state.followVehicle = data.vehicle_id;
     setStatus(data.status);
-    $("dispatch-error").textContent = data.error || "";
+    foldedError($("dispatch-error"), data.error || "");
     $("resume-btn").hidden = !(data.status === "failed" && can("dispatcher"));
-    $("abort-btn").hidden = !(DISPATCH_ACTIVE.includes(data.status) && can("dispatcher"));
+    $("abort-btn").hidden = !(ACTIVE.includes(data.status) && can("dispatcher"));
     if (data.abort_requested_at) $("abort-btn").disabled = true;
+    $("pause-btn").hidden = !(data.status === "running" && can("dispatcher") && !data.abort_requested_at);
+    $("continue-btn").hidden = !(data.status === "paused" && can("dispatcher") && !data.abort_requested_at);
+    for (const id of ["pause-btn", "continue-btn"]) if ($(id).hidden) $(id).disabled = false;
     if (data.state?.steps) $("dispatch-sortie").textContent = sortieText(data);
     if (data.telemetry) showTelemetry(data.telemetry);
     return;
   }
   const li = document.createElement("li");
   const time = new Date(data.time).toLocaleTimeString([], { hour12: false });
-  const detail = Object.entries(data.detail).filter(([k]) => k !== "from_lat_lon")
-    .map(([k, v]) => `${k} ${typeof v === "number" && v <= 1 && k.startsWith("battery") ? pct(v) : v}`).join(", ");
+  const detail = text("span", "", "detail");
+  foldedError(detail, eventText(data.kind, data.detail));
   li.append(text("time", time), text("span", data.sortie ? `S${data.sortie}` : "", "sortie-tag"),
-    text("span", data.kind, "kind"), text("span", detail, "detail"));
+    text("span", data.kind, "kind"), detail);
   $("events").prepend(li);
   if (data.kind === "landed") showFlown(data);
   if (state.live) return;  // the vehicle's own reports are newer than what the events imply
@@ -740,29 +762,52 @@ function positionOf(event) {
 async function loadSchedules() {
   const rows = (await api(`/schedules?line_id=${state.line.id}&limit=1000`)).data;
   const ul = $("schedules");
-  ul.replaceChildren(...rows.map((s) => {
-    const li = document.createElement("li");
-    li.append(text("code", s.cron), text("span", ` α ${s.alpha} β ${s.beta} · ${s.time_limit_s} s`, "meta"),
-      text("span", s.enabled ? "on" : "off", `badge ${s.enabled ? "status-done" : ""}`));
-    return li;
-  }));
+  ul.replaceChildren(...rows.map((s) => scheduleRow(s, { canEdit: can("planner"), onEdit: editSchedule, onDelete: deleteSchedule })));
   if (!rows.length) ul.append(text("li", "None for this line.", "note"));
+}
+
+function editSchedule(s) {
+  const row = document.querySelector(`.schedule-row[data-id="${s.id}"]`);
+  row.replaceChildren(scheduleEditor(s, {
+    onCancel: () => loadSchedules().catch((e) => toast(e.message, true)),
+    onSave: async (body) => {
+      await api(`/schedules/${s.id}`, { method: "PATCH", body });
+      toast(`Schedule ${s.cron} changed`);
+      await loadSchedules();
+    },
+  }));
+}
+
+function deleteSchedule(s) {
+  confirmThen("Delete the schedule?", `Delete the nightly schedule “${s.cron}” (${s.time_zone}) of line `
+    + `“${state.line.name}”? Its plans stay; no new ones are made.`, "Delete", async () => {
+    await api(`/schedules/${s.id}`, { method: "DELETE" });
+    toast("Schedule deleted");
+    await loadSchedules();
+  });
 }
 
 $("schedule-form").addEventListener("submit", async (ev) => {
   ev.preventDefault();
   if (!state.line) return;
+  $("schedule-error").textContent = "";
   try {
     await api("/schedules", { method: "POST", body: { line_id: state.line.id, uav_profile_id: Number($("profile").value),
-      cron: $("cron").value.trim(), ...weights(), time_limit_s: Number($("time-limit").value) } });
+      cron: $("cron").value.trim(), time_zone: $("zone").value.trim(), ...weights(), time_limit_s: Number($("time-limit").value) } });
     await loadSchedules();
     toast("Schedule added");
-  } catch (e) { toast(e.message, true); }
+  } catch (e) { foldedError($("schedule-error"), e.message); }
 });
+
+$("zone").value = HERE;
+$("zones").replaceChildren(...(Intl.supportedValuesOf?.("timeZone") || []).map((z) => {
+  const o = document.createElement("option");
+  o.value = z;
+  return o;
+}));
 
 // --- the fleet: every vehicle, its dispatch, fleet plans ------------------------------------------
 
-const ACTIVE = ["pending", "running", "held"];
 const FLEET_POLL_MS = 700;
 const CAMPAIGN_EVERY = 7;  // polls between two reloads of the campaigns
 const colourOf = (vehicleId) => SORTIE_COLOURS[vehicleId % SORTIE_COLOURS.length];
@@ -961,7 +1006,7 @@ $("fleet-plan-btn").addEventListener("click", async () => {
     await showFleetPlan(plan);
   } catch (e) {
     $("fleet-progress").hidden = true;
-    $("fleet-note").textContent = e.message;
+    foldedError($("fleet-note"), e.message);
     toast(e.message, true);
   } finally {
     updateButtons();

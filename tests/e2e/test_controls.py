@@ -1,0 +1,203 @@
+"""The controls a dispatcher reaches for, in a real headless Chromium against the real service and a mock
+autopilot flying slowly enough to be stopped: an older plan opened from the plan list and dispatched,
+the flight aborted from the Live panel (and then not shown as airborne), nightly schedules added, edited
+and deleted from their panel, events and long errors phrased and folded for a person."""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import pytest
+
+from app import db
+from mission.mock.autopilot import MockAutopilot
+from mission.plan import UavProfile
+from tests.app.conftest import make_keys
+from tests.app.test_restart import Service
+from tests.e2e.test_dashboard import UAV, WAIT_MS, Demo, load_demo_data, sign_in
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def slow(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
+    """The demo line and a vehicle at its first hangar whose mock flies 20 times faster than life."""
+    url = f"sqlite:///{tmp_path_factory.mktemp('controls') / 'towerpatrol.db'}"
+    db.upgrade(url)
+    keys = make_keys(url)
+    service = Service(url)
+    service.env["TOWERPATROL_TELEMETRY_INTERVAL_S"] = "0.2"
+    service.start()
+    try:
+        with (
+            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["dispatcher"]}, timeout=30) as c,
+            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["planner"]}, timeout=30) as planner,
+        ):
+            line_id, profile_id, home = load_demo_data(c, planner)
+            uav = UavProfile(UAV["cruise_speed_mps"], UAV["endurance_s"], UAV["reserve_fraction"])
+            mock = MockAutopilot("udpin://127.0.0.1:0", (home["lat"], home["lon"], 0.0), uav, speedup=20)
+            mock.start()
+            vehicle = {
+                "name": "quad 1",
+                "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
+                "uav_profile_id": profile_id,
+                "home_hangar_id": home["id"],
+            }
+            vehicle_id = c.post("/vehicles", json=vehicle).raise_for_status().json()["id"]
+        try:
+            yield Demo(service.url, keys, line_id, vehicle_id, mock)
+        finally:
+            mock.stop()
+    finally:
+        service.stop()
+
+
+def planned(demo: Demo, alpha: float) -> dict[str, Any]:
+    """A done plan of the line made through the API for the vehicle, from where it stands."""
+    with demo.api("planner") as planner:
+        profile = planner.get(f"/vehicles/{demo.vehicle_id}").json()["uav_profile_id"]
+        body = {"line_id": demo.line_id, "uav_profile_id": profile, "vehicle_id": demo.vehicle_id}
+        body |= {"alpha": alpha, "beta": round(1 - alpha, 2), "time_limit_s": 1}
+        plan_id = planner.post("/plans", json=body).raise_for_status().json()["id"]
+        deadline = time.monotonic() + 60
+        while (plan := planner.get(f"/plans/{plan_id}").json())["status"] in ("queued", "running"):
+            assert time.monotonic() < deadline, plan
+            time.sleep(0.1)
+    assert plan["status"] == "done", plan
+    return dict(plan)
+
+
+def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo) -> None:
+    """An older plan opened from the list is the one uploaded; while it flies the Live panel offers
+    Pause and Abort; Abort, confirmed, lands the vehicle and the panel says "aborted in sortie k of n",
+    never "airborne"; the events read as sentences (battery and what is needed, the upload checked)."""
+    older, newer = planned(slow, 1.0), planned(slow, 0.2)
+    page = sign_in(browser, slow, "dispatcher")
+    page.wait_for_function(
+        f"document.querySelector('#plan-title').textContent.startsWith('Plan #{newer['id']} ')"
+    )
+    assert page.locator("#plan-list .plan-row").count() == 2
+    page.click(f'.plan-row[data-id="{older["id"]}"] .p-open')
+    page.wait_for_function(
+        f"document.querySelector('#plan-title').textContent.startsWith('Plan #{older['id']} ')"
+    )
+    assert "active" in (page.get_attribute(f'.plan-row[data-id="{older["id"]}"]', "class") or "")
+    page.click("#upload-btn")
+    page.locator("#confirm").wait_for(state="visible")
+    assert f"plan #{older['id']}" in page.inner_text("#confirm-text")
+    page.click("#confirm-ok")
+    page.wait_for_function(
+        "document.querySelector('#dispatch-sortie').textContent.includes('airborne')", timeout=WAIT_MS
+    )
+    with slow.api() as api:
+        (dispatch,) = api.get("/dispatches", params={"vehicle_id": slow.vehicle_id}).json()["data"]
+    assert dispatch["plan_id"] == older["id"] and page.inner_text("#dispatch-id") == f"#{dispatch['id']}"
+    assert page.is_visible("#pause-btn") and not page.is_visible("#continue-btn")
+    details = dict(
+        zip(
+            page.locator("#events .kind").all_inner_texts(),
+            page.locator("#events .detail").all_inner_texts(),
+            strict=True,
+        )
+    )
+    assert re.fullmatch(
+        r"battery \d+ %, \d+ % needed \(the sortie and its reserve\)", details["pre-flight ok"]
+    )
+    assert details["uploaded"] in (
+        "mission uploaded, read back and checked",
+        "mission uploaded; not read back to check it",
+    )
+
+    page.click("#abort-btn")
+    page.locator("#confirm").wait_for(state="visible")
+    assert f"Abort dispatch #{dispatch['id']}?" in page.inner_text("#confirm-text")
+    page.click("#confirm-ok")
+    page.wait_for_function(
+        "document.querySelector('#dispatch-status').textContent === 'aborted'", timeout=WAIT_MS
+    )
+    assert re.fullmatch(r"aborted in sortie \d+ of \d+", page.inner_text("#dispatch-sortie"))
+    assert "airborne" not in page.inner_text("#dispatch-sortie") + page.inner_text("#dispatch-list")
+    assert not page.is_visible("#abort-btn") and not page.is_visible("#pause-btn")
+    kinds = page.locator("#events .kind").all_inner_texts()
+    assert kinds[0] == "dispatch aborted" and "abort: landed" in kinds
+    with slow.api() as api:
+        assert api.get(f"/dispatches/{dispatch['id']}").json()["status"] == "aborted"
+
+
+def test_schedules_are_added_edited_and_deleted_from_their_panel(browser: Any, slow: Demo) -> None:
+    """A cron out of range is refused naming the field; one added in La Paz shows its zone and its next
+    run at 01:30 there; edited it is off with no next run; deleted, after the dialog, it is gone."""
+    page = sign_in(browser, slow, "planner")
+    page.fill("#cron", "61 1 * * *")
+    page.click("#schedule-btn")
+    page.wait_for_function("document.querySelector('#schedule-error').textContent !== ''")
+    assert page.inner_text("#schedule-error") == "cron: '61 1 * * *': the minute '61' is not in 0-59"
+    page.fill("#cron", "30 1 * * *")
+    page.fill("#zone", "America/La_Paz")
+    page.click("#schedule-btn")
+    row = page.locator(".schedule-row")
+    row.wait_for()
+    assert page.inner_text("#schedule-error") == ""
+    assert (
+        row.locator(".s-cron").inner_text() == "30 1 * * *"
+        and row.locator(".s-zone").inner_text() == "America/La_Paz"
+    )
+    assert re.fullmatch(r"next \w{3} \d+ \w{3} 01:30", row.locator(".s-next").inner_text())
+    assert row.locator(".s-last").inner_text() == "last: not run yet"
+
+    row.locator(".s-edit").click()
+    page.fill(".schedule-edit .e-cron", "45 3 * * 1")
+    page.uncheck(".schedule-edit .e-enabled")
+    page.click(".schedule-edit .e-save")
+    page.wait_for_function("document.querySelector('.schedule-row .s-cron')?.textContent === '45 3 * * 1'")
+    assert (
+        row.locator(".badge").inner_text() == "off"
+        and row.locator(".s-next").inner_text() == "next: none (off)"
+    )
+    with slow.api() as api:
+        (schedule,) = api.get("/schedules", params={"line_id": slow.line_id}).json()["data"]
+    assert (schedule["cron"], schedule["time_zone"], schedule["enabled"]) == (
+        "45 3 * * 1",
+        "America/La_Paz",
+        False,
+    )
+
+    row.locator(".s-delete").click()
+    page.locator("#confirm").wait_for(state="visible")
+    assert "45 3 * * 1" in page.inner_text("#confirm-text")
+    page.click("#confirm-ok")
+    page.wait_for_function("document.querySelector('#schedules').textContent === 'None for this line.'")
+    with slow.api() as api:
+        assert api.get("/schedules", params={"line_id": slow.line_id}).json()["count"] == 0
+
+
+def test_a_long_error_is_folded_and_events_read_as_sentences(browser: Any, slow: Demo) -> None:
+    """A 5,000-character list of problems shows its first and folds the rest in a closed <details>;
+    "pre-flight ok" with battery 1 and needed 0.882 reads "battery 100 %, 88 % needed …"."""
+    page = sign_in(browser, slow, "viewer")
+    problems = "; ".join(f"tower {k}: no hangar within one battery" for k in range(120))
+    shown = page.evaluate(
+        """async (message) => {
+          const m = await import('/dashboard/dispatches.js');
+          const box = document.createElement('p');
+          document.body.append(box);
+          m.foldedError(box, message);
+          return { text: box.innerText, open: box.querySelector('details').open,
+                   items: box.querySelectorAll('details li').length,
+                   said: m.eventText('pre-flight ok', { battery: 1, needed: 0.882 }),
+                   landed: m.eventText('landed', { hangar: 'Bravo', battery: 0.41, battery_min: 0.34,
+                     planned_s: 600, flown_s: 630, planned_battery: 0.667, flown_battery: 0.59 }) };
+        }""",
+        problems,
+    )
+    assert len(problems) > 4000 and shown["items"] == 119 and not shown["open"]
+    assert shown["text"].startswith("tower 0: no hangar within one battery") and len(shown["text"]) < 100
+    assert shown["said"] == "battery 100 %, 88 % needed (the sortie and its reserve)"
+    assert shown["landed"] == (
+        "at hangar Bravo, battery 41 % left, lowest 34 %, used 59 % of the 67 % planned, "
+        "flew 10.5 min (10.0 min planned)"
+    )
