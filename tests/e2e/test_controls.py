@@ -18,7 +18,7 @@ from mission.mock.autopilot import MockAutopilot
 from mission.plan import UavProfile
 from tests.app.conftest import make_keys
 from tests.app.test_restart import Service
-from tests.e2e.test_dashboard import UAV, WAIT_MS, Demo, load_demo_data, sign_in
+from tests.e2e.test_dashboard import UAV, WAIT_MS, Demo, load_demo_data, shot, sign_in
 
 pytestmark = pytest.mark.slow
 
@@ -122,8 +122,9 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
     assert re.fullmatch(r"aborted in sortie \d+ of \d+", page.inner_text("#dispatch-sortie"))
     assert "airborne" not in page.inner_text("#dispatch-sortie") + page.inner_text("#dispatch-list")
     assert not page.is_visible("#abort-btn") and not page.is_visible("#pause-btn")
-    kinds = page.locator("#events .kind").all_inner_texts()
-    assert kinds[0] == "dispatch aborted" and "abort: landed" in kinds
+    page.wait_for_function("document.querySelector('#events .kind').textContent === 'dispatch aborted'")
+    assert "abort: landed" in page.locator("#events .kind").all_inner_texts()
+    shot(page, "controls-aborted")
     with slow.api() as api:
         assert api.get(f"/dispatches/{dispatch['id']}").json()["status"] == "aborted"
 
@@ -148,6 +149,7 @@ def test_schedules_are_added_edited_and_deleted_from_their_panel(browser: Any, s
     )
     assert re.fullmatch(r"next \w{3} \d+ \w{3} 01:30", row.locator(".s-next").inner_text())
     assert row.locator(".s-last").inner_text() == "last: not run yet"
+    shot(page, "controls-schedule")
 
     row.locator(".s-edit").click()
     page.fill(".schedule-edit .e-cron", "45 3 * * 1")
