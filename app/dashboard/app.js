@@ -88,7 +88,7 @@ function applyRole() {
 }
 
 function updateButtons() {
-  $("plan-btn").disabled = !(can("planner") && state.line && $("profile").value);
+  $("plan-btn").disabled = !(can("planner") && state.line && $("profile").value) || state.planning;
   const plan = state.plan;
   const flyable = plan && plan.status === "done" && plan.result && plan.result.feasible;
   $("upload-btn").disabled = !(can("dispatcher") && flyable && $("vehicle").value && !state.streamAbort);
@@ -213,8 +213,11 @@ async function loadPlans() {
 function renderPlans() {
   const shown = state.plan?.id ?? null;
   const ul = $("plan-list");
+  const flown = new Set(state.dispatches.map((d) => d.plan_id));  // a flown plan stays, the record of the flight
+  state.flownPlans = [...flown].sort().join();
   ul.replaceChildren(...state.planList.map((p) => planRow(p, { shown: p.fleet ? state.fleetPlan?.id ?? null : shown,
-    vehicleName, canDelete: can("planner"), onOpen: openPlan, onCompare: (q) => compareWith(q.id), onDelete: deletePlan })));
+    vehicleName, canDelete: can("planner") && !flown.has(p.id), onOpen: openPlan, onCompare: (q) => compareWith(q.id),
+    onDelete: deletePlan })));
   if (!state.planList.length) ul.append(text("li", "No plans of this line yet.", "note"));
   $("plans-count").textContent = String(state.planCount);
 }
@@ -346,6 +349,7 @@ function planBody() {
 
 $("plan-btn").addEventListener("click", async () => {
   const body = planBody();
+  state.planning = true;  // until this plan ends: the fleet's polls redraw the buttons meanwhile
   $("plan-btn").disabled = true;
   $("plan-note").textContent = "";
   setProgress(0, "queued");
@@ -370,6 +374,7 @@ $("plan-btn").addEventListener("click", async () => {
     foldedError($("plan-note"), e.message);
     toast(e.message, true);
   } finally {
+    state.planning = false;
     updateButtons();
   }
 });
@@ -881,6 +886,7 @@ async function pollFleet() {
     }
     renderFleet();
     renderDispatches();
+    if (state.line && [...new Set(state.dispatches.map((d) => d.plan_id))].sort().join() !== state.flownPlans) renderPlans();
     if (state.line && ++state.ticks % CAMPAIGN_EVERY === 0) await loadCampaigns();
   } catch (e) {
     if (!(e instanceof ApiError)) console.warn(e);  // shown again once the service answers

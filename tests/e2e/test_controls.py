@@ -71,6 +71,52 @@ def planned(demo: Demo, alpha: float) -> dict[str, Any]:
     return dict(plan)
 
 
+def test_the_plan_form_starts_where_the_vehicle_stands_or_at_the_hangar_chosen(
+    browser: Any, slow: Demo
+) -> None:
+    """The start hangar defaults to where the chosen vehicle stands, and the plan starts there; another
+    start offers the ferry and the plan starts there, with the warning; unticking a hangar sends only
+    the hangars ticked. (First in the module: the vehicle has not flown, so its plans are priced by
+    the profile, not by the parameters a flight reads.)"""
+    with slow.api() as api:
+        hangars = {
+            h["name"]: h["id"] for h in api.get("/hangars", params={"line_id": slow.line_id}).json()["data"]
+        }
+    page = sign_in(browser, slow, "planner")
+    assert page.locator("#start-hangar option").first.inner_text() == "where quad 1 stands (Alpha)"
+    assert page.locator("#plan-hangars input:checked").count() == 2 and not page.is_visible("#ferry-row")
+    sent: list[dict[str, Any]] = []
+    page.on(
+        "request",
+        lambda r: sent.append(r.post_data_json) if r.method == "POST" and r.url.endswith("/plans") else None,
+    )
+    page.fill("#time-limit", "1")
+
+    def plan() -> dict[str, Any]:
+        before = len(sent)
+        page.click("#plan-btn")
+        page.wait_for_function("!document.querySelector('#plan-btn').disabled", timeout=WAIT_MS)
+        assert len(sent) == before + 1
+        with slow.api() as api:
+            return dict(api.get("/plans", params={"line_id": slow.line_id, "limit": 1}).json()["data"][0])
+
+    at_home = plan()
+    assert sent[-1]["vehicle_id"] == slow.vehicle_id and "start_hangar_id" not in sent[-1]
+    assert at_home["start_hangar_id"] == hangars["Alpha"] and at_home["vehicle_id"] == slow.vehicle_id
+    page.select_option("#start-hangar", str(hangars["Bravo"]))
+    assert page.is_visible("#ferry-row") and "fly quad 1 from Alpha there first" in page.inner_text(
+        "#ferry-row"
+    )
+    elsewhere = plan()
+    assert elsewhere["start_hangar_id"] == hangars["Bravo"] and elsewhere["warnings"]
+    assert page.inner_text("#plan-note") == " ".join(elsewhere["warnings"])
+    page.select_option("#start-hangar", "")
+    page.uncheck(f'#plan-hangars input[value="{hangars["Bravo"]}"]')
+    page.click("#plan-btn")
+    page.wait_for_function("!document.querySelector('#plan-btn').disabled", timeout=WAIT_MS)
+    assert sent[-1]["hangar_ids"] == [hangars["Alpha"]]
+
+
 def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo) -> None:
     """An older plan opened from the list is the one uploaded; while it flies the Live panel offers
     Pause and Abort; Abort, confirmed, lands the vehicle and the panel says "aborted in sortie k of n",
@@ -80,7 +126,7 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
     page.wait_for_function(
         f"document.querySelector('#plan-title').textContent.startsWith('Plan #{newer['id']} ')"
     )
-    assert page.locator("#plan-list .plan-row").count() == 2
+    assert page.locator(f'.plan-row[data-id="{older["id"]}"] .p-open').count() == 1
     page.click(f'.plan-row[data-id="{older["id"]}"] .p-open')
     page.wait_for_function(
         f"document.querySelector('#plan-title').textContent.startsWith('Plan #{older['id']} ')"
@@ -122,6 +168,9 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
     assert re.fullmatch(r"aborted in sortie \d+ of \d+", page.inner_text("#dispatch-sortie"))
     assert "airborne" not in page.inner_text("#dispatch-sortie") + page.inner_text("#dispatch-list")
     assert not page.is_visible("#abort-btn") and not page.is_visible("#pause-btn")
+    flown = page.locator(f'.plan-row[data-id="{older["id"]}"]')
+    assert flown.locator(".p-delete").count() == 0  # the record of what was flown stays
+    assert page.locator(f'.plan-row[data-id="{newer["id"]}"] .p-delete').count() == 1
     page.wait_for_function("document.querySelector('#events .kind').textContent === 'dispatch aborted'")
     assert "abort: landed" in page.locator("#events .kind").all_inner_texts()
     shot(page, "controls-aborted")
@@ -203,48 +252,3 @@ def test_a_long_error_is_folded_and_events_read_as_sentences(browser: Any, slow:
         "at hangar Bravo, battery 41 % left, lowest 34 %, used 59 % of the 67 % planned, "
         "flew 10.5 min (10.0 min planned)"
     )
-
-
-def test_the_plan_form_starts_where_the_vehicle_stands_or_at_the_hangar_chosen(
-    browser: Any, slow: Demo
-) -> None:
-    """The start hangar defaults to where the chosen vehicle stands, and the plan starts there; another
-    start offers the ferry and the plan starts there, with the warning; unticking a hangar sends only
-    the hangars ticked."""
-    with slow.api() as api:
-        hangars = {
-            h["name"]: h["id"] for h in api.get("/hangars", params={"line_id": slow.line_id}).json()["data"]
-        }
-    page = sign_in(browser, slow, "planner")
-    assert page.locator("#start-hangar option").first.inner_text() == "where quad 1 stands (Alpha)"
-    assert page.locator("#plan-hangars input:checked").count() == 2 and not page.is_visible("#ferry-row")
-    sent: list[dict[str, Any]] = []
-    page.on(
-        "request",
-        lambda r: sent.append(r.post_data_json) if r.method == "POST" and r.url.endswith("/plans") else None,
-    )
-    page.fill("#time-limit", "1")
-
-    def plan() -> dict[str, Any]:
-        before = len(sent)
-        page.click("#plan-btn")
-        page.wait_for_function("!document.querySelector('#plan-btn').disabled", timeout=WAIT_MS)
-        assert len(sent) == before + 1
-        with slow.api() as api:
-            return dict(api.get("/plans", params={"line_id": slow.line_id, "limit": 1}).json()["data"][0])
-
-    at_home = plan()
-    assert sent[-1]["vehicle_id"] == slow.vehicle_id and "start_hangar_id" not in sent[-1]
-    assert at_home["start_hangar_id"] == hangars["Alpha"] and at_home["vehicle_id"] == slow.vehicle_id
-    page.select_option("#start-hangar", str(hangars["Bravo"]))
-    assert page.is_visible("#ferry-row") and "fly quad 1 from Alpha there first" in page.inner_text(
-        "#ferry-row"
-    )
-    elsewhere = plan()
-    assert elsewhere["start_hangar_id"] == hangars["Bravo"] and elsewhere["warnings"]
-    assert page.inner_text("#plan-note") == " ".join(elsewhere["warnings"])
-    page.select_option("#start-hangar", "")
-    page.uncheck(f'#plan-hangars input[value="{hangars["Bravo"]}"]')
-    page.click("#plan-btn")
-    page.wait_for_function("!document.querySelector('#plan-btn').disabled", timeout=WAIT_MS)
-    assert sent[-1]["hangar_ids"] == [hangars["Alpha"]]
