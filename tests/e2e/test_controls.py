@@ -228,7 +228,8 @@ def test_schedules_are_added_edited_and_deleted_from_their_panel(browser: Any, s
 
 def test_a_long_error_is_folded_and_events_read_as_sentences(browser: Any, slow: Demo) -> None:
     """A 5,000-character list of problems shows its first and folds the rest in a closed <details>;
-    "pre-flight ok" with battery 1 and needed 0.882 reads "battery 100 %, 88 % needed …"."""
+    "pre-flight ok" with battery 1 and needed 0.882 reads "battery 100 %, 88 % needed …"; a landing and a
+    schedule's last run read as sentences."""
     page = sign_in(browser, slow, "viewer")
     problems = "; ".join(f"tower {k}: no hangar within one battery" for k in range(120))
     shown = page.evaluate(
@@ -241,12 +242,16 @@ def test_a_long_error_is_folded_and_events_read_as_sentences(browser: Any, slow:
                    items: box.querySelectorAll('details li').length,
                    said: m.eventText('pre-flight ok', { battery: 1, needed: 0.882 }),
                    landed: m.eventText('landed', { hangar: 'Bravo', battery: 0.41, battery_min: 0.34,
-                     planned_s: 600, flown_s: 630, planned_battery: 0.667, flown_battery: 0.59 }) };
+                     planned_s: 600, flown_s: 630, planned_battery: 0.667, flown_battery: 0.59 }),
+                   runs: await import('/dashboard/schedules.js').then((s) => [
+                     s.lastRunText({ plan_id: null, plan_status: null, error: 'no active hangars' }),
+                     s.lastRunText({ plan_id: 7, plan_status: 'done', error: null })]) };
         }""",
         problems,
     )
     assert len(problems) > 4000 and shown["items"] == 119 and not shown["open"]
     assert shown["text"].startswith("tower 0: no hangar within one battery") and len(shown["text"]) < 100
+    assert shown["runs"] == ["no plan: no active hangars", "plan #7 done"]
     assert shown["said"] == "battery 100 %, 88 % needed (the sortie and its reserve)"
     assert shown["landed"] == (
         "at hangar Bravo, battery 41 % left, lowest 34 %, used 59 % of the 67 % planned, "
