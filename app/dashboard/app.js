@@ -966,8 +966,8 @@ function renderFleet() {
   for (const v of shown) {
     const d = newestDispatch(v.id);
     const where = whereIs(v, d);
-    // the vehicle the Live panel follows has its own marker there
-    if (where && !(v.id === state.followVehicle && map.vehicle)) markers.push({ id: v.id, name: v.name, state: v.state, ...where });
+    // every vehicle has its marker, the one the Live panel follows too (ringed there by the map's own)
+    if (where) markers.push({ id: v.id, name: v.name, state: v.state, ...where });
     const info = d && state.plansInfo[d.plan_id];
     if (d && info?.line_id === state.line.id && (ACTIVE.includes(d.status) || state.tracks[d.id])) {
       tracks.push({ id: `d${d.id}`, colour: colourOf(v.id), route: ACTIVE.includes(d.status) ? info.route || [] : [],
