@@ -696,7 +696,7 @@ function onStream(kind, data) {
   if (typeof data.detail.battery === "number") showBattery(data.detail.battery);
   const where = positionOf(data);
   if (where) {
-    map.setVehicle(where);
+    map.setVehicle({ ...where, name: vehicleName(state.followVehicle) });
     $("dispatch-position").textContent = where.label;
   }
 }
@@ -744,7 +744,9 @@ function showTelemetry(t) {
   if (t.altitude_amsl_m !== null && air !== "on ground") label += ` · ${Math.round(t.altitude_amsl_m)} m AMSL`;
   if (near && near.d < 15) label += ` · ${near.kind} ${near.id}`;
   else if (near) label += ` · ${near.d < 1000 ? `${Math.round(near.d)} m` : km(near.d)} from ${near.kind} ${near.id}`;
-  map.setVehicle({ lat: t.latitude_deg, lon: t.longitude_deg, label });
+  // the followed vehicle is drawn by this marker alone (renderFleet leaves its fleet marker out)
+  const flying = air === "on ground" ? "docked" : "flying";
+  map.setVehicle({ lat: t.latitude_deg, lon: t.longitude_deg, label, name: vehicleName(state.followVehicle), state: flying });
   $("dispatch-position").textContent = label;
   $("dispatch-position").className = t.live ? "" : "stale";
   if (t.battery_fraction !== null) showBattery(t.battery_fraction);
@@ -979,8 +981,8 @@ function renderFleet() {
   for (const v of shown) {
     const d = newestDispatch(v.id);
     const where = whereIs(v, d);
-    // every vehicle has its marker, the one the Live panel follows too (ringed there by the map's own)
-    if (where) markers.push({ id: v.id, name: v.name, state: v.state, ...where });
+    // the vehicle the Live panel follows has its own marker there
+    if (where && !(v.id === state.followVehicle && map.vehicle)) markers.push({ id: v.id, name: v.name, state: v.state, ...where });
     const info = d && state.plansInfo[d.plan_id];
     if (d && info?.line_id === state.line.id && (ACTIVE.includes(d.status) || state.tracks[d.id])) {
       tracks.push({ id: `d${d.id}`, colour: colourOf(v.id), route: ACTIVE.includes(d.status) ? info.route || [] : [],

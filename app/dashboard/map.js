@@ -518,7 +518,7 @@ export class LineMap {
 
   // Each feature of one kind as plain data, for tests and scripts: "towers" (id, risk), "hangars" (id,
   // label, status), "sorties" (seq, colour, arrows at the current zoom), "tracks" (id, planned parts,
-  // flown points), "vehicles" (id, name, state, lat, lon; the followed one with id "followed").
+  // flown points), "vehicles" (id, name, state, lat, lon; the followed one with id "followed" and its label).
   drawn(kind) {
     const res = this.olMap.getView().getResolution();
     switch (kind) {
@@ -530,7 +530,8 @@ export class LineMap {
       case "vehicles": return [
         ...[...this.fleetFeatures.values()].map((f) => ({ id: f.get("id"), name: f.get("name"), state: f.get("state"),
           lat: f.get("lat"), lon: f.get("lon") })),
-        ...(this.vehicle ? [{ id: "followed", lat: this.vehicle.lat, lon: this.vehicle.lon, label: this.vehicle.label }] : []),
+        ...(this.vehicle ? [{ id: "followed", name: this.vehicle.name, state: this.vehicle.state, lat: this.vehicle.lat,
+          lon: this.vehicle.lon, label: this.vehicle.label }] : []),
       ];
       default: throw new Error(`no features of kind ${kind}`);
     }
