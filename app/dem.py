@@ -13,6 +13,7 @@ points (`elevations`), a sampled ground profile along a leg (`profile`) and its 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +23,7 @@ import rasterio
 from affine import Affine
 from pyproj import Geod
 from rasterio.crs import CRS
-from rasterio.errors import RasterioError
+from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.io import DatasetReader, MemoryFile
 from rasterio.warp import transform, transform_bounds
 
@@ -250,3 +251,91 @@ class Dem:
     ) -> float:
         """The highest ground of `profile` (for terrain clearance on a leg)."""
         return float(np.max(self.profile(lat1, lon1, lat2, lon2, spacing_m)))
+
+
+# A hillshade image's longest side (pixels) and the light it is lit by (the usual: from the north-west,
+# 45° up); a degree of latitude in metres, for the slopes of a raster in degrees.
+HILLSHADE_MAX_PX = 1024
+LIGHT_AZIMUTH_DEG, LIGHT_ALTITUDE_DEG = 315.0, 45.0
+M_PER_DEG = 111_320.0
+
+
+def _cell_deg(raster: Raster) -> float:
+    """The raster's finer cell side in degrees (a projected raster's metres taken at the equator's rate)."""
+    size = min(abs(raster.transform.a), abs(raster.transform.e))
+    return size if raster.crs.is_geographic else size / M_PER_DEG
+
+
+def hillshade_grid(
+    rasters: Sequence[Raster], bbox: tuple[float, float, float, float], max_px: int = HILLSHADE_MAX_PX
+) -> tuple[Affine, int, int, tuple[float, float, float, float]]:
+    """A WGS84 grid of square cells over `bbox` (west, south, east, north), no finer than the rasters'
+    finest cell and at most `max_px` cells on its long side: its transform, width, height and extent
+    (`bbox` grown east and south to whole cells)."""
+    west, south, east, north = bbox
+    span = max(east - west, north - south)
+    cell = max(min(_cell_deg(r) for r in rasters), span / max_px)
+    width = min(max(1, math.ceil((east - west) / cell - 1e-9)), max_px)
+    height = min(max(1, math.ceil((north - south) / cell - 1e-9)), max_px)
+    extent = (west, north - height * cell, west + width * cell, north)
+    return Affine(cell, 0.0, west, 0.0, -cell, north), width, height, extent
+
+
+def warped(rasters: Sequence[Raster], transform_: Affine, width: int, height: int) -> np.ndarray:
+    """The rasters' elevations on a WGS84 grid (bilinear), NaN where none has data; where they overlap,
+    a cell takes the first raster with data there, as points do."""
+    from rasterio.warp import Resampling, reproject
+
+    out = np.full((height, width), np.nan, np.float32)
+    for raster in rasters:
+        part = np.full((height, width), np.nan, np.float32)
+        reproject(
+            raster.values,
+            part,
+            src_transform=raster.transform,
+            src_crs=raster.crs,
+            src_nodata=np.nan,
+            dst_transform=transform_,
+            dst_crs=WGS84,
+            dst_nodata=np.nan,
+            resampling=Resampling.bilinear,
+        )
+        todo = np.isnan(out)
+        out[todo] = part[todo]
+        if not np.isnan(out).any():
+            break
+    return out
+
+
+def shade(z: np.ndarray, transform_: Affine) -> np.ndarray:
+    """Hillshade (0 dark .. 1 lit, NaN where `z` or a neighbour is NaN) of elevations in metres on a
+    north-up WGS84 grid: the cosine between each cell's surface normal and the light from
+    LIGHT_AZIMUTH_DEG (clockwise from north) at LIGHT_ALTITUDE_DEG, its degrees taken as metres (a
+    degree of longitude shrinking with the cosine of the latitude)."""
+    height = z.shape[0]
+    lat = transform_.f + transform_.e * (np.arange(height) + 0.5)
+    dy_m = abs(transform_.e) * M_PER_DEG
+    dx_m = transform_.a * M_PER_DEG * np.maximum(np.cos(np.radians(lat)), 0.01)[:, None]
+    z = z.astype(float)
+    if min(z.shape) < 2:
+        return np.where(np.isnan(z), np.nan, math.sin(math.radians(LIGHT_ALTITUDE_DEG)))
+    dz_drow, dz_dcol = np.gradient(z)
+    east, north = dz_dcol / dx_m, -dz_drow / dy_m  # rows run south
+    az, alt = math.radians(LIGHT_AZIMUTH_DEG), math.radians(LIGHT_ALTITUDE_DEG)
+    light = (math.sin(az) * math.cos(alt), math.cos(az) * math.cos(alt), math.sin(alt))
+    lit = (-east * light[0] - north * light[1] + light[2]) / np.sqrt(east**2 + north**2 + 1.0)
+    return np.clip(lit, 0.0, 1.0)
+
+
+def png(grey: np.ndarray) -> bytes:
+    """A grey-and-alpha PNG of values 0..1 (NaN transparent), encoded by GDAL's PNG driver."""
+    height, width = grey.shape
+    valid = np.isfinite(grey)
+    bands = np.stack(
+        [np.where(valid, np.round(np.nan_to_num(grey) * 255), 0), np.where(valid, 255, 0)]
+    ).astype(np.uint8)
+    with warnings.catch_warnings(), MemoryFile() as mem:
+        warnings.simplefilter("ignore", NotGeoreferencedWarning)  # an image: placed by its extent
+        with mem.open(driver="PNG", width=width, height=height, count=2, dtype="uint8") as ds:
+            ds.write(bands)
+        return bytes(mem.read())

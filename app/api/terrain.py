@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, File, Query, UploadFile, status
+from fastapi import APIRouter, File, Query, Response, UploadFile, status
 
 from app.api.deps import Dispatcher, IdPath, PageDep, SessionDep, Viewer
 from app.api.problems import READ_ERRORS, WRITE_ERRORS
@@ -46,3 +46,27 @@ def list_terrain(session: SessionDep, _key: Viewer, line_id: IdPath, page: PageD
     """The line's stored rasters (name, size, CRS, WGS84 footprint), without their bytes."""
     rows, count = service.list_rasters(session, line_id, page.offset, page.limit)
     return TerrainRastersPublic(data=[TerrainRasterPublic.model_validate(r) for r in rows], count=count)
+
+
+@router.get(
+    "/{line_id}/terrain/hillshade",
+    response_class=Response,
+    responses={
+        **READ_ERRORS,
+        200: {
+            "content": {"image/png": {}},
+            "description": "the hillshade; `X-Extent` gives its WGS84 extent: west,south,east,north",
+        },
+    },
+)
+def get_hillshade(session: SessionDep, _key: Viewer, line_id: IdPath) -> Response:
+    """The line's terrain as a grey PNG lit from the north-west (azimuth 315°, altitude 45°), transparent
+    where the rasters have no data, over its towers and hangars with a margin, in WGS84 (EPSG:4326)
+    squares, at most 1024 px on the long side; `X-Extent` gives its extent (degrees: west,south,east,north).
+    404 when the line has no terrain."""
+    made = service.hillshade(session, line_id)
+    return Response(
+        made.png,
+        media_type="image/png",
+        headers={"X-Extent": ",".join(f"{v:.7f}" for v in made.extent), "Cache-Control": "no-cache"},
+    )

@@ -12,14 +12,17 @@ imports the API, starts without paying for it."""
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session, undefer
 
-from app.errors import InvalidInput
+from app.errors import InvalidInput, NotFound
 from app.models import Hangar, TerrainRaster
 from app.models.terrain import KEPT_SOURCES
 from app.schemas.common import storable
@@ -238,3 +241,76 @@ def import_terrain(
         min_elevation_m=min(elevation) if elevation else None,
         max_elevation_m=max(elevation) if elevation else None,
     )
+
+
+# The hillshade's margin round the line's towers and hangars: this share of the box's larger side, and
+# at least this many degrees (about 1 km).
+HILLSHADE_MARGIN, HILLSHADE_MIN_MARGIN_DEG = 0.15, 0.01
+HILLSHADE_CACHED = 16
+_hillshades: OrderedDict[tuple[object, ...], Hillshade] = OrderedDict()
+_hillshades_lock = threading.Lock()
+
+
+@dataclass(frozen=True)
+class Hillshade:
+    """A PNG of the line's terrain lit from the north-west, its WGS84 extent (west, south, east, north)
+    and the rasters it shows."""
+
+    png: bytes
+    extent: tuple[float, float, float, float]
+    rasters: list[str]
+
+
+def _hillshade_box(
+    session: Session, line_id: int, rows: Sequence[TerrainRaster]
+) -> tuple[float, float, float, float]:
+    """The box of the line's towers and hangars with a margin, or of its rasters when it has neither."""
+    towers = list(lines.line_towers(session, line_id))
+    hangars = session.scalars(select(Hangar).where(Hangar.line_id == line_id))
+    points = [(t.lon, t.lat) for t in towers] + [(h.lon, h.lat) for h in hangars]
+    if not points:
+        return (
+            max(min(r.west for r in rows), -180.0),
+            max(min(r.south for r in rows), -90.0),
+            min(max(r.east for r in rows), 180.0),
+            min(max(r.north for r in rows), 90.0),
+        )
+    lon, lat = [p[0] for p in points], [p[1] for p in points]
+    margin = max(HILLSHADE_MARGIN * max(max(lon) - min(lon), max(lat) - min(lat)), HILLSHADE_MIN_MARGIN_DEG)
+    return (
+        max(min(lon) - margin, -180.0),
+        max(min(lat) - margin, -90.0),
+        min(max(lon) + margin, 180.0),
+        min(max(lat) + margin, 90.0),
+    )
+
+
+def hillshade(session: Session, line_id: int) -> Hillshade:
+    """The hillshade of the line's terrain over its towers and hangars (with a margin), at most
+    `app.dem.HILLSHADE_MAX_PX` on its long side; `NotFound` naming the line when it has no rasters.
+    Kept in memory for the same rasters and box (a few lines' worth), as it takes a while to make."""
+    from app.dem import hillshade_grid, png, shade, warped
+
+    line = lines.get_line(session, line_id)
+    stmt = select(TerrainRaster).where(TerrainRaster.line_id == line.id).order_by(TerrainRaster.id.desc())
+    rows = list(session.scalars(stmt))
+    if not rows:
+        raise NotFound(
+            f"line {line.id} ('{line.name}') has no terrain: import a DEM with POST /lines/{line.id}/terrain"
+        )
+    box = _hillshade_box(session, line.id, rows)
+    key = (line.id, box, *((r.id, r.size_bytes, r.created_at) for r in rows))
+    with _hillshades_lock:
+        if key in _hillshades:
+            _hillshades.move_to_end(key)
+            return _hillshades[key]
+    rasters = _decode(_stored(session, line.id))
+    transform, width, height, extent = hillshade_grid(rasters, box)
+    made = Hillshade(
+        png(shade(warped(rasters, transform, width, height), transform)), extent, [r.name for r in rows]
+    )
+    with _hillshades_lock:
+        _hillshades[key] = made
+        while len(_hillshades) > HILLSHADE_CACHED:
+            _hillshades.popitem(last=False)
+    return made
