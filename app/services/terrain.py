@@ -245,7 +245,7 @@ def import_terrain(
 
 # The hillshade's margin round the line's towers and hangars: this share of the box's larger side, and
 # at least this many degrees (about 1 km).
-HILLSHADE_MARGIN, HILLSHADE_MIN_MARGIN_DEG = 0.15, 0.01
+HILLSHADE_MARGIN, HILLSHADE_MIN_MARGIN_DEG = 0.25, 0.01
 HILLSHADE_CACHED = 16
 _hillshades: OrderedDict[tuple[object, ...], Hillshade] = OrderedDict()
 _hillshades_lock = threading.Lock()
@@ -253,12 +253,11 @@ _hillshades_lock = threading.Lock()
 
 @dataclass(frozen=True)
 class Hillshade:
-    """A PNG of the line's terrain lit from the north-west, its WGS84 extent (west, south, east, north)
-    and the rasters it shows."""
+    """A PNG of the line's terrain lit from the north-west and its WGS84 extent (west, south, east,
+    north)."""
 
     png: bytes
     extent: tuple[float, float, float, float]
-    rasters: list[str]
 
 
 def _hillshade_box(
@@ -306,9 +305,7 @@ def hillshade(session: Session, line_id: int) -> Hillshade:
             return _hillshades[key]
     rasters = _decode(_stored(session, line.id))
     transform, width, height, extent = hillshade_grid(rasters, box)
-    made = Hillshade(
-        png(shade(warped(rasters, transform, width, height), transform)), extent, [r.name for r in rows]
-    )
+    made = Hillshade(png(shade(warped(rasters, transform, width, height), transform)), extent)
     with _hillshades_lock:
         _hillshades[key] = made
         while len(_hillshades) > HILLSHADE_CACHED:
