@@ -150,6 +150,24 @@ function fillSelect(select, rows, label) {
 
 // --- a line: map, latest plan, schedules ----------------------------------------------------------
 
+// The line's terrain under the map, when it has DEM rasters (404: none); dropped if another line was
+// picked meanwhile. Any other failure leaves the map without it and says so.
+async function loadHillshade(id) {
+  try {
+    const r = await fetch(`/lines/${id}/terrain/hillshade`, { headers: { "X-API-Key": state.key } });
+    if (r.status === 404) return;
+    if (!r.ok) throw new ApiError(`${r.status} ${r.statusText}`);
+    const extent = r.headers.get("X-Extent").split(",").map(Number);
+    const image = await r.blob();
+    const rasters = await api(`/lines/${id}/terrain?limit=3`);
+    if (state.line?.id !== id) return;
+    map.setHillshade({ url: URL.createObjectURL(image), extent, names: rasters.data.map((x) => x.name),
+      count: rasters.count });
+  } catch (e) {
+    toast(`the line's terrain is not shown: ${e.message}`, true);
+  }
+}
+
 async function selectLine(id) {
   stopStream();
   state.line = state.lines.find((l) => l.id === id);
@@ -165,6 +183,7 @@ async function selectLine(id) {
   $("attribution").textContent = doc.attribution || "";
   $("attribution").hidden = !doc.attribution;
   map.setLine({ towers, hangars });
+  loadHillshade(id);  // not awaited: the plan and the rest need not wait for the terrain
   state.tracks = {};
   const vehicleProfile = state.vehicles[0] && state.vehicles[0].uav_profile_id;
   if (vehicleProfile) $("profile").value = vehicleProfile;

@@ -1,6 +1,6 @@
 // The map: OpenLayers (vendor/ol/ol.js, the global `ol`, loaded before this module) drawing on a 2-D
 // canvas in Web Mercator, over the bundled Natural Earth countries and, if /dashboard/config.json names
-// one, an XYZ tile basemap. Every setter changes the features it owns in place (a telemetry update moves
+// one, an XYZ tile basemap, and under the line the hillshade of its terrain when it has DEM rasters. Every setter changes the features it owns in place (a telemetry update moves
 // one feature); only a new line makes the tower and hangar features anew.
 
 const ol = window.ol;
@@ -18,6 +18,8 @@ const INK = "#141b24", WHITE = "#ffffff", FOLLOWED = "#d6336c", CONDUCTOR = "#8a
 const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif';
 const WORLD_URL = "/dashboard/vendor/world-atlas/countries-50m.json";
 const WORLD_CREDIT = "Natural Earth";
+const HILLSHADE_OPACITY = 0.55;  // the hillshade lets the outlines or tiles under it show through
+const TERRAIN_NAMES_MAX = 3;     // the credit names this many of a line's rasters, and counts the others
 const ARROW_MIN_PX = 24;       // a leg shorter than this on screen gets no direction arrow
 const TOWER_LABELS_MAX = 60;   // a line of more towers labels them only zoomed in, below ...
 const TOWER_LABEL_RES = 30;    // ... this many map metres a pixel
@@ -132,7 +134,7 @@ function label(text, { bold = false, colour = "#4a5561", align = "left", dx = 0,
 
 // Layers bottom to top. The point layers declutter together; the higher one wins a collision, so a
 // hangar's label is never hidden by a vehicle's, and a tower's label never covers either.
-const LAYERS = ["world", "tiles", "conductor", "sorties", "tracks", "towers", "hangars", "vehicles", "hangarLabels"];
+const LAYERS = ["world", "tiles", "hillshade", "conductor", "sorties", "tracks", "towers", "hangars", "vehicles", "hangarLabels"];
 const DECLUTTERED = new Set(["towers", "hangars", "vehicles", "hangarLabels"]);
 
 export class LineMap {
@@ -151,7 +153,7 @@ export class LineMap {
     canvas.className = "map-canvas";
     container.prepend(canvas);  // under the legend, north arrow and credits
     for (const [z, name] of LAYERS.entries()) {
-      if (name === "tiles") continue;  // added once the config names a basemap
+      if (name === "tiles" || name === "hillshade") continue;  // added once there is one to show
       this.sources[name] = name === "world"
         ? new ol.source.Vector({ url: WORLD_URL, format: new ol.format.TopoJSON({ layers: ["countries"] }), overlaps: false })
         : new ol.source.Vector();
@@ -182,15 +184,24 @@ export class LineMap {
     });
     this.legend = container.querySelector(".legend");
     this.credit = container.querySelector("[data-basemap-credit]");
-    this.setCredit(WORLD_CREDIT);
+    this.basemapCredit = null;
+    this.hillshade = null;   // {url, extent, names, count, loaded}: the line's terrain drawn
+    this.showCredit();
     this.showLegend();
     fetch("/dashboard/config.json").then((r) => (r.ok ? r.json() : null)).then((c) => {
       if (c?.basemap) this.setBasemap(c.basemap);
     }).catch((e) => console.warn("no basemap config", e));
   }
 
-  setCredit(text) {
-    if (this.credit) this.credit.textContent = text;
+  // The credits of what is drawn under the line: the tile basemap's, the terrain's rasters, Natural Earth.
+  showCredit() {
+    let terrain = null;
+    if (this.hillshade) {
+      const { names, count } = this.hillshade;
+      const more = count - Math.min(names.length, TERRAIN_NAMES_MAX);
+      terrain = `terrain: ${names.slice(0, TERRAIN_NAMES_MAX).join(", ")}${more > 0 ? ` and ${more} more` : ""}`;
+    }
+    if (this.credit) this.credit.textContent = [this.basemapCredit, terrain, WORLD_CREDIT].filter(Boolean).join(" · ");
   }
 
   // An XYZ raster basemap over the world outlines (which show where a tile is missing).
@@ -199,7 +210,28 @@ export class LineMap {
     this.layers.tiles = new ol.layer.Tile({ source: new ol.source.XYZ({ url, maxZoom: 19 }), zIndex: LAYERS.indexOf("tiles"),
       properties: { name: "tiles" } });
     this.olMap.addLayer(this.layers.tiles);
-    this.setCredit([attribution, WORLD_CREDIT].filter(Boolean).join(" · "));
+    this.basemapCredit = attribution || null;
+    this.showCredit();
+  }
+
+  // The line's terrain lit from the north-west (GET /lines/{id}/terrain/hillshade: `url` of its PNG, its
+  // WGS84 `extent` [west, south, east, north], the rasters' `names` and `count`) over the outlines and
+  // any tile basemap, under the line; null takes it away.
+  setHillshade(hillshade) {
+    if (this.layers.hillshade) this.olMap.removeLayer(this.layers.hillshade);
+    if (this.hillshade?.url.startsWith("blob:")) URL.revokeObjectURL(this.hillshade.url);
+    this.layers.hillshade = null;
+    const shown = this.hillshade = hillshade && { ...hillshade, loaded: false };
+    if (shown) {
+      const source = new ol.source.ImageStatic({ url: shown.url, imageExtent: shown.extent, projection: "EPSG:4326" });
+      source.on("imageloadend", () => { shown.loaded = true; });
+      source.on("imageloaderror", () => console.warn("the hillshade could not be drawn", shown.url));
+      this.layers.hillshade = new ol.layer.Image({ source, opacity: HILLSHADE_OPACITY,
+        zIndex: LAYERS.indexOf("hillshade"), properties: { name: "hillshade" } });
+      this.olMap.addLayer(this.layers.hillshade);
+    }
+    this.showCredit();
+    this.showLegend();
   }
 
   styleOf(name) {
@@ -303,6 +335,7 @@ export class LineMap {
 
   setLine(line) {
     this.line = line;
+    this.setHillshade(null);  // the new line's comes when it has one
     this.setSorties([]);
     this.setVehicle(null);
     this.setFleet([]);
@@ -501,7 +534,7 @@ export class LineMap {
 
   // What is drawn, for tests and scripts (window.tpMap.counts()): the towers, the hangars and their
   // labels, the plan's sorties, the vehicle markers, the dispatches' tracks and those with a flown part,
-  // and the labels placed at this view.
+  // the labels placed at this view, and the hillshade (1 once its image is loaded and drawn).
   counts() {
     const tracks = [...this.trackFeatures.values()];
     return {
@@ -513,12 +546,14 @@ export class LineMap {
       vehicles: this.fleetFeatures.size + (this.vehicle ? 1 : 0),
       tracks: tracks.length,
       flown: tracks.filter((t) => t.flownPoints > 1).length,
+      hillshade: this.hillshade?.loaded && this.olMap.getLayers().getArray().includes(this.layers.hillshade) ? 1 : 0,
     };
   }
 
   // Each feature of one kind as plain data, for tests and scripts: "towers" (id, risk), "hangars" (id,
   // label, status), "sorties" (seq, colour, arrows at the current zoom), "tracks" (id, planned parts,
-  // flown points), "vehicles" (id, name, state, lat, lon; the followed one with id "followed").
+  // flown points), "vehicles" (id, name, state, lat, lon; the followed one with id "followed"), "hillshade"
+  // (extent, names, loaded, zIndex; none or one).
   drawn(kind) {
     const res = this.olMap.getView().getResolution();
     switch (kind) {
@@ -532,6 +567,8 @@ export class LineMap {
           lat: f.get("lat"), lon: f.get("lon") })),
         ...(this.vehicle ? [{ id: "followed", lat: this.vehicle.lat, lon: this.vehicle.lon, label: this.vehicle.label }] : []),
       ];
+      case "hillshade": return this.hillshade ? [{ extent: this.hillshade.extent, names: this.hillshade.names,
+        loaded: this.hillshade.loaded, zIndex: this.layers.hillshade.getZIndex() }] : [];
       default: throw new Error(`no features of kind ${kind}`);
     }
   }
@@ -541,6 +578,7 @@ export class LineMap {
     const out = new Set(["world"]);
     for (const f of this.towerFeatures) out.add(f.get("risk"));
     if (this.hangarFeatures.length) out.add("hangar");
+    if (this.hillshade) out.add("hillshade");
     if (this.towerFeatures.length > 1) out.add("conductor");
     if (this.sortieFeatures.size) out.add("sortie").add("arrow");
     for (const t of this.trackFeatures.values()) {

@@ -19,6 +19,7 @@ __all__ = ["api", "browser", "db_url", "empty_db_url", "map_counts", "outside_re
 
 CHROMIUM = Path("/usr/bin/chromium")
 LOCAL = ("127.0.0.1", "localhost")
+IN_PAGE = ("blob", "data")
 CHROMIUM_ARGS = [
     "--headless",
     "--no-sandbox",
@@ -52,9 +53,16 @@ def browser() -> Iterator[Any]:
 
 
 def outside_requests(page: Any) -> list[str]:
-    """The URLs the page asks of any host but this machine, from now on (they fail: the network is off)."""
+    """The URLs the page asks of any host but this machine, from now on (they fail: the network is off);
+    `blob:` and `data:` URLs are the page's own memory."""
     seen: list[str] = []
-    page.on("request", lambda r: None if urlsplit(r.url).hostname in LOCAL else seen.append(r.url))
+
+    def asked(url: str) -> None:
+        parts = urlsplit(url)
+        if parts.scheme not in IN_PAGE and parts.hostname not in LOCAL:
+            seen.append(url)
+
+    page.on("request", lambda r: asked(r.url))
     return seen
 
 

@@ -1,8 +1,9 @@
 """The dashboard's map (OpenLayers, vendored) in headless Chromium with the network off, against the real
 service: the real 499-tower Santivañez–Palca line drawn whole and fluid while panned and zoomed, labels
 inside the map and clear of the vehicle markers, the scale bar and legend over no tower, a legend entry
-for every symbol drawn, the basemap's credit; and a dispatch's flown track and true position drawn from
-the telemetry rows the service stores (written here as its runner would)."""
+for every symbol drawn, the basemap's credit, the hillshade of a line's terrain under the line; and a
+dispatch's flown track and true position drawn from the telemetry rows the service stores (written here
+as its runner would)."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from app.main import create_app
 from app.models import Dispatch
 from app.services.dispatch_store import DbDispatchStore
 from mission.store import DispatchEvent, DispatchState, Status, Step
-from tests.app.conftest import LINE_CSV, Api, make_keys, service_settings, small_line
+from tests.app.conftest import LINE_CSV, SHARED, Api, make_keys, service_settings, small_line
 from tests.app.solvers import sortie_per_tower
 from tests.app.test_plans import post_plan, wait_for
 from tests.app.test_restart import Service
@@ -406,6 +407,62 @@ def test_a_configured_basemap_is_drawn_with_its_credit(browser: Any, tmp_path: A
             page.wait_for_selector("#console", state="visible")
         assert tile.value.url.startswith(service.url + "/tiles/")
         assert page.inner_text("#basemap-attribution") == "© test tiles · Natural Earth"
+        assert outside == []
+    finally:
+        service.stop()
+
+
+HILLSHADE = """() => {
+  const m = window.tpMap;
+  const [shown] = m.drawn("hillshade");
+  return { shown,
+    layers: Object.fromEntries(m.olMap.getLayers().getArray().map((l) => [l.get("name"), l.getZIndex()])),
+    legend: !m.legend.querySelector('[data-symbol="hillshade"]').hidden };
+}"""
+
+
+def test_a_line_with_terrain_is_drawn_over_its_hillshade(browser: Any, tmp_path: Any) -> None:
+    """A line in the SRTM tile N36W119 with the tile imported: the map draws its hillshade (loaded, placed by
+    its extent over every tower) above the outlines and below the line, with a legend entry and the tile
+    named in the credit; a line without terrain then shows none, and Natural Earth's credit alone."""
+    url = f"sqlite:///{tmp_path / 'towerpatrol.db'}"
+    db.upgrade(url)
+    keys = make_keys(url)
+    points = [(36.60 + 0.01 * k, -118.30 + 0.004 * k) for k in range(6)]
+    with TestClient(create_app(service_settings(url))) as client:
+        api = Api(client, keys)
+        line_id = api.post("/lines", "dispatcher", json={"name": "Sierra"}).json()["id"]
+        rows = "".join(f"{k},{lat},{lon}\n" for k, (lat, lon) in enumerate(points))
+        files = {"file": ("t.csv", "seq,lat,lon\n" + rows, "text/csv")}
+        assert api.post(f"/lines/{line_id}/towers/import", "dispatcher", files=files).status_code == 201
+        hgt = SHARED / "data" / "dem" / "N36W119.hgt"
+        tile = [("files", (hgt.name, hgt.read_bytes(), "application/octet-stream"))]
+        assert api.post(f"/lines/{line_id}/terrain", "dispatcher", files=tile).status_code == 201
+        flat = small_line(api, towers=3, name="no terrain")["line_id"]
+    service = Service(url)
+    service.start()
+    try:
+        page = browser.new_page(viewport={"width": 1200, "height": 800})
+        outside = outside_requests(page)
+        page.goto(service.url + "/")
+        page.fill("#key-input", keys["viewer"])
+        page.click("#login-btn")
+        page.wait_for_selector("#console", state="visible")
+        page.click(f'.line-item[data-id="{line_id}"]')
+        page.wait_for_function("window.tpMap.counts().towers === 6 && window.tpMap.counts().hillshade === 1")
+        got = page.evaluate(HILLSHADE)
+        west, south, east, north = got["shown"]["extent"]
+        assert all(west < lon < east and south < lat < north for lat, lon in points)
+        assert got["shown"]["names"] == ["N36W119.hgt"] and got["legend"]
+        layers = got["layers"]
+        assert layers["world"] < layers["hillshade"] < layers["conductor"] < layers["towers"], layers
+        assert page.inner_text("#basemap-attribution") == "terrain: N36W119.hgt · Natural Earth"
+
+        page.click(f'.line-item[data-id="{flat}"]')
+        page.wait_for_function("window.tpMap.counts().towers === 3")
+        page.wait_for_timeout(500)  # time for a hillshade to come, were there one
+        assert map_counts(page)["hillshade"] == 0 and page.evaluate(HILLSHADE)["shown"] is None
+        assert page.inner_text("#basemap-attribution") == "Natural Earth"
         assert outside == []
     finally:
         service.stop()
