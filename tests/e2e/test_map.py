@@ -424,7 +424,8 @@ HILLSHADE = """() => {
 def test_a_line_with_terrain_is_drawn_over_its_hillshade(browser: Any, tmp_path: Any) -> None:
     """A line in the SRTM tile N36W119 with the tile imported: the map draws its hillshade (loaded, placed by
     its extent over every tower) above the outlines and below the line, with a legend entry and the tile
-    named in the credit; a line without terrain then shows none, and Natural Earth's credit alone."""
+    named in the credit, and drawn as fast as the map's bound asks while panned and zoomed; a line
+    without terrain then shows none, and Natural Earth's credit alone."""
     url = f"sqlite:///{tmp_path / 'towerpatrol.db'}"
     db.upgrade(url)
     keys = make_keys(url)
@@ -457,6 +458,9 @@ def test_a_line_with_terrain_is_drawn_over_its_hillshade(browser: Any, tmp_path:
         layers = got["layers"]
         assert layers["world"] < layers["hillshade"] < layers["conductor"] < layers["towers"], layers
         assert page.inner_text("#basemap-attribution") == "terrain: N36W119.hgt · Natural Earth"
+        render = page.evaluate(FRAMES, 2500)["render"]  # the image reprojected as it is panned and zoomed
+        print(f"with the hillshade: render median {median(render):.1f} ms")
+        assert median(render) < RENDER_MEDIAN_MS, sorted(render)
 
         page.click(f'.line-item[data-id="{flat}"]')
         page.wait_for_function("window.tpMap.counts().towers === 3")
