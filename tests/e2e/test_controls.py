@@ -1,7 +1,8 @@
 """The controls a dispatcher reaches for, in a real headless Chromium against the real service and a mock
 autopilot flying slowly enough to be stopped: an older plan opened from the plan list and dispatched,
-the flight aborted from the Live panel (and then not shown as airborne), nightly schedules added, edited
-and deleted from their panel, events and long errors phrased and folded for a person."""
+the flight paused, continued and aborted from the Live panel (and then not shown as airborne), nightly
+schedules added, edited and deleted from their panel, events and long errors phrased and folded for a
+person."""
 
 from __future__ import annotations
 
@@ -21,6 +22,11 @@ from tests.app.test_restart import Service
 from tests.e2e.test_dashboard import UAV, WAIT_MS, Demo, load_demo_data, shot, sign_in
 
 pytestmark = pytest.mark.slow
+# where the map's followed marker stands, from the vehicle's reports: [lat, lon]
+FOLLOWED = (
+    "(() => { const v = window.tpMap.drawn('vehicles').find((m) => m.id === 'followed');"
+    " return [v.lat, v.lon]; })()"
+)
 
 
 @pytest.fixture(scope="module")
@@ -119,8 +125,9 @@ def test_the_plan_form_starts_where_the_vehicle_stands_or_at_the_hangar_chosen(
 
 def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo) -> None:
     """An older plan opened from the list is the one uploaded; while it flies the Live panel offers
-    Pause and Abort; Abort, confirmed, lands the vehicle and the panel says "aborted in sortie k of n",
-    never "airborne"; the events read as sentences (battery and what is needed, the upload checked)."""
+    Pause and Abort; Pause, confirmed, holds the vehicle where it is until Continue; Abort, confirmed,
+    lands the vehicle and the panel says "aborted in sortie k of n", never "airborne"; the events read as
+    sentences (battery and what is needed, the upload checked)."""
     older, newer = planned(slow, 1.0), planned(slow, 0.2)
     page = sign_in(browser, slow, "dispatcher")
     page.wait_for_function(
@@ -157,6 +164,32 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
         "mission uploaded, read back and checked",
         "mission uploaded; not read back to check it",
     )
+
+    # Pause, confirmed: the vehicle holds where it is (its reports stop moving) and Continue is offered
+    page.click("#pause-btn")
+    page.locator("#confirm").wait_for(state="visible")
+    assert f"Pause dispatch #{dispatch['id']}?" in page.inner_text("#confirm-text")
+    page.click("#confirm-ok")
+    page.wait_for_function(
+        "document.querySelector('#dispatch-status').textContent === 'paused'", timeout=WAIT_MS
+    )
+    page.wait_for_selector("#continue-btn", state="visible", timeout=WAIT_MS)
+    assert not page.is_visible("#pause-btn") and page.is_visible("#abort-btn")
+    held = page.evaluate(FOLLOWED)
+    time.sleep(1.5)  # at 20x, 30 s of a vehicle in the air: a flying one moves hundreds of metres
+    assert page.evaluate(FOLLOWED) == pytest.approx(held, abs=2e-4)
+    page.click("#continue-btn")
+    page.locator("#confirm").wait_for(state="visible")
+    page.click("#confirm-ok")
+    page.wait_for_function(
+        "document.querySelector('#dispatch-status').textContent === 'running'", timeout=WAIT_MS
+    )
+    page.wait_for_function(
+        f"(h) => {{ const v = {FOLLOWED}; return Math.hypot(v[0] - h[0], v[1] - h[1]) > 1e-3; }}",
+        arg=held,
+        timeout=WAIT_MS,
+    )
+    assert page.is_visible("#pause-btn") and not page.is_visible("#continue-btn")
 
     page.click("#abort-btn")
     page.locator("#confirm").wait_for(state="visible")
