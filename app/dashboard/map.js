@@ -173,6 +173,11 @@ export class LineMap {
     });
     // labels are placed from where their point is on screen: place them again once the view stops
     this.olMap.on("moveend", () => { for (const n of ["towers", "vehicles", "hangarLabels"]) this.layers[n].changed(); });
+    // a fitted view is fitted again when the map's size changes (the panels below it fill in), until the
+    // user moves it
+    this.olMap.on("change:size", () => { if (this.fitted) this.fit(this.fitted); });
+    this.olMap.on("pointerdrag", () => { this.fitted = null; });
+    this.container.addEventListener("wheel", () => { this.fitted = null; }, { passive: true });
     this.olMap.on("dblclick", (ev) => {
       ev.preventDefault();
       if (this.line) this.fit([...this.line.towers, ...this.line.hangars]);
@@ -387,12 +392,10 @@ export class LineMap {
 
   fit(pts) {
     if (!pts.length) return;
+    this.fitted = pts;
     this.olMap.updateSize();
     const size = this.olMap.getSize();
-    if (!size || !size[0] || !size[1]) {  // hidden: fit once it has a size
-      this.olMap.once("change:size", () => this.fit(pts));
-      return;
-    }
+    if (!size || !size[0] || !size[1]) return;  // hidden: fitted once it has a size
     const xy = pts.map((p) => ol.proj.fromLonLat([p.lon, p.lat]));
     let extent = ol.extent.boundingExtent(xy);
     const grow = MIN_FIT_M - Math.min(ol.extent.getWidth(extent), ol.extent.getHeight(extent));
