@@ -4,33 +4,15 @@ message with the exit status the README promises, never a traceback: as a user r
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
+from tests.cli import towerpatrol
+
 ROOT = Path(__file__).resolve().parents[2]
 PAPER20 = ROOT / "planner" / "instances" / "paper20.json"
-
-
-def towerpatrol(
-    *args: str | Path, tty: bool = False, cwd: Path | None = None
-) -> subprocess.CompletedProcess[str]:
-    """`towerpatrol ARGS` in a fresh interpreter; `tty` makes rich draw as on a terminal (FORCE_COLOR)."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "120"}
-    env.pop("FORCE_COLOR", None)
-    if tty:
-        env["FORCE_COLOR"] = "1"
-    return subprocess.run(
-        [sys.executable, "-m", "app.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-        cwd=cwd,
-    )
 
 
 def paper20(tmp_path: Path, change: Any = None) -> Path:

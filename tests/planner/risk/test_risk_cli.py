@@ -4,30 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).parents[3]
-
-
-def run(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "app.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
+from tests.cli import towerpatrol
 
 
 def test_train_score_report(tmp_path: Path) -> None:
     """synth writes a table, train saves a versioned model, score prints P_H per tower, report metrics."""
     table, model = tmp_path / "table.csv", tmp_path / "model.json"
-    assert run("risk", "synth", "-o", table).returncode == 0
-    trained = run("risk", "train", table, "-o", model, "--thresholds", "slope_deg=8,12,20")
+    assert towerpatrol("risk", "synth", "-o", table).returncode == 0
+    trained = towerpatrol("risk", "train", table, "-o", model, "--thresholds", "slope_deg=8,12,20")
     assert trained.returncode == 0, trained.stderr
     saved = json.loads(model.read_text())
     assert saved["version"].startswith("nb-") and saved["factors"][1]["thresholds"] == [8, 12, 20]
@@ -35,12 +21,12 @@ def test_train_score_report(tmp_path: Path) -> None:
     towers = tmp_path / "towers.csv"
     lines = table.read_text().splitlines()[:4]
     towers.write_text("\n".join(",".join(line.split(",")[:-1]) for line in lines) + "\n")
-    scored = run("risk", "score", model, towers)
+    scored = towerpatrol("risk", "score", model, towers)
     assert scored.returncode == 0, scored.stderr
     rows = list(csv.DictReader(scored.stdout.splitlines()))
     assert [r["tower_id"] for r in rows] == ["SYN-001", "SYN-002", "SYN-003"]
     assert all(0 < float(r["p_high"]) < 1 for r in rows)
-    report = run("risk", "report", model, table, "--json")
+    report = towerpatrol("risk", "report", model, table, "--json")
     assert report.returncode == 0, report.stderr
     assert json.loads(report.stdout)["on_table"]["records"] == 372
 
@@ -48,8 +34,8 @@ def test_train_score_report(tmp_path: Path) -> None:
 def test_one_class_table_fails_clearly(tmp_path: Path) -> None:
     """A table with only abnormal records exits 2 with a message saying both states are needed."""
     table = tmp_path / "t.csv"
-    assert run("risk", "synth", "-o", table, "--records", "10", "--abnormal", "10").returncode == 0
-    out = run("risk", "train", table, "-o", tmp_path / "m.json")
+    assert towerpatrol("risk", "synth", "-o", table, "--records", "10", "--abnormal", "10").returncode == 0
+    out = towerpatrol("risk", "train", table, "-o", tmp_path / "m.json")
     assert out.returncode == 2
     assert "only 'abnormal' records" in out.stderr
     assert not (tmp_path / "m.json").exists()
