@@ -11,15 +11,9 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
-import httpx
 import pytest
 
-from app import db
-from mission.mock.autopilot import MockAutopilot
-from mission.plan import UavProfile
-from tests.app.conftest import make_keys
-from tests.app.test_restart import Service
-from tests.e2e.test_dashboard import UAV, WAIT_MS, Demo, load_demo_data, shot, sign_in
+from tests.e2e.test_dashboard import WAIT_MS, Demo, running_demo, shot, sign_in
 
 pytestmark = pytest.mark.slow
 # where the map's followed marker stands, from the vehicle's reports: [lat, lon]
@@ -32,34 +26,8 @@ FOLLOWED = (
 @pytest.fixture(scope="module")
 def slow(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
     """The demo line and a vehicle at its first hangar whose mock flies 20 times faster than life."""
-    url = f"sqlite:///{tmp_path_factory.mktemp('controls') / 'towerpatrol.db'}"
-    db.upgrade(url)
-    keys = make_keys(url)
-    service = Service(url)
-    service.env["TOWERPATROL_TELEMETRY_INTERVAL_S"] = "0.2"
-    service.start()
-    try:
-        with (
-            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["dispatcher"]}, timeout=30) as c,
-            httpx.Client(base_url=service.url, headers={"X-API-Key": keys["planner"]}, timeout=30) as planner,
-        ):
-            line_id, profile_id, home = load_demo_data(c, planner)
-            uav = UavProfile(UAV["cruise_speed_mps"], UAV["endurance_s"], UAV["reserve_fraction"])
-            mock = MockAutopilot("udpin://127.0.0.1:0", (home["lat"], home["lon"], 0.0), uav, speedup=20)
-            mock.start()
-            vehicle = {
-                "name": "quad 1",
-                "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
-                "uav_profile_id": profile_id,
-                "home_hangar_id": home["id"],
-            }
-            vehicle_id = c.post("/vehicles", json=vehicle).raise_for_status().json()["id"]
-        try:
-            yield Demo(service.url, keys, line_id, vehicle_id, mock)
-        finally:
-            mock.stop()
-    finally:
-        service.stop()
+    with running_demo(tmp_path_factory.mktemp("controls"), speedup=20) as running:
+        yield running
 
 
 def planned(demo: Demo, alpha: float) -> dict[str, Any]:

@@ -9,7 +9,9 @@ import csv
 import re
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -84,13 +86,15 @@ def load_demo_data(client: httpx.Client, planner: httpx.Client) -> tuple[int, in
     return line_id, profile_id, hangars[0]
 
 
-@pytest.fixture(scope="module")
-def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
-    url = f"sqlite:///{tmp_path_factory.mktemp('dashboard') / 'towerpatrol.db'}"
+@contextmanager
+def running_demo(folder: Path, speedup: float, **mock: Any) -> Iterator[Demo]:
+    """The service on a new SQLite database in `folder` with the demo line, and a vehicle standing at its
+    first hangar whose mock (`mock`: MockAutopilot's options) flies `speedup` times faster than life."""
+    url = f"sqlite:///{folder / 'towerpatrol.db'}"
     db.upgrade(url)
     keys = make_keys(url)
     service = Service(url)
-    service.env["TOWERPATROL_TELEMETRY_INTERVAL_S"] = "0.2"  # the mock flies 400x faster than life
+    service.env["TOWERPATROL_TELEMETRY_INTERVAL_S"] = "0.2"  # the mock flies faster than life
     service.env["TOWERPATROL_VEHICLE_CONNECT_TIMEOUT_S"] = "3"  # a dispatch to a dead link fails soon
     service.start()
     try:
@@ -101,27 +105,30 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
             httpx.Client(base_url=service.url, headers={"X-API-Key": keys["planner"]}, timeout=30) as planner,
         ):
             line_id, profile_id, home = load_demo_data(client, planner)
-            mock = MockAutopilot(
-                "udpin://127.0.0.1:0",
-                (home["lat"], home["lon"], 0.0),
-                UavProfile(UAV["cruise_speed_mps"], UAV["endurance_s"], UAV["reserve_fraction"]),
-                speedup=400,
-                swap_s=30,
+            uav = UavProfile(UAV["cruise_speed_mps"], UAV["endurance_s"], UAV["reserve_fraction"])
+            autopilot = MockAutopilot(
+                "udpin://127.0.0.1:0", (home["lat"], home["lon"], 0.0), uav, speedup=speedup, **mock
             )
-            mock.start()
+            autopilot.start()
             vehicle = {
                 "name": "quad 1",
-                "connection_url": f"udpout://127.0.0.1:{mock.address[1]}",
+                "connection_url": f"udpout://127.0.0.1:{autopilot.address[1]}",
                 "uav_profile_id": profile_id,
                 "home_hangar_id": home["id"],  # where the mock stands
             }
             vehicle_id = client.post("/vehicles", json=vehicle).raise_for_status().json()["id"]
         try:
-            yield Demo(service.url, keys, line_id, vehicle_id, mock)
+            yield Demo(service.url, keys, line_id, vehicle_id, autopilot)
         finally:
-            mock.stop()
+            autopilot.stop()
     finally:
         service.stop()
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
+    with running_demo(tmp_path_factory.mktemp("dashboard"), speedup=400, swap_s=30) as running:
+        yield running
 
 
 def sign_in(browser: Any, demo: Demo, role: str) -> Any:
