@@ -17,8 +17,9 @@ pytestmark = BOTH
 
 @pytest.fixture
 def slow_vehicle() -> Iterator[MockAutopilot]:
-    """The mock at 20x: a sortie lasts longer than a pause takes through the database."""
-    with mock_vehicle(20) as mock:
+    """The mock at 60x: a sortie (two towers, six minutes each) still lasts longer than a pause takes
+    through the database."""
+    with mock_vehicle(60) as mock:
         yield mock
 
 
