@@ -232,13 +232,12 @@ MISSION_ZIP: dict[int | str, dict[str, Any]] = {
         "content": {"application/zip": {"schema": {"type": "string", "format": "binary"}}},
     }
 }
-ZIP_CHUNK = 64 * 1024
 
 
 @router.get("/plans/{plan_id}/missions.zip", responses=READ_ERRORS | MISSION_ZIP, tags=["plans"])
 def mission_zip(
     session: SessionDep, _key: Viewer, plan_id: IdPath, format: MissionFormat = "plan"
-) -> StreamingResponse:
+) -> Response:
     """Every sortie of a done plan as mission files (`plan-{id}-sortie-{k}.plan` or `.waypoints`, as
     `/plans/{id}/missions/{k}` gives each) in one zip, built in memory: 404 for an unknown plan, 409 for a
     plan not done."""
@@ -250,11 +249,9 @@ def mission_zip(
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         for k, mission in enumerate(missions, start=1):
             archive.writestr(*_mission_file(plan_id, k, mission, flyable.uav.cruise_speed_mps, format))
-    data = buffer.getvalue()
     name = f"plan-{plan_id}-missions-{format}.zip"
-    chunks = (data[i : i + ZIP_CHUNK] for i in range(0, len(data), ZIP_CHUNK))
-    return StreamingResponse(
-        chunks,
+    return Response(
+        buffer.getvalue(),
         media_type="application/zip",
-        headers={"Content-Disposition": f'attachment; filename="{name}"', "Content-Length": str(len(data))},
+        headers={"Content-Disposition": f'attachment; filename="{name}"'},
     )
