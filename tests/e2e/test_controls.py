@@ -45,6 +45,22 @@ def planned(demo: Demo, alpha: float) -> dict[str, Any]:
     return dict(plan)
 
 
+def confirm(page: Any, button: str) -> str:
+    """Press `button` and OK in the confirmation it asks for; the confirmation's text."""
+    page.click(button)
+    page.locator("#confirm").wait_for(state="visible")
+    text: str = page.inner_text("#confirm-text")
+    page.click("#confirm-ok")
+    return text
+
+
+def wait_status(page: Any, status: str) -> None:
+    """Until the Live panel shows the dispatch's status `status`."""
+    page.wait_for_function(
+        f"document.querySelector('#dispatch-status').textContent === '{status}'", timeout=WAIT_MS
+    )
+
+
 def test_the_plan_form_starts_where_the_vehicle_stands_or_at_the_hangar_chosen(
     browser: Any, slow: Demo
 ) -> None:
@@ -107,10 +123,7 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
         f"document.querySelector('#plan-title').textContent.startsWith('Plan #{older['id']} ')"
     )
     assert "active" in (page.get_attribute(f'.plan-row[data-id="{older["id"]}"]', "class") or "")
-    page.click("#upload-btn")
-    page.locator("#confirm").wait_for(state="visible")
-    assert f"plan #{older['id']}" in page.inner_text("#confirm-text")
-    page.click("#confirm-ok")
+    assert f"plan #{older['id']}" in confirm(page, "#upload-btn")
     page.wait_for_function(
         "document.querySelector('#dispatch-sortie').textContent.includes('airborne')", timeout=WAIT_MS
     )
@@ -134,24 +147,15 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
     )
 
     # Pause, confirmed: the vehicle holds where it is (its reports stop moving) and Continue is offered
-    page.click("#pause-btn")
-    page.locator("#confirm").wait_for(state="visible")
-    assert f"Pause dispatch #{dispatch['id']}?" in page.inner_text("#confirm-text")
-    page.click("#confirm-ok")
-    page.wait_for_function(
-        "document.querySelector('#dispatch-status').textContent === 'paused'", timeout=WAIT_MS
-    )
+    assert f"Pause dispatch #{dispatch['id']}?" in confirm(page, "#pause-btn")
+    wait_status(page, "paused")
     page.wait_for_selector("#continue-btn", state="visible", timeout=WAIT_MS)
     assert not page.is_visible("#pause-btn") and page.is_visible("#abort-btn")
     held = page.evaluate(FOLLOWED)
     time.sleep(1.5)  # at 20x, 30 s of a vehicle in the air: a flying one moves hundreds of metres
     assert page.evaluate(FOLLOWED) == pytest.approx(held, abs=2e-4)
-    page.click("#continue-btn")
-    page.locator("#confirm").wait_for(state="visible")
-    page.click("#confirm-ok")
-    page.wait_for_function(
-        "document.querySelector('#dispatch-status').textContent === 'running'", timeout=WAIT_MS
-    )
+    confirm(page, "#continue-btn")
+    wait_status(page, "running")
     page.wait_for_function(
         f"(h) => {{ const v = {FOLLOWED}; return Math.hypot(v[0] - h[0], v[1] - h[1]) > 1e-3; }}",
         arg=held,
@@ -159,13 +163,8 @@ def test_an_older_plan_is_opened_dispatched_and_aborted(browser: Any, slow: Demo
     )
     assert page.is_visible("#pause-btn") and not page.is_visible("#continue-btn")
 
-    page.click("#abort-btn")
-    page.locator("#confirm").wait_for(state="visible")
-    assert f"Abort dispatch #{dispatch['id']}?" in page.inner_text("#confirm-text")
-    page.click("#confirm-ok")
-    page.wait_for_function(
-        "document.querySelector('#dispatch-status').textContent === 'aborted'", timeout=WAIT_MS
-    )
+    assert f"Abort dispatch #{dispatch['id']}?" in confirm(page, "#abort-btn")
+    wait_status(page, "aborted")
     assert re.fullmatch(r"aborted in sortie \d+ of \d+", page.inner_text("#dispatch-sortie"))
     assert "airborne" not in page.inner_text("#dispatch-sortie") + page.inner_text("#dispatch-list")
     assert not page.is_visible("#abort-btn") and not page.is_visible("#pause-btn")
