@@ -5,7 +5,8 @@
 import { LineMap, SORTIE_COLOURS } from "/dashboard/map.js";
 import { compareSelect, missionPicker, planRow, previousOf } from "/dashboard/plans.js";
 import { HERE, scheduleEditor, scheduleRow } from "/dashboard/schedules.js";
-import { ACTIVE, departure, dispatchRow, distanceText, eventText, foldedError, sortieText } from "/dashboard/dispatches.js";
+import { ACTIVE, departure, dispatchRow, distanceText, eventText, foldedError, metresBetween, sortieText } from "/dashboard/dispatches.js";
+import { clock, el, km } from "/dashboard/text.js";
 
 const ROLES = ["viewer", "planner", "dispatcher", "admin"];
 const KEY = "towerpatrol-key";
@@ -44,21 +45,13 @@ function toast(message, error = false) {
 }
 
 const can = (role) => state.role !== null && ROLES.indexOf(state.role) >= ROLES.indexOf(role);
-const km = (m) => `${(m / 1000).toFixed(2)} km`;
 const minutes = (s) => `${(s / 60).toFixed(1)} min`;
 const pct = (f) => `${Math.round(f * 100)} %`;
-const clock = (iso) => new Date(iso).toLocaleTimeString([], { hour12: false });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 function duration(s) {
   if (s < 3600) return minutes(s);
   const h = Math.floor(s / 3600);
   return `${h} h ${Math.round((s - 3600 * h) / 60)} min`;
-}
-function text(tag, content, cls) {
-  const e = document.createElement(tag);
-  e.textContent = content;
-  if (cls) e.className = cls;
-  return e;
 }
 
 // --- sign in -------------------------------------------------------------------------------------
@@ -128,11 +121,11 @@ async function loadReference() {
     const li = document.createElement("li");
     li.className = "line-item";
     li.dataset.id = line.id;
-    li.append(text("span", line.name, "name"), text("span", `${line.tower_count} towers`, "meta"));
+    li.append(el("span", line.name, "name"), el("span", `${line.tower_count} towers`, "meta"));
     li.addEventListener("click", () => selectLine(line.id));
     ul.append(li);
   }
-  if (!state.lines.length) ul.append(text("li", "No lines yet.", "note"));
+  if (!state.lines.length) ul.append(el("li", "No lines yet.", "note"));
   fillSelect($("profile"), state.profiles, (p) => `${p.name} · ${p.cruise_speed_mps} m/s · ${minutes(p.endurance_s)}`);
   fillSelect($("vehicle"), state.vehicles, (v) => v.name);
   updateButtons();
@@ -146,7 +139,7 @@ async function loadHangars() {
 
 function fillSelect(select, rows, label) {
   select.replaceChildren(...rows.map((r) => {
-    const o = text("option", label(r));
+    const o = el("option", label(r));
     o.value = r.id;
     return o;
   }));
@@ -237,7 +230,7 @@ function renderPlans() {
   ul.replaceChildren(...state.planList.map((p) => planRow(p, { shown: p.fleet ? state.fleetPlan?.id ?? null : shown,
     vehicleName, canDelete: can("planner") && !flown.has(p.id), onOpen: openPlan, onCompare: (q) => compareWith(q.id),
     onDelete: deletePlan })));
-  if (!state.planList.length) ul.append(text("li", "No plans of this line yet.", "note"));
+  if (!state.planList.length) ul.append(el("li", "No plans of this line yet.", "note"));
   $("plans-count").textContent = String(state.planCount);
 }
 
@@ -322,10 +315,10 @@ function fillStartHangar() {
   const stands = v && hangars.find((h) => h.id === v.hangar_id);
   const select = $("start-hangar");
   const before = select.value;
-  const auto = text("option", stands ? `where ${v.name} stands (${stands.name})` : "nearest the line's first tower");
+  const auto = el("option", stands ? `where ${v.name} stands (${stands.name})` : "nearest the line's first tower");
   auto.value = "";
   select.replaceChildren(auto, ...hangars.map((h) => {
-    const o = text("option", h.name + (h.id === stands?.id ? ` · ${v.name} here` : "") + (h.status === "active" ? "" : ` · ${h.status}`));
+    const o = el("option", h.name + (h.id === stands?.id ? ` · ${v.name} here` : "") + (h.status === "active" ? "" : ` · ${h.status}`));
     o.value = h.id;
     return o;
   }));
@@ -419,14 +412,14 @@ async function showPlan(plan) {
   const tbody = $("sorties").tBodies[0];
   tbody.replaceChildren(...result.sorties.map((s, k) => {
     const tr = document.createElement("tr");
-    const sw = text("span", "", "swatch");
+    const sw = el("span", "", "swatch");
     sw.style.background = SORTIE_COLOURS[k % SORTIE_COLOURS.length];
     const first = document.createElement("td");
     first.append(sw, ` ${k + 1}`);
     const used = profile ? ` (${pct(s.energy_s / profile.endurance_s)})` : "";
     const left = profile ? ` (${pct(s.reserve_left_s / profile.endurance_s)})` : "";
-    tr.append(first, text("td", `${s.from} → ${s.to}`), text("td", s.towers.join(" · ")), text("td", km(s.distance_m)),
-      text("td", minutes(s.energy_s) + used), text("td", minutes(s.reserve_left_s) + left));
+    tr.append(first, el("td", `${s.from} → ${s.to}`), el("td", s.towers.join(" · ")), el("td", km(s.distance_m)),
+      el("td", minutes(s.energy_s) + used), el("td", minutes(s.reserve_left_s) + left));
     return tr;
   }));
   $("downloads").replaceChildren(...missionPicker(result.sorties.length, {
@@ -469,7 +462,7 @@ function showComparison(plan) {
       (v) => `${v.toFixed(1)} %`]);
   }
   const which = other && other.id === previous?.id ? "previous plan" : "plan";
-  const against = text("span", other ? `vs. ${which} #${other.id} (α ${other.alpha} β ${other.beta})`
+  const against = el("span", other ? `vs. ${which} #${other.id} (α ${other.alpha} β ${other.beta})`
     : "no previous plan of this line to compare with", "meta");
   against.id = "compare-label";
   box.append(against);
@@ -479,13 +472,13 @@ function showComparison(plan) {
   for (const [label, value, before, fmt] of rows) {
     const cell = document.createElement("div");
     cell.className = "metric";
-    cell.append(text("span", label, "label"), text("strong", fmt(value)));
+    cell.append(el("span", label, "label"), el("strong", fmt(value)));
     if (label === "Gap to bound") {
       cell.title = `no plan can be shorter than ${km(now.lower_bound_m)}; this one is at most ${fmt(value)} longer`;
     }
     if (before !== undefined && before !== null) {
       const delta = value - before;
-      const d = text("span", `${delta > 0 ? "+" : delta < 0 ? "−" : "±"}${fmt(Math.abs(delta))}`,
+      const d = el("span", `${delta > 0 ? "+" : delta < 0 ? "−" : "±"}${fmt(Math.abs(delta))}`,
         delta > 0 ? "delta up" : delta < 0 ? "delta down" : "delta");
       d.title = `plan #${other.id}: ${fmt(before)}`;
       cell.append(d);
@@ -555,7 +548,7 @@ function renderDispatches() {
   if (key !== state.dispatchRows) {
     state.dispatchRows = key;
     $("dispatch-list").replaceChildren(...rows.map((d) => dispatchRow(d, { followed: state.dispatch, vehicleName, onOpen: openDispatch })));
-    if (!rows.length) $("dispatch-list").append(text("li", "No dispatches yet.", "note"));
+    if (!rows.length) $("dispatch-list").append(el("li", "No dispatches yet.", "note"));
   }
   const v = selectedVehicle();
   const newest = v && state.line && state.dispatches.find((d) => d.vehicle_id === v.id);
@@ -705,10 +698,10 @@ function onStream(kind, data) {
   }
   const li = document.createElement("li");
   const time = new Date(data.time).toLocaleTimeString([], { hour12: false });
-  const detail = text("span", "", "detail");
+  const detail = el("span", "", "detail");
   foldedError(detail, eventText(data.kind, data.detail));
-  li.append(text("time", time), text("span", data.sortie ? `S${data.sortie}` : "", "sortie-tag"),
-    text("span", data.kind, "kind"), detail);
+  li.append(el("time", time), el("span", data.sortie ? `S${data.sortie}` : "", "sortie-tag"),
+    el("span", data.kind, "kind"), detail);
   $("events").prepend(li);
   if (data.kind === "landed") showFlown(data);
   if (state.live) return;  // the vehicle's own reports are newer than what the events imply
@@ -727,9 +720,9 @@ function showFlown(event) {
   if (typeof planned !== "number") return;
   const row = document.createElement("tr");
   const delta = typeof flown === "number" ? (flown - planned) / planned : null;
-  row.append(text("td", `S${event.sortie}`), text("td", minutes(planned)),
-    text("td", delta === null ? "not watched" : minutes(flown)),
-    text("td", delta === null ? "–" : `${delta >= 0 ? "+" : "−"}${Math.abs(100 * delta).toFixed(1)} %`,
+  row.append(el("td", `S${event.sortie}`), el("td", minutes(planned)),
+    el("td", delta === null ? "not watched" : minutes(flown)),
+    el("td", delta === null ? "–" : `${delta >= 0 ? "+" : "−"}${Math.abs(100 * delta).toFixed(1)} %`,
       delta === null ? "" : `delta ${Math.abs(delta) >= 0.05 ? "up" : ""}`));
   $("flown").tBodies[0].append(row);
   $("flown").hidden = false;
@@ -799,7 +792,7 @@ async function loadSchedules() {
   const rows = (await api(`/schedules?line_id=${state.line.id}&limit=1000`)).data;
   const ul = $("schedules");
   ul.replaceChildren(...rows.map((s) => scheduleRow(s, { canEdit: can("planner"), onEdit: editSchedule, onDelete: deleteSchedule })));
-  if (!rows.length) ul.append(text("li", "None for this line.", "note"));
+  if (!rows.length) ul.append(el("li", "None for this line.", "note"));
 }
 
 function editSchedule(s) {
@@ -850,11 +843,6 @@ const colourOf = (vehicleId) => SORTIE_COLOURS[vehicleId % SORTIE_COLOURS.length
 
 // The newest dispatch of a vehicle (the list is newest first): the one it flies, or flew last.
 const newestDispatch = (vehicleId) => state.dispatches.find((d) => d.vehicle_id === vehicleId);
-
-function metres(lat1, lon1, lat2, lon2) {
-  const dx = (lon2 - lon1) * 111320 * Math.cos((lat1 * Math.PI) / 180), dy = (lat2 - lat1) * 111320;
-  return Math.hypot(dx, dy);
-}
 
 // The vehicles the panel shows: standing in, at home in, or flying for the line shown; every vehicle
 // without a line or with "all lines" ticked.
@@ -940,7 +928,7 @@ function whereIs(v, d) {
   }
   const hangar = state.hangarsById[v.hangar_id];
   const p = v.position;
-  if (p && (!hangar || metres(p.lat_deg, p.lon_deg, hangar.lat, hangar.lon) < 50)) {
+  if (p && (!hangar || metresBetween(p.lat_deg, p.lon_deg, hangar.lat, hangar.lon) < 50)) {
     return { lat: p.lat_deg, lon: p.lon_deg, label: `${v.name} · ${v.state} · reported ${clock(v.last_seen_at)}` };
   }
   if (hangar) return { lat: hangar.lat, lon: hangar.lon, label: `${v.name} · ${v.state} in hangar ${hangar.name}` };
@@ -975,17 +963,17 @@ function fleetRow(v) {
   });
   const head = document.createElement("div");
   head.className = "vhead";
-  const swatch = text("span", "", "swatch");
+  const swatch = el("span", "", "swatch");
   swatch.style.background = colourOf(v.id);
-  head.append(pick, swatch, text("strong", v.name, "v-name"), text("span", v.state, `badge v-state state-${v.state}`));
+  head.append(pick, swatch, el("strong", v.name, "v-name"), el("span", v.state, `badge v-state state-${v.state}`));
   const meta = document.createElement("div");
   meta.className = "vmeta";
-  meta.append(text("span", hangar ? `hangar ${hangar.name}` : "in no hangar", "v-hangar"),
-    text("span", v.battery_pct === null ? "battery –" : `${Math.round(v.battery_pct)} %`, "v-battery"),
-    text("span", v.last_seen_at ? `seen ${clock(v.last_seen_at)}` : "never seen", "v-seen"));
+  meta.append(el("span", hangar ? `hangar ${hangar.name}` : "in no hangar", "v-hangar"),
+    el("span", v.battery_pct === null ? "battery –" : `${Math.round(v.battery_pct)} %`, "v-battery"),
+    el("span", v.last_seen_at ? `seen ${clock(v.last_seen_at)}` : "never seen", "v-seen"));
   li.append(head, meta);
   const d = newestDispatch(v.id);
-  if (d) li.append(text("div", dispatchSummary(d), `v-dispatch d-${d.status}`));
+  if (d) li.append(el("div", dispatchSummary(d), `v-dispatch d-${d.status}`));
   return li;
 }
 
@@ -993,7 +981,7 @@ function renderFleet() {
   const shown = shownVehicles();
   const ul = $("fleet");
   ul.replaceChildren(...shown.map(fleetRow));
-  if (!shown.length) ul.append(text("li", state.line ? "No vehicle at this line." : "No vehicles.", "note"));
+  if (!shown.length) ul.append(el("li", state.line ? "No vehicle at this line." : "No vehicles.", "note"));
   updateButtons();
   if (!state.line) return;
   const markers = [], tracks = [];
@@ -1066,11 +1054,11 @@ async function showFleetPlan(plan) {
     const tr = document.createElement("tr");
     tr.dataset.vehicle = p.vehicle_id;
     const first = document.createElement("td");
-    const sw = text("span", "", "swatch");
+    const sw = el("span", "", "swatch");
     sw.style.background = colourOf(p.vehicle_id);
     first.append(sw, ` ${p.vehicle}`);
-    tr.append(first, text("td", p.start), text("td", String(p.sorties)), text("td", String(p.towers)),
-      text("td", km(p.distance_m)), text("td", p.sorties ? duration(p.last_landing_s) : "–"));
+    tr.append(first, el("td", p.start), el("td", String(p.sorties)), el("td", String(p.towers)),
+      el("td", km(p.distance_m)), el("td", p.sorties ? duration(p.last_landing_s) : "–"));
     return tr;
   }));
   const days = fleet.days.length > 1 ? ` · ${fleet.days.length} days` : "";
@@ -1138,11 +1126,11 @@ async function showCampaign(id) {
     const tr = document.createElement("tr");
     tr.dataset.date = day.date;
     if (day.date === today) tr.className = "today";
-    const planned = text("td", `${day.planned_sorties} · ${day.planned_towers}`);
+    const planned = el("td", `${day.planned_sorties} · ${day.planned_towers}`);
     planned.title = `${day.planned_sorties} sorties, ${day.planned_towers} towers`
       + (day.plan_id ? ` (fleet plan #${day.plan_id})` : "");
-    tr.append(text("td", day.date.slice(5)), text("td", `${hm(day.window_opens)}–${hm(day.window_closes)}`), planned,
-      text("td", String(day.flown_towers)), text("td", day.due_towers === null ? "–" : String(day.due_towers)));
+    tr.append(el("td", day.date.slice(5)), el("td", `${hm(day.window_opens)}–${hm(day.window_closes)}`), planned,
+      el("td", String(day.flown_towers)), el("td", day.due_towers === null ? "–" : String(day.due_towers)));
     return tr;
   }));
   $("calendar").hidden = false;

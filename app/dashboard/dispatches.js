@@ -1,15 +1,9 @@
 // Dispatches as a dispatcher follows them: one row a dispatch (newest first), how far a dispatch got in
 // words that fit how it ended, and how far a vehicle stands from where a plan starts.
 
-function el(tag, content, cls) {
-  const e = document.createElement(tag);
-  if (content !== undefined) e.textContent = content;
-  if (cls) e.className = cls;
-  return e;
-}
+import { clock, el } from "/dashboard/text.js";
 
 export const ACTIVE = ["pending", "running", "held", "paused", "link_lost"];
-const clock = (iso) => new Date(iso).toLocaleTimeString([], { hour12: false });
 
 // Sorties done of a dispatch: "2/6 sorties", or "" before its runner has a state.
 function sortiesDone(d) {

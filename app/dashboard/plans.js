@@ -2,14 +2,8 @@
 // the choice of the plan to compare the shown one with, and the mission files of a plan (one zip of all
 // sorties, or one sortie picked), whatever its number of sorties.
 
-function el(tag, content, cls) {
-  const e = document.createElement(tag);
-  if (content !== undefined) e.textContent = content;
-  if (cls) e.className = cls;
-  return e;
-}
+import { el, km } from "/dashboard/text.js";
 
-const km = (m) => `${(m / 1000).toFixed(2)} km`;
 const when = (iso) => {
   const d = new Date(iso);
   return `${String(d.getMonth() + 1).padStart(2, "0")}-${String(d.getDate()).padStart(2, "0")} `

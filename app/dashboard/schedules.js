@@ -2,12 +2,7 @@
 // it is read in, the next run there, how the last run went, on or off), and the row turned into a form
 // to edit it.
 
-function el(tag, content, cls) {
-  const e = document.createElement(tag);
-  if (content !== undefined) e.textContent = content;
-  if (cls) e.className = cls;
-  return e;
-}
+import { el } from "/dashboard/text.js";
 
 // The zone the browser runs in: the default for a new schedule (a line's night is local).
 export const HERE = Intl.DateTimeFormat().resolvedOptions().timeZone || "UTC";
