@@ -32,6 +32,8 @@ WGS84 = CRS.from_epsg(4326)
 MAX_CELLS = 60_000_000
 MAX_PROFILE_POINTS = 1_000_000
 _GEOD = Geod(ellps="WGS84")
+M_PER_DEG = 111_320.0
+"""A degree of latitude in metres (of longitude at the equator), for cells and slopes in degrees."""
 
 
 class DemError(ValueError):
@@ -224,7 +226,7 @@ class Dem:
             size = min(abs(r.transform.a), abs(r.transform.e))
             if r.crs.is_geographic:
                 lat = math.radians((r.bounds[1] + r.bounds[3]) / 2)
-                size *= 111_320.0 * max(math.cos(lat), 0.01)
+                size *= M_PER_DEG * max(math.cos(lat), 0.01)
             cells.append(size)
         return min(max(min(cells) / 2, 1.0), 30.0)
 
@@ -254,10 +256,9 @@ class Dem:
 
 
 # A hillshade image's longest side (pixels) and the light it is lit by (the usual: from the north-west,
-# 45° up); a degree of latitude in metres, for the slopes of a raster in degrees.
+# 45° up).
 HILLSHADE_MAX_PX = 1024
 LIGHT_AZIMUTH_DEG, LIGHT_ALTITUDE_DEG = 315.0, 45.0
-M_PER_DEG = 111_320.0
 
 
 def _cell_deg(raster: Raster) -> float:
